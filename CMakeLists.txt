@@ -1,0 +1,56 @@
+cmake_minimum_required(VERSION 3.25)
+project(dytanvo_vulkan LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+
+option(DYTANVO_BUILD_TESTS "Build the GoogleTest suite" ON)
+option(DYTANVO_BUILD_FUZZERS "Build libFuzzer targets (needs clang)" OFF)
+option(DYTANVO_WEIGHTS_ONLY "Build only the weight readers, manifests, weights_tool and their tests (no Vulkan)" OFF)
+
+# The Python interpreter that has Debian's python3-torch: fixtures are made with it.
+set(DYTANVO_PYTHON /usr/bin/python3 CACHE FILEPATH "Python with torch, used to generate test fixtures")
+
+find_package(Threads REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+
+if(DYTANVO_WEIGHTS_ONLY)
+  # Weight files, manifests, weights_tool and their tests only: no Vulkan, no shaders.
+  add_compile_options(-Wall -Wextra -Wno-missing-field-initializers)
+  add_subdirectory(runtime/weights)
+  include(dytanvo/manifests.cmake)
+  add_subdirectory(weights_tool)
+  if(DYTANVO_BUILD_TESTS)
+    enable_testing()
+    find_package(GTest REQUIRED)
+    include(GoogleTest)
+    add_subdirectory(tests/weights)
+  endif()
+else()
+find_package(Vulkan REQUIRED)
+find_program(GLSLANG_VALIDATOR glslangValidator REQUIRED)
+find_program(SPIRV_VAL spirv-val REQUIRED)
+
+include(cmake/Shaders.cmake)
+add_compile_options(-Wall -Wextra -Wno-missing-field-initializers)
+
+add_subdirectory(shaders)
+add_subdirectory(runtime)
+add_subdirectory(dytanvo)
+add_subdirectory(weights_tool)
+add_subdirectory(bench)
+if(DYTANVO_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+endif()
+
+if(DYTANVO_BUILD_FUZZERS)
+  add_subdirectory(tests/fuzz)
+endif()

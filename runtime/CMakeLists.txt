@@ -1,0 +1,17 @@
+add_subdirectory(weights)
+
+# The Vulkan runtime: knows nothing about DytanVO.
+file(GLOB op_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/ops/*.cpp)
+add_library(dytanvo_runtime STATIC
+  error.cpp
+  context.cpp
+  kernel.cpp
+  buffer.cpp
+  tensor.cpp
+  arena.cpp
+  hazard.cpp
+  program.cpp
+  ${op_sources}
+)
+target_include_directories(dytanvo_runtime PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(dytanvo_runtime PUBLIC Vulkan::Vulkan dytanvo_shaders Threads::Threads)

@@ -1,0 +1,47 @@
+#include "runtime/arena.h"
+
+#include <algorithm>
+#include <numeric>
+
+namespace dytanvo::rt {
+namespace {
+
+uint64_t align_up(uint64_t v, uint64_t a) { return (v + a - 1) / a * a; }
+
+bool lifetimes_overlap(const ArenaRequest& a, const ArenaRequest& b) { return a.first <= b.last && b.first <= a.last; }
+
+struct Placed {
+  uint64_t begin, end;
+  size_t request;
+};
+
+}  // namespace
+
+ArenaPlan plan_arena(const std::vector<ArenaRequest>& requests, uint64_t alignment) {
+  std::vector<size_t> order(requests.size());
+  std::iota(order.begin(), order.end(), 0);
+  std::stable_sort(order.begin(), order.end(), [&](size_t a, size_t b) { return requests[a].bytes > requests[b].bytes; });
+
+  ArenaPlan plan;
+  plan.offsets.assign(requests.size(), 0);
+  std::vector<Placed> placed;  // kept sorted by begin
+  for (size_t r : order) {
+    const uint64_t size = align_up(std::max<uint64_t>(requests[r].bytes, 1), alignment);
+    // Walk the live neighbours in address order and take the first gap that fits.
+    uint64_t candidate = 0;
+    for (const Placed& p : placed) {
+      if (!lifetimes_overlap(requests[r], requests[p.request])) continue;
+      if (p.begin >= candidate + size) break;
+      candidate = std::max(candidate, align_up(p.end, alignment));
+    }
+    plan.offsets[r] = candidate;
+    plan.total = std::max(plan.total, candidate + size);
+    Placed entry{candidate, candidate + size, r};
+    placed.insert(std::upper_bound(placed.begin(), placed.end(), entry,
+                                   [](const Placed& a, const Placed& b) { return a.begin < b.begin; }),
+                  entry);
+  }
+  return plan;
+}
+
+}  // namespace dytanvo::rt

@@ -1,0 +1,45 @@
+#include "runtime/buffer.h"
+
+#include "runtime/context.h"
+#include "runtime/error.h"
+
+namespace dytanvo::rt {
+
+Buffer::Buffer(const Context& ctx, uint64_t bytes, Kind kind, std::string name)
+    : device_(ctx.device()), bytes_(bytes), name_(std::move(name)) {
+  if (bytes == 0) bytes = 4;  // Vulkan forbids empty buffers; an empty tensor still needs a binding
+  const std::string what = " for buffer '" + name_ + "' (" + std::to_string(bytes) + " bytes)";
+  if (kind == Kind::Device && bytes > ctx.info().max_storage_buffer_range)
+    throw RuntimeError("buffer '" + name_ + "' needs " + std::to_string(bytes) + " bytes, more than the device's maxStorageBufferRange " +
+                       std::to_string(ctx.info().max_storage_buffer_range));
+  VkBufferCreateInfo bi{VK_STRUCTURE_TYPE_BUFFER_CREATE_INFO};
+  bi.size = bytes;
+  bi.usage = VK_BUFFER_USAGE_TRANSFER_SRC_BIT | VK_BUFFER_USAGE_TRANSFER_DST_BIT |
+             (kind == Kind::Device ? VK_BUFFER_USAGE_STORAGE_BUFFER_BIT : 0);
+  bi.sharingMode = VK_SHARING_MODE_EXCLUSIVE;
+  vk_check(vkCreateBuffer(device_, &bi, nullptr, &buffer_), "vkCreateBuffer" + what);
+
+  VkMemoryRequirements req{};
+  vkGetBufferMemoryRequirements(device_, buffer_, &req);
+  const VkMemoryPropertyFlags host = VK_MEMORY_PROPERTY_HOST_VISIBLE_BIT | VK_MEMORY_PROPERTY_HOST_COHERENT_BIT;
+  VkMemoryAllocateInfo ai{VK_STRUCTURE_TYPE_MEMORY_ALLOCATE_INFO};
+  ai.allocationSize = req.size;
+  ai.memoryTypeIndex = kind == Kind::Device
+                           ? ctx.memory_type(req.memoryTypeBits, VK_MEMORY_PROPERTY_DEVICE_LOCAL_BIT, 0)
+                           : ctx.memory_type(req.memoryTypeBits, host | VK_MEMORY_PROPERTY_HOST_CACHED_BIT, host);
+  VkResult r = vkAllocateMemory(device_, &ai, nullptr, &memory_);
+  if (r != VK_SUCCESS) {
+    vkDestroyBuffer(device_, buffer_, nullptr);
+    vk_check(r, "vkAllocateMemory" + what);
+  }
+  vk_check(vkBindBufferMemory(device_, buffer_, memory_, 0), "vkBindBufferMemory" + what);
+  if (kind == Kind::Staging) vk_check(vkMapMemory(device_, memory_, 0, VK_WHOLE_SIZE, 0, &mapped_), "vkMapMemory" + what);
+}
+
+Buffer::~Buffer() {
+  if (mapped_) vkUnmapMemory(device_, memory_);
+  if (buffer_) vkDestroyBuffer(device_, buffer_, nullptr);
+  if (memory_) vkFreeMemory(device_, memory_, nullptr);
+}
+
+}  // namespace dytanvo::rt

@@ -1,0 +1,330 @@
+#include "runtime/context.h"
+
+#include <algorithm>
+#include <cctype>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <fstream>
+#include <iostream>
+
+#include "runtime/error.h"
+#include "runtime/kernel.h"
+
+namespace dytanvo::rt {
+namespace {
+
+constexpr const char* kValidationLayer = "VK_LAYER_KHRONOS_validation";
+
+std::string env_or(const char* name, const std::string& fallback) {
+  const char* v = std::getenv(name);
+  return v && *v ? std::string(v) : fallback;
+}
+
+std::string lower(std::string s) {
+  std::transform(s.begin(), s.end(), s.begin(), [](unsigned char c) { return std::tolower(c); });
+  return s;
+}
+
+const char* type_name(VkPhysicalDeviceType t) {
+  switch (t) {
+    case VK_PHYSICAL_DEVICE_TYPE_DISCRETE_GPU: return "discrete GPU";
+    case VK_PHYSICAL_DEVICE_TYPE_INTEGRATED_GPU: return "integrated GPU";
+    case VK_PHYSICAL_DEVICE_TYPE_VIRTUAL_GPU: return "virtual GPU";
+    case VK_PHYSICAL_DEVICE_TYPE_CPU: return "CPU";
+    default: return "other";
+  }
+}
+
+int preference(VkPhysicalDeviceType t) {
+  switch (t) {
+    case VK_PHYSICAL_DEVICE_TYPE_DISCRETE_GPU: return 0;
+    case VK_PHYSICAL_DEVICE_TYPE_INTEGRATED_GPU: return 1;
+    case VK_PHYSICAL_DEVICE_TYPE_VIRTUAL_GPU: return 2;
+    case VK_PHYSICAL_DEVICE_TYPE_OTHER: return 3;
+    default: return 4;  // CPU implementations such as lavapipe last
+  }
+}
+
+bool layer_available(const char* name) {
+  uint32_t n = 0;
+  vkEnumerateInstanceLayerProperties(&n, nullptr);
+  std::vector<VkLayerProperties> layers(n);
+  vkEnumerateInstanceLayerProperties(&n, layers.data());
+  return std::any_of(layers.begin(), layers.end(), [&](const auto& l) { return std::strcmp(l.layerName, name) == 0; });
+}
+
+std::filesystem::path default_cache_dir() {
+  std::string xdg = env_or("XDG_CACHE_HOME", "");
+  if (!xdg.empty()) return std::filesystem::path(xdg) / "dytanvo";
+  std::string home = env_or("HOME", "");
+  if (!home.empty()) return std::filesystem::path(home) / ".cache" / "dytanvo";
+  return {};
+}
+
+}  // namespace
+
+Context::Context(const ContextOptions& options) {
+  const bool validation = options.validation || env_or("DYTANVO_VALIDATION", "0") == "1";
+  create_instance(validation);
+  choose_device(options.device.empty() ? env_or("DYTANVO_DEVICE", "") : options.device, options.verbose);
+  create_device();
+  load_pipeline_cache(options.cache_dir);
+}
+
+Context::~Context() {
+  if (device_) {
+    vkDeviceWaitIdle(device_);
+    save_pipeline_cache();
+    kernels_.clear();
+    if (pipeline_cache_) vkDestroyPipelineCache(device_, pipeline_cache_, nullptr);
+    if (command_pool_) vkDestroyCommandPool(device_, command_pool_, nullptr);
+    vkDestroyDevice(device_, nullptr);
+  }
+  if (messenger_) {
+    auto destroy = reinterpret_cast<PFN_vkDestroyDebugUtilsMessengerEXT>(
+        vkGetInstanceProcAddr(instance_, "vkDestroyDebugUtilsMessengerEXT"));
+    if (destroy) destroy(instance_, messenger_, nullptr);
+  }
+  if (instance_) vkDestroyInstance(instance_, nullptr);
+}
+
+VKAPI_ATTR VkBool32 VKAPI_CALL Context::on_debug_message(VkDebugUtilsMessageSeverityFlagBitsEXT severity,
+                                                        VkDebugUtilsMessageTypeFlagsEXT,
+                                                        const VkDebugUtilsMessengerCallbackDataEXT* data, void* self) {
+  if (severity >= VK_DEBUG_UTILS_MESSAGE_SEVERITY_WARNING_BIT_EXT) {
+    static_cast<Context*>(self)->validation_messages_++;
+    std::fprintf(stderr, "[vulkan validation] %s\n", data && data->pMessage ? data->pMessage : "(no message)");
+  }
+  return VK_FALSE;
+}
+
+void Context::create_instance(bool validation) {
+  VkApplicationInfo app{VK_STRUCTURE_TYPE_APPLICATION_INFO};
+  app.pApplicationName = "dytanvo";
+  app.pEngineName = "dytanvo-runtime";
+  app.apiVersion = VK_API_VERSION_1_1;
+
+  std::vector<const char*> layers, extensions;
+  if (validation) {
+    if (!layer_available(kValidationLayer))
+      throw RuntimeError(std::string("validation requested (DYTANVO_VALIDATION=1) but ") + kValidationLayer +
+                         " is not installed; on Debian: apt-get install vulkan-validationlayers");
+    layers.push_back(kValidationLayer);
+    extensions.push_back(VK_EXT_DEBUG_UTILS_EXTENSION_NAME);
+  }
+  VkInstanceCreateInfo ci{VK_STRUCTURE_TYPE_INSTANCE_CREATE_INFO};
+  ci.pApplicationInfo = &app;
+  ci.enabledLayerCount = static_cast<uint32_t>(layers.size());
+  ci.ppEnabledLayerNames = layers.data();
+  ci.enabledExtensionCount = static_cast<uint32_t>(extensions.size());
+  ci.ppEnabledExtensionNames = extensions.data();
+  VkResult r = vkCreateInstance(&ci, nullptr, &instance_);
+  if (r == VK_ERROR_INCOMPATIBLE_DRIVER || r == VK_ERROR_INITIALIZATION_FAILED)
+    throw RuntimeError(
+        "no Vulkan 1.1 implementation found (vkCreateInstance: " + std::string(vk_result_name(r)) +
+        "); looked for any Vulkan ICD. For CPU execution install Mesa's lavapipe: apt-get install mesa-vulkan-drivers");
+  vk_check(r, "vkCreateInstance");
+
+  if (validation) {
+    VkDebugUtilsMessengerCreateInfoEXT mi{VK_STRUCTURE_TYPE_DEBUG_UTILS_MESSENGER_CREATE_INFO_EXT};
+    mi.messageSeverity = VK_DEBUG_UTILS_MESSAGE_SEVERITY_WARNING_BIT_EXT | VK_DEBUG_UTILS_MESSAGE_SEVERITY_ERROR_BIT_EXT;
+    mi.messageType = VK_DEBUG_UTILS_MESSAGE_TYPE_GENERAL_BIT_EXT | VK_DEBUG_UTILS_MESSAGE_TYPE_VALIDATION_BIT_EXT |
+                     VK_DEBUG_UTILS_MESSAGE_TYPE_PERFORMANCE_BIT_EXT;
+    mi.pfnUserCallback = &Context::on_debug_message;
+    mi.pUserData = this;
+    auto create = reinterpret_cast<PFN_vkCreateDebugUtilsMessengerEXT>(
+        vkGetInstanceProcAddr(instance_, "vkCreateDebugUtilsMessengerEXT"));
+    if (!create) throw RuntimeError("vkCreateDebugUtilsMessengerEXT is unavailable although validation was requested");
+    vk_check(create(instance_, &mi, nullptr, &messenger_), "vkCreateDebugUtilsMessengerEXT");
+  }
+}
+
+void Context::choose_device(const std::string& wanted, bool verbose) {
+  uint32_t n = 0;
+  vk_check(vkEnumeratePhysicalDevices(instance_, &n, nullptr), "vkEnumeratePhysicalDevices");
+  if (n == 0)
+    throw RuntimeError(
+        "no Vulkan device found (looked for a discrete GPU, an integrated GPU or lavapipe); for CPU execution "
+        "install Mesa's lavapipe: apt-get install mesa-vulkan-drivers");
+  std::vector<VkPhysicalDevice> devices(n);
+  vk_check(vkEnumeratePhysicalDevices(instance_, &n, devices.data()), "vkEnumeratePhysicalDevices");
+  std::vector<VkPhysicalDeviceProperties> props(n);
+  for (uint32_t i = 0; i < n; ++i) vkGetPhysicalDeviceProperties(devices[i], &props[i]);
+
+  int chosen = -1;
+  if (!wanted.empty()) {
+    char* end = nullptr;
+    long index = std::strtol(wanted.c_str(), &end, 10);
+    if (end && *end == '\0') {
+      if (index < 0 || index >= static_cast<long>(n))
+        throw RuntimeError("DYTANVO_DEVICE=" + wanted + ": no device with that index (" + std::to_string(n) + " found)");
+      chosen = static_cast<int>(index);
+    } else {
+      for (uint32_t i = 0; i < n && chosen < 0; ++i)
+        if (lower(props[i].deviceName).find(lower(wanted)) != std::string::npos) chosen = static_cast<int>(i);
+      if (chosen < 0) {
+        std::string names;
+        for (uint32_t i = 0; i < n; ++i) names += "\n  " + std::to_string(i) + ": " + props[i].deviceName;
+        throw RuntimeError("DYTANVO_DEVICE=" + wanted + ": no device name contains it; devices:" + names);
+      }
+    }
+  } else {
+    chosen = 0;
+    for (uint32_t i = 1; i < n; ++i)
+      if (preference(props[i].deviceType) < preference(props[chosen].deviceType)) chosen = static_cast<int>(i);
+  }
+  physical_ = devices[chosen];
+  const auto& p = props[chosen];
+
+  VkPhysicalDeviceSubgroupProperties subgroup{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_SUBGROUP_PROPERTIES};
+  VkPhysicalDeviceDriverProperties driver{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_DRIVER_PROPERTIES};
+  // The driver-properties struct is core only from Vulkan 1.2; chaining it on older devices is invalid.
+  if (p.apiVersion >= VK_API_VERSION_1_2) subgroup.pNext = &driver;
+  VkPhysicalDeviceProperties2 p2{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_PROPERTIES_2};
+  p2.pNext = &subgroup;
+  vkGetPhysicalDeviceProperties2(physical_, &p2);
+
+  info_.name = p.deviceName;
+  info_.driver = subgroup.pNext ? std::string(driver.driverName) + " " + driver.driverInfo
+                                 : "driver version " + std::to_string(p.driverVersion);
+  info_.type = type_name(p.deviceType);
+  info_.vendor_id = p.vendorID;
+  info_.device_id = p.deviceID;
+  info_.subgroup_size = subgroup.subgroupSize;
+  info_.max_workgroup_invocations = p.limits.maxComputeWorkGroupInvocations;
+  info_.max_storage_buffer_range = p.limits.maxStorageBufferRange;
+  info_.timestamp_period_ns = p.limits.timestampPeriod;
+  vkGetPhysicalDeviceMemoryProperties(physical_, &memory_);
+  if (verbose)
+    std::fprintf(stderr, "dytanvo: device %d of %u: %s (%s, %s), subgroup %u\n", chosen, n, info_.name.c_str(),
+                 info_.type.c_str(), info_.driver.c_str(), info_.subgroup_size);
+}
+
+void Context::create_device() {
+  uint32_t n = 0;
+  vkGetPhysicalDeviceQueueFamilyProperties(physical_, &n, nullptr);
+  std::vector<VkQueueFamilyProperties> families(n);
+  vkGetPhysicalDeviceQueueFamilyProperties(physical_, &n, families.data());
+  int family = -1;
+  for (uint32_t i = 0; i < n; ++i)
+    if (families[i].queueFlags & VK_QUEUE_COMPUTE_BIT) {
+      // Prefer a family that can also time dispatches.
+      if (family < 0 || (families[i].timestampValidBits && !families[family].timestampValidBits))
+        family = static_cast<int>(i);
+    }
+  if (family < 0) throw RuntimeError("device " + info_.name + " has no compute queue");
+  queue_family_ = static_cast<uint32_t>(family);
+  info_.timestamps = families[family].timestampValidBits > 0 && info_.timestamp_period_ns > 0;
+
+  float priority = 1.0f;
+  VkDeviceQueueCreateInfo qi{VK_STRUCTURE_TYPE_DEVICE_QUEUE_CREATE_INFO};
+  qi.queueFamilyIndex = queue_family_;
+  qi.queueCount = 1;
+  qi.pQueuePriorities = &priority;
+  VkDeviceCreateInfo di{VK_STRUCTURE_TYPE_DEVICE_CREATE_INFO};
+  di.queueCreateInfoCount = 1;
+  di.pQueueCreateInfos = &qi;
+  vk_check(vkCreateDevice(physical_, &di, nullptr, &device_), "vkCreateDevice(" + info_.name + ")");
+  vkGetDeviceQueue(device_, queue_family_, 0, &queue_);
+
+  VkCommandPoolCreateInfo pi{VK_STRUCTURE_TYPE_COMMAND_POOL_CREATE_INFO};
+  pi.flags = VK_COMMAND_POOL_CREATE_RESET_COMMAND_BUFFER_BIT;
+  pi.queueFamilyIndex = queue_family_;
+  vk_check(vkCreateCommandPool(device_, &pi, nullptr, &command_pool_), "vkCreateCommandPool");
+}
+
+void Context::load_pipeline_cache(const std::string& cache_dir) {
+  std::vector<char> blob;
+  if (cache_dir != "none") {
+    std::filesystem::path dir = cache_dir.empty() ? default_cache_dir() : std::filesystem::path(cache_dir);
+    if (!dir.empty()) {
+      char name[96];
+      std::snprintf(name, sizeof name, "pipelines-%04x-%04x.bin", info_.vendor_id, info_.device_id);
+      cache_file_ = dir / name;
+      std::ifstream in(cache_file_, std::ios::binary);
+      if (in) blob.assign(std::istreambuf_iterator<char>(in), {});
+    }
+  }
+  // A cache from another driver build is rejected by the header check below, not trusted.
+  VkPhysicalDeviceProperties p{};
+  vkGetPhysicalDeviceProperties(physical_, &p);
+  if (blob.size() < 16 + VK_UUID_SIZE || std::memcmp(blob.data() + 16, p.pipelineCacheUUID, VK_UUID_SIZE) != 0)
+    blob.clear();
+  VkPipelineCacheCreateInfo ci{VK_STRUCTURE_TYPE_PIPELINE_CACHE_CREATE_INFO};
+  ci.initialDataSize = blob.size();
+  ci.pInitialData = blob.empty() ? nullptr : blob.data();
+  vk_check(vkCreatePipelineCache(device_, &ci, nullptr, &pipeline_cache_), "vkCreatePipelineCache");
+}
+
+void Context::save_pipeline_cache() const {
+  if (cache_file_.empty() || !pipeline_cache_) return;
+  size_t size = 0;
+  if (vkGetPipelineCacheData(device_, pipeline_cache_, &size, nullptr) != VK_SUCCESS || size == 0) return;
+  std::vector<char> blob(size);
+  if (vkGetPipelineCacheData(device_, pipeline_cache_, &size, blob.data()) != VK_SUCCESS) return;
+  std::error_code ec;
+  std::filesystem::create_directories(cache_file_.parent_path(), ec);
+  // Write then rename, so a concurrent reader never sees half a file.
+  auto tmp = cache_file_;
+  tmp += ".tmp" + std::to_string(reinterpret_cast<uintptr_t>(this));
+  {
+    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
+    if (!out) return;  // the cache is an optimisation; an unwritable folder is not an error
+    out.write(blob.data(), static_cast<std::streamsize>(size));
+  }
+  std::filesystem::rename(tmp, cache_file_, ec);
+}
+
+uint32_t Context::memory_type(uint32_t type_bits, VkMemoryPropertyFlags wanted, VkMemoryPropertyFlags fallback) const {
+  for (VkMemoryPropertyFlags flags : {wanted, fallback})
+    for (uint32_t i = 0; i < memory_.memoryTypeCount; ++i)
+      if ((type_bits & (1u << i)) && (memory_.memoryTypes[i].propertyFlags & flags) == flags) return i;
+  throw RuntimeError("device " + info_.name + " has no suitable memory type");
+}
+
+const Kernel& Context::kernel(const KernelDesc& desc) {
+  const std::string key = desc.key();
+  auto it = kernels_.find(key);
+  if (it == kernels_.end()) it = kernels_.emplace(key, std::make_unique<Kernel>(*this, desc)).first;
+  return *it->second;
+}
+
+VkCommandBuffer Context::begin_one_shot() {
+  VkCommandBufferAllocateInfo ai{VK_STRUCTURE_TYPE_COMMAND_BUFFER_ALLOCATE_INFO};
+  ai.commandPool = command_pool_;
+  ai.level = VK_COMMAND_BUFFER_LEVEL_PRIMARY;
+  ai.commandBufferCount = 1;
+  VkCommandBuffer cb = VK_NULL_HANDLE;
+  vk_check(vkAllocateCommandBuffers(device_, &ai, &cb), "vkAllocateCommandBuffers");
+  VkCommandBufferBeginInfo bi{VK_STRUCTURE_TYPE_COMMAND_BUFFER_BEGIN_INFO};
+  bi.flags = VK_COMMAND_BUFFER_USAGE_ONE_TIME_SUBMIT_BIT;
+  vk_check(vkBeginCommandBuffer(cb, &bi), "vkBeginCommandBuffer");
+  return cb;
+}
+
+void Context::end_one_shot(VkCommandBuffer cb) {
+  vk_check(vkEndCommandBuffer(cb), "vkEndCommandBuffer");
+  try {
+    submit_and_wait(cb);
+  } catch (...) {
+    vkFreeCommandBuffers(device_, command_pool_, 1, &cb);
+    throw;
+  }
+  vkFreeCommandBuffers(device_, command_pool_, 1, &cb);
+}
+
+void Context::submit_and_wait(VkCommandBuffer cb) const {
+  VkFenceCreateInfo fi{VK_STRUCTURE_TYPE_FENCE_CREATE_INFO};
+  VkFence fence = VK_NULL_HANDLE;
+  vk_check(vkCreateFence(device_, &fi, nullptr, &fence), "vkCreateFence");
+  VkSubmitInfo si{VK_STRUCTURE_TYPE_SUBMIT_INFO};
+  si.commandBufferCount = 1;
+  si.pCommandBuffers = &cb;
+  VkResult r = vkQueueSubmit(queue_, 1, &si, fence);
+  if (r == VK_SUCCESS) r = vkWaitForFences(device_, 1, &fence, VK_TRUE, UINT64_MAX);
+  vkDestroyFence(device_, fence, nullptr);
+  vk_check(r, "vkQueueSubmit/vkWaitForFences");
+}
+
+}  // namespace dytanvo::rt

@@ -1,0 +1,107 @@
+// The Vulkan instance, the chosen device and its compute queue, and the pipeline cache.
+// Knows nothing about networks: everything above builds on Context + Kernel + Program.
+#pragma once
+
+#include <vulkan/vulkan.h>
+
+#include <atomic>
+#include <cstdint>
+#include <filesystem>
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+namespace dytanvo::rt {
+
+class Kernel;
+struct KernelDesc;
+
+struct ContextOptions {
+  // Device choice: an index into the enumeration or a case-insensitive name substring.
+  // Empty: $DYTANVO_DEVICE, else discrete GPU, integrated GPU, other, CPU (lavapipe).
+  std::string device;
+  // Enables VK_LAYER_KHRONOS_validation with a debug messenger; also on with
+  // $DYTANVO_VALIDATION=1.
+  bool validation = false;
+  bool verbose = false;
+  // Where the pipeline cache is kept; empty: $XDG_CACHE_HOME/dytanvo or ~/.cache/dytanvo.
+  // "none" disables the on-disk cache.
+  std::string cache_dir;
+};
+
+struct DeviceInfo {
+  std::string name;
+  std::string driver;
+  std::string type;  // "discrete GPU", "integrated GPU", "CPU", ...
+  uint32_t vendor_id = 0, device_id = 0;
+  uint32_t subgroup_size = 0;
+  uint32_t max_workgroup_invocations = 0;
+  uint64_t max_storage_buffer_range = 0;
+  float timestamp_period_ns = 0;
+  bool timestamps = false;
+  bool is_cpu() const { return type == "CPU"; }
+};
+
+class Context {
+ public:
+  explicit Context(const ContextOptions& options = {});
+  ~Context();
+  Context(const Context&) = delete;
+  Context& operator=(const Context&) = delete;
+
+  VkDevice device() const { return device_; }
+  VkPhysicalDevice physical_device() const { return physical_; }
+  VkQueue queue() const { return queue_; }
+  uint32_t queue_family() const { return queue_family_; }
+  VkCommandPool command_pool() const { return command_pool_; }
+  VkPipelineCache pipeline_cache() const { return pipeline_cache_; }
+  const DeviceInfo& info() const { return info_; }
+  uint32_t memory_type(uint32_t type_bits, VkMemoryPropertyFlags wanted, VkMemoryPropertyFlags fallback) const;
+
+  // Compiled pipelines are shared by everything that runs on this context.
+  const Kernel& kernel(const KernelDesc& desc);
+
+  // Number of validation-layer messages (warnings and errors) seen so far.
+  uint64_t validation_messages() const { return validation_messages_.load(); }
+  bool validation_enabled() const { return messenger_ != VK_NULL_HANDLE; }
+
+  // Runs `record` in a one-shot command buffer and waits for it.
+  template <class F>
+  void one_shot(F&& record) {
+    VkCommandBuffer cb = begin_one_shot();
+    record(cb);
+    end_one_shot(cb);
+  }
+  void submit_and_wait(VkCommandBuffer cb) const;
+
+  void save_pipeline_cache() const;
+
+ private:
+  void create_instance(bool validation);
+  void choose_device(const std::string& wanted, bool verbose);
+  void create_device();
+  void load_pipeline_cache(const std::string& cache_dir);
+  VkCommandBuffer begin_one_shot();
+  void end_one_shot(VkCommandBuffer cb);
+  static VKAPI_ATTR VkBool32 VKAPI_CALL on_debug_message(VkDebugUtilsMessageSeverityFlagBitsEXT severity,
+                                                         VkDebugUtilsMessageTypeFlagsEXT types,
+                                                         const VkDebugUtilsMessengerCallbackDataEXT* data,
+                                                         void* self);
+
+  VkInstance instance_ = VK_NULL_HANDLE;
+  VkDebugUtilsMessengerEXT messenger_ = VK_NULL_HANDLE;
+  VkPhysicalDevice physical_ = VK_NULL_HANDLE;
+  VkDevice device_ = VK_NULL_HANDLE;
+  VkQueue queue_ = VK_NULL_HANDLE;
+  uint32_t queue_family_ = 0;
+  VkCommandPool command_pool_ = VK_NULL_HANDLE;
+  VkPipelineCache pipeline_cache_ = VK_NULL_HANDLE;
+  std::filesystem::path cache_file_;
+  VkPhysicalDeviceMemoryProperties memory_{};
+  DeviceInfo info_;
+  std::atomic<uint64_t> validation_messages_{0};
+  std::map<std::string, std::unique_ptr<Kernel>> kernels_;
+};
+
+}  // namespace dytanvo::rt

@@ -1,0 +1,48 @@
+// A compute pipeline: embedded SPIR-V + descriptor layout (N storage buffers) + push constants
+// + specialization constants. Specialization constant ids 0..2 are the workgroup size
+// (`layout(local_size_x_id = 0, local_size_y_id = 1, local_size_z_id = 2) in;`); ids from 3
+// on are the shader's own.
+#pragma once
+
+#include <vulkan/vulkan.h>
+
+#include <array>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace dytanvo::rt {
+
+class Context;
+
+struct KernelDesc {
+  std::string shader;                   // shaders/<shader>.comp
+  uint32_t bindings = 1;                // storage buffers at bindings 0..bindings-1
+  uint32_t push_bytes = 0;              // size of the push-constant block
+  std::array<uint32_t, 3> local_size{64, 1, 1};
+  std::vector<uint32_t> constants;      // specialization constants 3, 4, ...
+  std::string key() const;
+};
+
+class Kernel {
+ public:
+  Kernel(Context& ctx, const KernelDesc& desc);
+  ~Kernel();
+  Kernel(const Kernel&) = delete;
+  Kernel& operator=(const Kernel&) = delete;
+
+  const KernelDesc& desc() const { return desc_; }
+  VkPipeline pipeline() const { return pipeline_; }
+  VkPipelineLayout layout() const { return layout_; }
+  VkDescriptorSetLayout set_layout() const { return set_layout_; }
+
+ private:
+  VkDevice device_;
+  KernelDesc desc_;
+  VkShaderModule module_ = VK_NULL_HANDLE;
+  VkDescriptorSetLayout set_layout_ = VK_NULL_HANDLE;
+  VkPipelineLayout layout_ = VK_NULL_HANDLE;
+  VkPipeline pipeline_ = VK_NULL_HANDLE;
+};
+
+}  // namespace dytanvo::rt

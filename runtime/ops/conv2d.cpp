@@ -1,0 +1,92 @@
+#include "runtime/ops/conv2d.h"
+
+#include "runtime/error.h"
+#include "runtime/ops/checks.h"
+
+namespace dytanvo::rt::ops {
+namespace {
+
+constexpr uint32_t kLocalSize = 64;
+constexpr uint32_t kPixelsPerInvocation = 2;
+constexpr int kBlock = 8;  // output channels per invocation
+
+uint32_t pack2(int lo, int hi) { return uint32_t(lo) | (uint32_t(hi) << 16); }
+
+}  // namespace
+
+Conv2dWeights conv2d_weights(Program& program, const std::string& name, std::span<const float> weight,
+                             std::span<const float> bias, int cout, int cin, Conv2dGeometry g) {
+  if (g.groups <= 0 || cin % g.groups != 0 || cout % g.groups != 0)
+    throw RuntimeError(name + ": groups=" + std::to_string(g.groups) + " must divide cin=" + std::to_string(cin) +
+                       " and cout=" + std::to_string(cout));
+  if (g.kh <= 0 || g.kw <= 0 || g.stride_h <= 0 || g.stride_w <= 0 || g.dil_h <= 0 || g.dil_w <= 0 || g.pad_h < 0 ||
+      g.pad_w < 0 || g.kh > 0xffff || g.pad_h > 0xffff || g.pad_w > 0xffff || g.stride_h > 0xffff || g.stride_w > 0xffff ||
+      g.dil_h > 0xffff || g.dil_w > 0xffff)
+    throw RuntimeError(name + ": invalid kernel size, stride, padding or dilation");
+  const int cin_g = cin / g.groups, cout_g = cout / g.groups;
+  const size_t taps = size_t(cin_g) * g.kh * g.kw;
+  expect_size(name + ".weight", weight.size(), size_t(cout) * taps);
+  if (!bias.empty()) expect_size(name + ".bias", bias.size(), size_t(cout));
+
+  const int blocks = (cout_g + kBlock - 1) / kBlock;
+  std::vector<float> packed(size_t(g.groups) * blocks * taps * kBlock, 0.0f);
+  for (int grp = 0; grp < g.groups; ++grp)
+    for (int co = 0; co < cout_g; ++co) {
+      const float* src = weight.data() + size_t(grp * cout_g + co) * taps;
+      float* dst = packed.data() + (size_t(grp * blocks + co / kBlock) * taps) * kBlock + co % kBlock;
+      for (size_t k = 0; k < taps; ++k) dst[k * kBlock] = src[k];
+    }
+  Conv2dWeights w;
+  w.packed = program.constant({1, 1, 1, int(packed.size())}, name + ".weight", std::move(packed));
+  if (!bias.empty()) w.bias = program.constant({1, cout, 1, 1}, name + ".bias", std::vector<float>(bias.begin(), bias.end()));
+  w.cout = cout;
+  w.cin = cin;
+  w.geometry = g;
+  return w;
+}
+
+Shape conv2d_output_shape(const Shape& in, const Conv2dWeights& w) {
+  const auto& g = w.geometry;
+  const int oh = (in.h + 2 * g.pad_h - g.dil_h * (g.kh - 1) - 1) / g.stride_h + 1;
+  const int ow = (in.w + 2 * g.pad_w - g.dil_w * (g.kw - 1) - 1) / g.stride_w + 1;
+  return {in.n, w.cout, oh, ow};
+}
+
+double conv2d_macs(const Shape& in, const Conv2dWeights& w) {
+  const Shape out = conv2d_output_shape(in, w);
+  return double(out.numel()) * (w.cin / w.geometry.groups) * w.geometry.kh * w.geometry.kw;
+}
+
+void conv2d(Program& program, const std::string& name, const Tensor& x, const Conv2dWeights& w, const Tensor& out,
+            Epilogue epilogue, const Tensor* residual) {
+  const auto& g = w.geometry;
+  expect_channels(name, "input", x, w.cin);
+  const Shape want = conv2d_output_shape(x.shape(), w);
+  if (want.h <= 0 || want.w <= 0)
+    throw RuntimeError(name + ": input " + x.shape().str() + " is too small for the kernel");
+  expect_shape(name, "output", out, want);
+  if (residual) expect_shape(name, "residual", *residual, want);
+
+  Dispatch d;
+  d.name = name;
+  d.shader = "conv2d";
+  d.local_size = {kLocalSize, 1, 1};
+  d.constants = {kPixelsPerInvocation};
+  d.bindings = {{out, true}, {x, false}, {w.packed, false}, {w.bias ? *w.bias : w.packed, false},
+                {residual ? *residual : x, false}};
+  const uint32_t flags = (w.bias ? 1u : 0u) | (residual ? 2u : 0u) | (uint32_t(epilogue.act) << 2);
+  d.push = {uint32_t(w.cin / g.groups), uint32_t(x.h()), uint32_t(x.w()),
+            uint32_t(w.cout / g.groups), uint32_t(want.h), uint32_t(want.w),
+            uint32_t(g.kh), uint32_t(g.kw),
+            pack2(g.stride_h, g.stride_w), pack2(g.pad_h, g.pad_w), pack2(g.dil_h, g.dil_w),
+            uint32_t(g.groups),
+            uint32_t(x.batch_stride()), uint32_t(out.batch_stride()), uint32_t(residual ? residual->batch_stride() : 0),
+            flags, f32_bits(epilogue.slope)};
+  const uint64_t pixels = uint64_t(want.h) * want.w;
+  const int cout_g = w.cout / g.groups;
+  d.groups = {uint32_t((pixels + kLocalSize * kPixelsPerInvocation - 1) / (kLocalSize * kPixelsPerInvocation)),
+              uint32_t((cout_g + kBlock - 1) / kBlock), uint32_t(x.n() * g.groups)};
+  program.add(std::move(d));
+}
+
+}  // namespace dytanvo::rt::ops

@@ -1,0 +1,46 @@
+// conv2d: any kernel size, stride, padding, dilation, groups; optional bias; fused activation
+// and residual add; output into any view (e.g. a channel slice of a concatenation).
+#pragma once
+
+#include <optional>
+#include <span>
+#include <string>
+
+#include "runtime/ops/activation.h"
+#include "runtime/program.h"
+
+namespace dytanvo::rt::ops {
+
+struct Conv2dGeometry {
+  int kh = 3, kw = 3;
+  int stride_h = 1, stride_w = 1;
+  int pad_h = 0, pad_w = 0;
+  int dil_h = 1, dil_w = 1;
+  int groups = 1;
+  static Conv2dGeometry square(int k, int stride = 1, int pad = 0, int dilation = 1, int groups = 1) {
+    return {k, k, stride, stride, pad, pad, dilation, dilation, groups};
+  }
+};
+
+// Weights packed for the kernel: PyTorch layout [cout, cin/groups, kh, kw] in, blocks of 8
+// output channels with the 8 values of each tap adjacent out.
+struct Conv2dWeights {
+  Tensor packed;
+  std::optional<Tensor> bias;
+  int cout = 0, cin = 0;  // cin = total input channels
+  Conv2dGeometry geometry;
+};
+
+Conv2dWeights conv2d_weights(Program& program, const std::string& name, std::span<const float> weight,
+                             std::span<const float> bias, int cout, int cin, Conv2dGeometry geometry);
+
+Shape conv2d_output_shape(const Shape& input, const Conv2dWeights& w);
+
+// out = act(conv(x) + bias + residual). `out` must have conv2d_output_shape(x) and may be a view.
+void conv2d(Program& program, const std::string& name, const Tensor& x, const Conv2dWeights& w, const Tensor& out,
+            Epilogue epilogue = {}, const Tensor* residual = nullptr);
+
+// Multiply-accumulates of one conv2d call, for GFLOP/s reports.
+double conv2d_macs(const Shape& input, const Conv2dWeights& w);
+
+}  // namespace dytanvo::rt::ops

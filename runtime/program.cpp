@@ -1,0 +1,313 @@
+#include "runtime/program.h"
+
+#include <algorithm>
+#include <bit>
+#include <cstring>
+
+#include "runtime/arena.h"
+#include "runtime/context.h"
+#include "runtime/error.h"
+#include "runtime/hazard.h"
+
+namespace dytanvo::rt {
+namespace {
+
+constexpr uint64_t kSlotAlignment = 64;  // bytes; keeps vec4 loads of whole slots aligned
+constexpr uint32_t kMaxPushBytes = 128;  // the minimum every Vulkan device guarantees
+
+void global_barrier(VkCommandBuffer cb, VkPipelineStageFlags src, VkAccessFlags src_access, VkPipelineStageFlags dst,
+                    VkAccessFlags dst_access) {
+  VkMemoryBarrier b{VK_STRUCTURE_TYPE_MEMORY_BARRIER};
+  b.srcAccessMask = src_access;
+  b.dstAccessMask = dst_access;
+  vkCmdPipelineBarrier(cb, src, dst, 0, 1, &b, 0, nullptr, 0, nullptr);
+}
+
+constexpr VkAccessFlags kShaderRW = VK_ACCESS_SHADER_READ_BIT | VK_ACCESS_SHADER_WRITE_BIT;
+
+// One copy region per batch item, so strided views transfer correctly.
+std::vector<VkBufferCopy> view_regions(const Tensor& t, bool to_device) {
+  std::vector<VkBufferCopy> regions;
+  const uint64_t item = uint64_t(t.c()) * t.shape().plane() * 4;
+  for (int b = 0; b < t.n(); ++b) {
+    const uint64_t device = (t.element_offset() + uint64_t(b) * t.batch_stride()) * 4;
+    const uint64_t host = uint64_t(b) * item;
+    regions.push_back(to_device ? VkBufferCopy{host, device, item} : VkBufferCopy{device, host, item});
+  }
+  return regions;
+}
+
+}  // namespace
+
+uint32_t f32_bits(float v) { return std::bit_cast<uint32_t>(v); }
+
+Program::Program(Context& ctx, std::string name) : ctx_(ctx), name_(std::move(name)) {}
+
+Program::~Program() {
+  VkDevice dev = ctx_.device();
+  if (command_buffer_) vkFreeCommandBuffers(dev, ctx_.command_pool(), 1, &command_buffer_);
+  if (descriptor_pool_) vkDestroyDescriptorPool(dev, descriptor_pool_, nullptr);
+  if (query_pool_) vkDestroyQueryPool(dev, query_pool_, nullptr);
+}
+
+TensorSlot* Program::new_slot(Storage storage, uint64_t elements, std::string name) {
+  if (finalized()) throw RuntimeError("program '" + name_ + "': tensor '" + name + "' declared after finalize()");
+  TensorSlot& s = slots_.emplace_back();
+  s.storage = storage;
+  s.elements = elements;
+  s.name = std::move(name);
+  s.index = static_cast<uint32_t>(slots_.size() - 1);
+  return &s;
+}
+
+Tensor Program::make_tensor(Storage storage, Shape shape, std::string name) {
+  if (shape.n < 0 || shape.c < 0 || shape.h < 0 || shape.w < 0)
+    throw RuntimeError("tensor '" + name + "': negative dimension in " + shape.str());
+  TensorSlot* s = new_slot(storage, uint64_t(shape.numel()), std::move(name));
+  return Tensor(s, 0, shape, uint64_t(shape.c) * shape.plane());
+}
+
+Tensor Program::intermediate(Shape shape, std::string name) { return make_tensor(Storage::Arena, shape, std::move(name)); }
+Tensor Program::persistent(Shape shape, std::string name) { return make_tensor(Storage::Persistent, shape, std::move(name)); }
+
+Tensor Program::constant(Shape shape, std::string name, std::vector<float> data) {
+  if (data.size() < uint64_t(shape.numel()))
+    throw RuntimeError("constant '" + name + "' " + shape.str() + " given only " + std::to_string(data.size()) + " values");
+  Tensor t = make_tensor(Storage::Constant, shape, std::move(name));
+  t.slot()->elements = data.size();
+  constant_data_.resize(slots_.size());
+  constant_data_[t.slot()->index] = std::move(data);
+  return t;
+}
+
+void Program::touch(const Tensor& t, uint32_t step) {
+  TensorSlot* s = t.slot();
+  s->first_step = std::min(s->first_step, step);
+  s->last_step = std::max(s->last_step, step);
+}
+
+void Program::add(Dispatch d) {
+  if (finalized()) throw RuntimeError("program '" + name_ + "': dispatch '" + d.name + "' added after finalize()");
+  const uint32_t push_bytes = 4 * static_cast<uint32_t>(d.bindings.size() + d.push.size());
+  if (push_bytes > kMaxPushBytes)
+    throw RuntimeError("dispatch '" + d.name + "': " + std::to_string(push_bytes) + " bytes of push constants exceed " +
+                       std::to_string(kMaxPushBytes));
+  for (const Binding& b : d.bindings) {
+    if (!b.tensor.valid()) throw RuntimeError("dispatch '" + d.name + "': a binding has no tensor");
+    if (b.written && b.tensor.slot()->storage == Storage::Constant)
+      throw RuntimeError("dispatch '" + d.name + "' writes constant '" + b.tensor.name() + "'");
+    if (b.tensor.offset_in_slot() + b.tensor.extent() > b.tensor.slot()->elements)
+      throw RuntimeError("dispatch '" + d.name + "': view of '" + b.tensor.name() + "' runs past its storage");
+    touch(b.tensor, static_cast<uint32_t>(dispatches_.size()));
+  }
+  KernelDesc kd{d.shader, static_cast<uint32_t>(d.bindings.size()), push_bytes, d.local_size, d.constants};
+  kernels_.push_back(&ctx_.kernel(kd));
+  dispatches_.push_back(std::move(d));
+}
+
+void Program::plan_memory() {
+  const uint32_t last = dispatches_.empty() ? 0 : static_cast<uint32_t>(dispatches_.size() - 1);
+  std::vector<ArenaRequest> requests;
+  std::vector<TensorSlot*> planned;
+  for (TensorSlot& s : slots_) {
+    if (s.storage == Storage::Constant) continue;
+    ArenaRequest r{s.elements * 4, s.first_step, s.last_step};
+    if (s.storage == Storage::Persistent || s.first_step == UINT32_MAX) r = {s.elements * 4, 0, last};
+    requests.push_back(r);
+    planned.push_back(&s);
+  }
+  ArenaPlan plan = plan_arena(requests, kSlotAlignment);
+  for (size_t i = 0; i < planned.size(); ++i) planned[i]->offset = plan.offsets[i] / 4;
+  arena_bytes_ = plan.total;
+  arena_ = std::make_unique<Buffer>(ctx_, std::max<uint64_t>(arena_bytes_, 4), Buffer::Kind::Device, name_ + ".arena");
+
+  uint64_t offset = 0;
+  for (TensorSlot& s : slots_) {
+    if (s.storage != Storage::Constant) continue;
+    s.offset = offset;
+    offset += (s.elements + 15) / 16 * 16;
+  }
+  constant_elements_ = offset;
+  constants_ = std::make_unique<Buffer>(ctx_, std::max<uint64_t>(offset * 4, 4), Buffer::Kind::Device, name_ + ".constants");
+}
+
+void Program::upload_constants() {
+  if (constant_elements_ == 0) return;
+  Buffer staging(ctx_, constant_elements_ * 4, Buffer::Kind::Staging, name_ + ".constants.staging");
+  auto* dst = static_cast<float*>(staging.mapped());
+  std::fill(dst, dst + constant_elements_, 0.0f);
+  for (TensorSlot& s : slots_)
+    if (s.storage == Storage::Constant) std::memcpy(dst + s.offset, constant_data_[s.index].data(), s.elements * 4);
+  ctx_.one_shot([&](VkCommandBuffer cb) {
+    VkBufferCopy region{0, 0, constant_elements_ * 4};
+    vkCmdCopyBuffer(cb, staging.handle(), constants_->handle(), 1, &region);
+  });
+  constant_data_.clear();
+  constant_data_.shrink_to_fit();
+}
+
+const Buffer& Program::buffer_of(const Tensor& t) const {
+  return t.slot()->storage == Storage::Constant ? *constants_ : *arena_;
+}
+
+void Program::finalize(bool timestamps) {
+  if (finalized()) return;
+  plan_memory();
+  upload_constants();
+  VkDevice dev = ctx_.device();
+  uint32_t descriptors = 0;
+  for (const Dispatch& d : dispatches_) descriptors += static_cast<uint32_t>(d.bindings.size());
+  VkDescriptorPoolSize size{VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, std::max(descriptors, 1u)};
+  VkDescriptorPoolCreateInfo pi{VK_STRUCTURE_TYPE_DESCRIPTOR_POOL_CREATE_INFO};
+  pi.maxSets = std::max<uint32_t>(static_cast<uint32_t>(dispatches_.size()), 1);
+  pi.poolSizeCount = 1;
+  pi.pPoolSizes = &size;
+  vk_check(vkCreateDescriptorPool(dev, &pi, nullptr, &descriptor_pool_), "vkCreateDescriptorPool");
+  if (timestamps && ctx_.info().timestamps) {
+    VkQueryPoolCreateInfo qi{VK_STRUCTURE_TYPE_QUERY_POOL_CREATE_INFO};
+    qi.queryType = VK_QUERY_TYPE_TIMESTAMP;
+    qi.queryCount = static_cast<uint32_t>(dispatches_.size() + 1);
+    vk_check(vkCreateQueryPool(dev, &qi, nullptr, &query_pool_), "vkCreateQueryPool");
+  }
+  record();
+}
+
+void Program::record_dispatch(size_t index, HazardTracker& hazards) {
+  const Dispatch& d = dispatches_[index];
+  const Kernel& k = *kernels_[index];
+  VkDevice dev = ctx_.device();
+  VkDescriptorSetAllocateInfo ai{VK_STRUCTURE_TYPE_DESCRIPTOR_SET_ALLOCATE_INFO};
+  ai.descriptorPool = descriptor_pool_;
+  ai.descriptorSetCount = 1;
+  VkDescriptorSetLayout layout = k.set_layout();
+  ai.pSetLayouts = &layout;
+  VkDescriptorSet set = VK_NULL_HANDLE;
+  vk_check(vkAllocateDescriptorSets(dev, &ai, &set), "vkAllocateDescriptorSets (" + d.name + ")");
+
+  std::vector<VkDescriptorBufferInfo> infos(d.bindings.size());
+  std::vector<VkWriteDescriptorSet> writes(d.bindings.size());
+  std::vector<uint32_t> push;
+  std::vector<ByteRange> reads, written;
+  for (size_t i = 0; i < d.bindings.size(); ++i) {
+    const Tensor& t = d.bindings[i].tensor;
+    const Buffer& buf = buffer_of(t);
+    infos[i] = {buf.handle(), 0, VK_WHOLE_SIZE};
+    writes[i] = {VK_STRUCTURE_TYPE_WRITE_DESCRIPTOR_SET};
+    writes[i].dstSet = set;
+    writes[i].dstBinding = static_cast<uint32_t>(i);
+    writes[i].descriptorCount = 1;
+    writes[i].descriptorType = VK_DESCRIPTOR_TYPE_STORAGE_BUFFER;
+    writes[i].pBufferInfo = &infos[i];
+    push.push_back(static_cast<uint32_t>(t.element_offset()));
+    ByteRange range{&buf, t.element_offset() * 4, (t.element_offset() + t.extent()) * 4};
+    (d.bindings[i].written ? written : reads).push_back(range);
+  }
+  vkUpdateDescriptorSets(dev, static_cast<uint32_t>(writes.size()), writes.data(), 0, nullptr);
+  push.insert(push.end(), d.push.begin(), d.push.end());
+
+  if (hazards.next(reads, written)) {
+    global_barrier(command_buffer_, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, kShaderRW, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT,
+                   kShaderRW);
+    ++barriers_;
+  }
+  vkCmdBindPipeline(command_buffer_, VK_PIPELINE_BIND_POINT_COMPUTE, k.pipeline());
+  vkCmdBindDescriptorSets(command_buffer_, VK_PIPELINE_BIND_POINT_COMPUTE, k.layout(), 0, 1, &set, 0, nullptr);
+  if (!push.empty())
+    vkCmdPushConstants(command_buffer_, k.layout(), VK_SHADER_STAGE_COMPUTE_BIT, 0,
+                       static_cast<uint32_t>(push.size() * 4), push.data());
+  if (d.groups[0] && d.groups[1] && d.groups[2]) vkCmdDispatch(command_buffer_, d.groups[0], d.groups[1], d.groups[2]);
+  if (query_pool_)
+    vkCmdWriteTimestamp(command_buffer_, VK_PIPELINE_STAGE_BOTTOM_OF_PIPE_BIT, query_pool_, static_cast<uint32_t>(index + 1));
+}
+
+void Program::record() {
+  VkCommandBufferAllocateInfo ai{VK_STRUCTURE_TYPE_COMMAND_BUFFER_ALLOCATE_INFO};
+  ai.commandPool = ctx_.command_pool();
+  ai.level = VK_COMMAND_BUFFER_LEVEL_PRIMARY;
+  ai.commandBufferCount = 1;
+  vk_check(vkAllocateCommandBuffers(ctx_.device(), &ai, &command_buffer_), "vkAllocateCommandBuffers");
+  VkCommandBufferBeginInfo bi{VK_STRUCTURE_TYPE_COMMAND_BUFFER_BEGIN_INFO};
+  vk_check(vkBeginCommandBuffer(command_buffer_, &bi), "vkBeginCommandBuffer (" + name_ + ")");
+  // Host uploads made by earlier submissions become visible to the shaders.
+  global_barrier(command_buffer_, VK_PIPELINE_STAGE_TRANSFER_BIT | VK_PIPELINE_STAGE_HOST_BIT,
+                 VK_ACCESS_TRANSFER_WRITE_BIT | VK_ACCESS_HOST_WRITE_BIT, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, kShaderRW);
+  if (query_pool_) {
+    vkCmdResetQueryPool(command_buffer_, query_pool_, 0, static_cast<uint32_t>(dispatches_.size() + 1));
+    vkCmdWriteTimestamp(command_buffer_, VK_PIPELINE_STAGE_TOP_OF_PIPE_BIT, query_pool_, 0);
+  }
+  HazardTracker hazards;
+  for (size_t i = 0; i < dispatches_.size(); ++i) record_dispatch(i, hazards);
+  // Results become visible to later transfers (downloads) and to the next replay.
+  global_barrier(command_buffer_, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_ACCESS_SHADER_WRITE_BIT,
+                 VK_PIPELINE_STAGE_TRANSFER_BIT | VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT,
+                 VK_ACCESS_TRANSFER_READ_BIT | VK_ACCESS_TRANSFER_WRITE_BIT | kShaderRW);
+  vk_check(vkEndCommandBuffer(command_buffer_), "vkEndCommandBuffer (" + name_ + ")");
+}
+
+void Program::require_finalized(const char* what) const {
+  if (!finalized()) throw RuntimeError(std::string("program '") + name_ + "': " + what + " before finalize()");
+}
+
+void Program::run() {
+  require_finalized("run()");
+  ctx_.submit_and_wait(command_buffer_);
+}
+
+void Program::write(const Tensor& t, std::span<const float> data) {
+  require_finalized("write()");
+  if (t.slot()->storage == Storage::Constant) throw RuntimeError("cannot write constant tensor '" + t.name() + "'");
+  if (data.size() != uint64_t(t.shape().numel()))
+    throw RuntimeError("write to '" + t.name() + "' " + t.shape().str() + ": expected " + std::to_string(t.shape().numel()) +
+                       " values, got " + std::to_string(data.size()));
+  if (data.empty()) return;
+  Buffer staging(ctx_, data.size() * 4, Buffer::Kind::Staging, t.name() + ".upload");
+  std::memcpy(staging.mapped(), data.data(), data.size() * 4);
+  auto regions = view_regions(t, true);
+  ctx_.one_shot([&](VkCommandBuffer cb) {
+    global_barrier(cb, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, kShaderRW, VK_PIPELINE_STAGE_TRANSFER_BIT,
+                   VK_ACCESS_TRANSFER_WRITE_BIT);
+    vkCmdCopyBuffer(cb, staging.handle(), arena_->handle(), static_cast<uint32_t>(regions.size()), regions.data());
+  });
+}
+
+std::vector<float> Program::read(const Tensor& t) const {
+  require_finalized("read()");
+  std::vector<float> out(t.shape().numel());
+  if (out.empty()) return out;
+  Buffer staging(ctx_, out.size() * 4, Buffer::Kind::Staging, t.name() + ".download");
+  auto regions = view_regions(t, false);
+  const Buffer& src = buffer_of(t);
+  ctx_.one_shot([&](VkCommandBuffer cb) {
+    vkCmdCopyBuffer(cb, src.handle(), staging.handle(), static_cast<uint32_t>(regions.size()), regions.data());
+    global_barrier(cb, VK_PIPELINE_STAGE_TRANSFER_BIT, VK_ACCESS_TRANSFER_WRITE_BIT, VK_PIPELINE_STAGE_HOST_BIT,
+                   VK_ACCESS_HOST_READ_BIT);
+  });
+  std::memcpy(out.data(), staging.mapped(), out.size() * 4);
+  return out;
+}
+
+void Program::fill_slot(const Tensor& t, float value) {
+  require_finalized("fill_slot()");
+  const TensorSlot& s = *t.slot();
+  if (s.storage == Storage::Constant) throw RuntimeError("cannot fill constant tensor '" + t.name() + "'");
+  ctx_.one_shot([&](VkCommandBuffer cb) {
+    global_barrier(cb, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, kShaderRW, VK_PIPELINE_STAGE_TRANSFER_BIT,
+                   VK_ACCESS_TRANSFER_WRITE_BIT);
+    vkCmdFillBuffer(cb, arena_->handle(), s.offset * 4, std::max<uint64_t>(s.elements, 1) * 4, std::bit_cast<uint32_t>(value));
+  });
+}
+
+std::vector<DispatchTiming> Program::timings() const {
+  std::vector<DispatchTiming> out;
+  if (!query_pool_) return out;
+  std::vector<uint64_t> stamps(dispatches_.size() + 1);
+  vk_check(vkGetQueryPoolResults(ctx_.device(), query_pool_, 0, static_cast<uint32_t>(stamps.size()), stamps.size() * 8,
+                                 stamps.data(), 8, VK_QUERY_RESULT_64_BIT | VK_QUERY_RESULT_WAIT_BIT),
+           "vkGetQueryPoolResults");
+  const double ns = ctx_.info().timestamp_period_ns;
+  for (size_t i = 0; i < dispatches_.size(); ++i)
+    out.push_back({dispatches_[i].name, double(stamps[i + 1] - stamps[i]) * ns * 1e-6});
+  return out;
+}
+
+}  // namespace dytanvo::rt

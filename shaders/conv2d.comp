@@ -1,0 +1,89 @@
+#version 450
+// Direct convolution as an implicit GEMM, register-blocked: each invocation computes 8 output
+// channels (one block of the packed weights) for PIX output pixels. Output pixels run along
+// x so neighbouring lanes read neighbouring input pixels; the weights an invocation reads
+// depend only on the workgroup, so every lane of a workgroup reads the same address.
+// Epilogue: + bias, + residual, then activation (none / ReLU / LeakyReLU).
+layout(local_size_x_id = 0, local_size_y_id = 1, local_size_z_id = 2) in;
+layout(constant_id = 3) const uint PIX = 2;
+
+layout(std430, binding = 0) writeonly buffer Out { float y[]; };
+layout(std430, binding = 1) readonly buffer In { float x[]; };
+layout(std430, binding = 2) readonly buffer Weights { vec4 w4[]; };  // [g][block][k][8]
+layout(std430, binding = 3) readonly buffer Bias { float bias[]; };
+layout(std430, binding = 4) readonly buffer Residual { float res[]; };
+
+layout(push_constant) uniform Params {
+  uint off_y, off_x, off_w, off_b, off_r;  // element offsets (off_w in floats, 16-aligned)
+  uint cin_g, H, W;
+  uint cout_g, OH, OW;
+  uint kh, kw;
+  uint stride;    // sh | sw << 16
+  uint pad;       // ph | pw << 16
+  uint dilation;  // dh | dw << 16
+  uint groups;
+  uint bstride_x, bstride_y, bstride_r;
+  uint flags;     // bit0 bias, bit1 residual, bits 2-3 activation (0 none, 1 relu, 2 leaky)
+  float slope;
+} p;
+
+const uint kMaxPix = 8;
+
+void main() {
+  const uint block = gl_WorkGroupID.y;
+  const uint g = gl_WorkGroupID.z % p.groups;
+  const uint n = gl_WorkGroupID.z / p.groups;
+  const uint npix = p.OH * p.OW;
+  const int sh = int(p.stride & 0xffffu), sw = int(p.stride >> 16);
+  const int ph = int(p.pad & 0xffffu), pw = int(p.pad >> 16);
+  const int dh = int(p.dilation & 0xffffu), dw = int(p.dilation >> 16);
+  const int H = int(p.H), W = int(p.W);
+
+  int iy0[kMaxPix], ix0[kMaxPix];
+  vec4 acc_lo[kMaxPix], acc_hi[kMaxPix];
+  const uint first = gl_WorkGroupID.x * gl_WorkGroupSize.x * PIX + gl_LocalInvocationID.x;
+  for (uint j = 0; j < PIX; ++j) {
+    uint pix = min(first + j * gl_WorkGroupSize.x, npix - 1);
+    iy0[j] = int(pix / p.OW) * sh - ph;
+    ix0[j] = int(pix % p.OW) * sw - pw;
+    acc_lo[j] = vec4(0.0);
+    acc_hi[j] = vec4(0.0);
+  }
+
+  const uint K = p.cin_g * p.kh * p.kw;
+  const uint nblocks = (p.cout_g + 7u) / 8u;
+  uint wq = (p.off_w >> 2) + ((g * nblocks + block) * K) * 2u;  // vec4 index
+  uint xc = p.off_x + n * p.bstride_x + g * p.cin_g * uint(H * W);
+  for (uint ci = 0; ci < p.cin_g; ++ci, xc += uint(H * W)) {
+    for (int ky = 0; ky < int(p.kh); ++ky) {
+      for (int kx = 0; kx < int(p.kw); ++kx, wq += 2u) {
+        const vec4 wlo = w4[wq], whi = w4[wq + 1u];
+        for (uint j = 0; j < PIX; ++j) {
+          const int iy = iy0[j] + ky * dh, ix = ix0[j] + kx * dw;
+          const bool inside = iy >= 0 && iy < H && ix >= 0 && ix < W;
+          const float v = inside ? x[xc + uint(iy * W + ix)] : 0.0;
+          acc_lo[j] = fma(vec4(v), wlo, acc_lo[j]);
+          acc_hi[j] = fma(vec4(v), whi, acc_hi[j]);
+        }
+      }
+    }
+  }
+
+  const uint act = (p.flags >> 2) & 3u;
+  for (uint j = 0; j < PIX; ++j) {
+    const uint pix = first + j * gl_WorkGroupSize.x;
+    if (pix >= npix) break;
+    for (uint c = 0; c < 8u; ++c) {
+      const uint co = block * 8u + c;
+      if (co >= p.cout_g) break;
+      const uint oc = g * p.cout_g + co;
+      float v = c < 4u ? acc_lo[j][c] : acc_hi[j][c - 4u];
+      if ((p.flags & 1u) != 0u) v += bias[p.off_b + oc];
+      const uint plane_index = oc * npix + pix;
+      if ((p.flags & 2u) != 0u) v += res[p.off_r + n * p.bstride_r + plane_index];
+      if (act == 1u) v = v < 0.0 ? 0.0 : v;
+      else if (act == 2u) v = v < 0.0 ? v * p.slope : v;
+      y[p.off_y + n * p.bstride_y + plane_index] = v;
+    }
+  }
+}

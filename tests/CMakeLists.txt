@@ -1,0 +1,34 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+# Fixtures are made at build time by PyTorch (Debian's python3-torch); nothing binary is committed.
+set(DYTANVO_FIXTURE_DIR ${CMAKE_BINARY_DIR}/fixtures/ops)
+file(GLOB op_fixture_scripts CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/ops/*.py ${CMAKE_CURRENT_SOURCE_DIR}/support/*.py)
+add_custom_command(
+  OUTPUT ${DYTANVO_FIXTURE_DIR}/stamp
+  COMMAND ${CMAKE_COMMAND} -E rm -rf ${DYTANVO_FIXTURE_DIR}
+  COMMAND ${CMAKE_COMMAND} -E make_directory ${DYTANVO_FIXTURE_DIR}
+  COMMAND ${DYTANVO_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/ops/make_op_fixtures.py ${DYTANVO_FIXTURE_DIR}
+  DEPENDS ${op_fixture_scripts}
+  COMMENT "Generating op fixtures with PyTorch"
+  VERBATIM)
+add_custom_target(op_fixtures DEPENDS ${DYTANVO_FIXTURE_DIR}/stamp)
+
+add_library(dytanvo_test_support STATIC support/test_support.cpp support/gtest_main.cpp)
+target_include_directories(dytanvo_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(dytanvo_test_support PUBLIC dytanvo_runtime dytanvo_weights GTest::gtest)
+target_compile_definitions(dytanvo_test_support PUBLIC DYTANVO_FIXTURE_DIR="${DYTANVO_FIXTURE_DIR}")
+
+# Unit tests of the device-free pieces (arena planner, hazard tracker).
+add_executable(runtime_unit_tests runtime/arena_test.cpp runtime/hazard_test.cpp)
+target_link_libraries(runtime_unit_tests dytanvo_runtime GTest::gtest_main)
+gtest_discover_tests(runtime_unit_tests DISCOVERY_TIMEOUT 60)
+
+# Every op against PyTorch, on the chosen Vulkan device with validation on.
+file(GLOB op_test_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/ops/*_test.cpp ${CMAKE_CURRENT_SOURCE_DIR}/runtime/*_gpu_test.cpp)
+add_executable(op_tests ${op_test_sources})
+target_link_libraries(op_tests dytanvo_test_support)
+add_dependencies(op_tests op_fixtures)
+gtest_discover_tests(op_tests DISCOVERY_TIMEOUT 120 PROPERTIES LABELS gpu)
+
+add_subdirectory(weights)

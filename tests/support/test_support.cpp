@@ -1,0 +1,121 @@
+#include "support/test_support.h"
+
+#include <cmath>
+#include <cstdlib>
+#include <cstring>
+#include <fstream>
+#include <memory>
+
+namespace dytanvo::test {
+
+rt::Context& context() {
+  static std::unique_ptr<rt::Context> ctx = [] {
+    rt::ContextOptions options;
+    options.validation = true;  // tests always run under the validation layer
+    return std::make_unique<rt::Context>(options);
+  }();
+  return *ctx;
+}
+
+void GpuTest::SetUp() { messages_before_ = context().validation_messages(); }
+
+void GpuTest::TearDown() {
+  EXPECT_EQ(context().validation_messages(), messages_before_) << "the Vulkan validation layer reported messages";
+}
+
+std::vector<float> FixtureCase::floats(const std::string& tensor) const {
+  const auto* t = file.find(tensor);
+  if (!t) throw std::runtime_error("fixture " + name + " has no tensor '" + tensor + "'");
+  if (t->dtype != weights::DType::F32) throw std::runtime_error("fixture tensor '" + tensor + "' is not F32");
+  std::vector<float> out(t->numel());
+  std::memcpy(out.data(), t->bytes.data(), out.size() * 4);
+  return out;
+}
+
+rt::Shape FixtureCase::shape(const std::string& tensor) const {
+  const auto* t = file.find(tensor);
+  if (!t) throw std::runtime_error("fixture " + name + " has no tensor '" + tensor + "'");
+  int dims[4] = {1, 1, 1, 1};
+  const size_t rank = t->shape.size();
+  if (rank > 4) throw std::runtime_error("fixture tensor '" + tensor + "' has rank > 4");
+  for (size_t i = 0; i < rank; ++i) dims[4 - rank + i] = static_cast<int>(t->shape[i]);
+  return {dims[0], dims[1], dims[2], dims[3]};
+}
+
+std::vector<std::string> case_names(const std::string& op) {
+  std::ifstream in(std::string(DYTANVO_FIXTURE_DIR) + "/" + op + "/cases.txt");
+  std::vector<std::string> names;
+  for (std::string line; std::getline(in, line);)
+    if (!line.empty()) names.push_back(line);
+  if (names.empty()) names.push_back("MISSING_FIXTURES");  // makes the suite fail loudly
+  return names;
+}
+
+FixtureCase load_case(const std::string& op, const std::string& name) {
+  const std::string path = std::string(DYTANVO_FIXTURE_DIR) + "/" + op + "/" + name + ".safetensors";
+  FixtureCase c{name, {}, weights::SafetensorsFile::open(path)};
+  c.params = nlohmann::json::parse(c.file.metadata().at("params"));
+  return c;
+}
+
+GuardedOutput guarded_output(rt::Program& program, rt::Shape shape, const std::string& name, int before, int after) {
+  GuardedOutput g;
+  g.before = before;
+  const rt::Shape parent{shape.n, shape.c + before + after, shape.h, shape.w};
+  g.block = program.persistent({1, 1, 1, int(parent.numel() + 2 * kGuard)}, name + ".guarded");
+  g.parent = rt::Tensor(g.block.slot(), kGuard, parent, uint64_t(parent.c) * parent.plane());
+  g.view = g.parent.channels(before, shape.c);
+  return g;
+}
+
+void plant_sentinels(rt::Program& program, const GuardedOutput& out) { program.fill_slot(out.block, kSentinel); }
+
+std::vector<float> read_checked(rt::Program& program, const GuardedOutput& out) {
+  std::vector<float> all = program.read(out.block);
+  std::vector<bool> inside(all.size(), false);
+  const rt::Tensor& v = out.view;
+  const uint64_t base = v.offset_in_slot();
+  std::vector<float> values;
+  values.reserve(v.shape().numel());
+  for (int b = 0; b < v.n(); ++b)
+    for (uint64_t i = 0; i < uint64_t(v.c()) * v.shape().plane(); ++i) {
+      const uint64_t at = base + uint64_t(b) * v.batch_stride() + i;
+      inside[at] = true;
+      values.push_back(all[at]);
+    }
+  size_t clobbered = 0, first = 0;
+  for (size_t i = 0; i < all.size(); ++i)
+    if (!inside[i] && all[i] != kSentinel && clobbered++ == 0) first = i;
+  EXPECT_EQ(clobbered, 0u) << clobbered << " elements outside the output view were written (first at element " << first
+                           << " of the guarded block, value " << (clobbered ? all[first] : 0.0f) << ")";
+  return values;
+}
+
+void expect_close(const std::vector<float>& gpu, const std::vector<float>& ref, double rtol, const std::string& what) {
+  ASSERT_EQ(gpu.size(), ref.size()) << what;
+  double scale = 0;
+  for (float r : ref)
+    if (std::isfinite(r)) scale = std::max(scale, double(std::fabs(r)));
+  const double tol = rtol * std::max(scale, 1e-30);
+  size_t bad = 0, worst = 0;
+  double worst_err = 0;
+  for (size_t i = 0; i < ref.size(); ++i) {
+    const float g = gpu[i], r = ref[i];
+    bool ok;
+    if (std::isnan(r) || std::isnan(g)) {
+      ok = std::isnan(r) && std::isnan(g);
+    } else if (std::isinf(r) || std::isinf(g)) {
+      ok = g == r;
+    } else {
+      const double err = std::fabs(double(g) - double(r));
+      ok = err <= tol;
+      if (err > worst_err) worst_err = err, worst = i;
+    }
+    if (!ok && bad++ < 5)
+      ADD_FAILURE() << what << ": element " << i << " gpu=" << g << " ref=" << r << " (tolerance " << tol << ")";
+  }
+  EXPECT_EQ(bad, 0u) << what << ": " << bad << " of " << ref.size() << " elements differ; worst abs error " << worst_err
+                     << " at " << worst << ", max|ref| " << scale;
+}
+
+}  // namespace dytanvo::test

@@ -1,0 +1,62 @@
+// Shared by the GPU tests: one Context with the validation layer on, fixture loading, guarded
+// outputs (sentinels around every output to catch out-of-bounds writes) and comparisons with
+// NaN/Inf agreement.
+#pragma once
+
+#include <gtest/gtest.h>
+
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "runtime/context.h"
+#include "runtime/program.h"
+#include "runtime/weights/safetensors.h"
+
+namespace dytanvo::test {
+
+rt::Context& context();
+
+// Fails the test if the validation layer reported anything while it ran.
+class GpuTest : public ::testing::Test {
+ protected:
+  void SetUp() override;
+  void TearDown() override;
+
+ private:
+  uint64_t messages_before_ = 0;
+};
+
+struct FixtureCase {
+  std::string name;
+  nlohmann::json params;
+  weights::SafetensorsFile file;
+  bool has(const std::string& tensor) const { return file.find(tensor) != nullptr; }
+  std::vector<float> floats(const std::string& tensor) const;
+  rt::Shape shape(const std::string& tensor) const;  // 1-4 dims, right-aligned into NCHW
+};
+
+std::vector<std::string> case_names(const std::string& op);
+FixtureCase load_case(const std::string& op, const std::string& name);
+
+// An output view with sentinel-filled guard elements before and after it and, optionally,
+// extra channels around it (so the op writes a channel slice of a larger tensor).
+struct GuardedOutput {
+  rt::Tensor block;   // the whole persistent slot
+  rt::Tensor parent;  // [n, before + c + after, h, w]
+  rt::Tensor view;    // what the op writes
+  int before = 0;
+};
+constexpr float kSentinel = -7.77e33f;
+constexpr int kGuard = 67;
+GuardedOutput guarded_output(rt::Program& program, rt::Shape shape, const std::string& name, int channels_before = 0,
+                             int channels_after = 0);
+void plant_sentinels(rt::Program& program, const GuardedOutput& out);
+// Reads the view back and checks that every other element of the block still holds the sentinel.
+std::vector<float> read_checked(rt::Program& program, const GuardedOutput& out);
+
+// Per element |gpu - ref| <= rtol * max|ref| (relative to the tensor's largest finite magnitude),
+// and NaN / +Inf / -Inf in exactly the same places.
+void expect_close(const std::vector<float>& gpu, const std::vector<float>& ref, double rtol, const std::string& what);
+
+}  // namespace dytanvo::test

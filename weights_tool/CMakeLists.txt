@@ -1,0 +1,1 @@
+# weights_tool: convert / list / verify PyTorch checkpoints and safetensors files.
