@@ -3,7 +3,8 @@ include(GoogleTest)
 
 # Fixtures are made at build time by PyTorch (Debian's python3-torch); nothing binary is committed.
 set(DYTANVO_FIXTURE_DIR ${CMAKE_BINARY_DIR}/fixtures/ops)
-file(GLOB op_fixture_scripts CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/ops/*.py ${CMAKE_CURRENT_SOURCE_DIR}/support/*.py)
+file(GLOB op_fixture_scripts CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/ops/*.py ${CMAKE_CURRENT_SOURCE_DIR}/support/*.py
+     ${CMAKE_CURRENT_SOURCE_DIR}/reference/safetensors_io.py)
 add_custom_command(
   OUTPUT ${DYTANVO_FIXTURE_DIR}/stamp
   COMMAND ${CMAKE_COMMAND} -E rm -rf ${DYTANVO_FIXTURE_DIR}

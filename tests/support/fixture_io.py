@@ -2,34 +2,10 @@
 parameters as JSON in the safetensors metadata. Shared by every tests/ops/gen_*.py."""
 import json
 import os
-import struct
+import sys
 
-import numpy as np
-
-_DTYPES = {np.dtype(np.float32): "F32", np.dtype(np.int64): "I64", np.dtype(np.int32): "I32",
-           np.dtype(np.uint8): "U8", np.dtype(np.float64): "F64", np.dtype(np.float16): "F16"}
-
-
-def write_safetensors(path, tensors, metadata=None):
-    """tensors: dict name -> numpy array (or torch tensor); written in insertion order."""
-    header, blobs, offset = {}, [], 0
-    if metadata:
-        header["__metadata__"] = {k: str(v) for k, v in metadata.items()}
-    for name, value in tensors.items():
-        arr = value.detach().cpu().numpy() if hasattr(value, "detach") else np.asarray(value)
-        arr = np.ascontiguousarray(arr)
-        data = arr.astype(arr.dtype.newbyteorder("<"), copy=False).tobytes()
-        header[name] = {"dtype": _DTYPES[arr.dtype], "shape": list(arr.shape),
-                        "data_offsets": [offset, offset + len(data)]}
-        blobs.append(data)
-        offset += len(data)
-    text = json.dumps(header).encode()
-    text += b" " * ((8 - len(text) % 8) % 8)
-    with open(path, "wb") as f:
-        f.write(struct.pack("<Q", len(text)))
-        f.write(text)
-        for b in blobs:
-            f.write(b)
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "reference"))
+from safetensors_io import save_file  # noqa: E402
 
 
 class CaseWriter:
@@ -41,8 +17,7 @@ class CaseWriter:
         self.names = []
 
     def add(self, name, params, tensors):
-        write_safetensors(os.path.join(self.dir, name + ".safetensors"), tensors,
-                          {"params": json.dumps(params)})
+        save_file(tensors, os.path.join(self.dir, name + ".safetensors"), {"params": json.dumps(params)})
         self.names.append(name)
 
     def close(self):
