@@ -1,20 +1,23 @@
 #version 450
 // Direct convolution as an implicit GEMM, register-blocked: each invocation computes 8 output
-// channels (one block of the packed weights) for PIX output pixels. Output pixels run along
-// x so neighbouring lanes read neighbouring input pixels; the weights an invocation reads
-// depend only on the workgroup, so every lane of a workgroup reads the same address.
+// channels (one block of the packed weights) for PIX output pixels. Output pixels run across
+// lanes, so the only per-lane loads are input pixels; the weights an invocation reads depend only
+// on the workgroup and loop counters, so every lane reads the same address (a broadcast load on
+// CPU drivers such as lavapipe, a cache broadcast on GPUs), and each input load feeds 8 FMAs.
+// Loop order: taps outside, input channels inside, so each pixel's address and padding test are
+// computed once per tap and the channel loop only steps the address by H*W.
 // Epilogue: + bias, + residual, then activation (none / ReLU / LeakyReLU).
 layout(local_size_x_id = 0, local_size_y_id = 1, local_size_z_id = 2) in;
-layout(constant_id = 3) const uint PIX = 2;
+layout(constant_id = 3) const uint PIX = 4;
 
 layout(std430, binding = 0) writeonly buffer Out { float y[]; };
 layout(std430, binding = 1) readonly buffer In { float x[]; };
-layout(std430, binding = 2) readonly buffer Weights { vec4 w4[]; };  // [g][block][k][8]
+layout(std430, binding = 2) readonly buffer Weights { vec4 w4[]; };  // [g][block][ky][kx][ci][8]
 layout(std430, binding = 3) readonly buffer Bias { float bias[]; };
 layout(std430, binding = 4) readonly buffer Residual { float res[]; };
 
 layout(push_constant) uniform Params {
-  uint off_y, off_x, off_w, off_b, off_r;  // element offsets (off_w in floats, 16-aligned)
+  uint off_y, off_x, off_w, off_b, off_r;  // element offsets (off_w 16-aligned)
   uint cin_g, H, W;
   uint cout_g, OH, OW;
   uint kh, kw;
@@ -27,7 +30,7 @@ layout(push_constant) uniform Params {
   float slope;
 } p;
 
-const uint kMaxPix = 8;
+const uint kMaxPix = 8;  // array bound; the loops run to PIX and are unrolled after specialization
 
 void main() {
   const uint block = gl_WorkGroupID.y;
@@ -43,7 +46,7 @@ void main() {
   vec4 acc_lo[kMaxPix], acc_hi[kMaxPix];
   const uint first = gl_WorkGroupID.x * gl_WorkGroupSize.x * PIX + gl_LocalInvocationID.x;
   for (uint j = 0; j < PIX; ++j) {
-    uint pix = min(first + j * gl_WorkGroupSize.x, npix - 1);
+    const uint pix = min(first + j * gl_WorkGroupSize.x, npix - 1);
     iy0[j] = int(pix / p.OW) * sh - ph;
     ix0[j] = int(pix % p.OW) * sw - pw;
     acc_lo[j] = vec4(0.0);
@@ -52,16 +55,26 @@ void main() {
 
   const uint K = p.cin_g * p.kh * p.kw;
   const uint nblocks = (p.cout_g + 7u) / 8u;
+  const uint plane = uint(H * W);
   uint wq = (p.off_w >> 2) + ((g * nblocks + block) * K) * 2u;  // vec4 index
-  uint xc = p.off_x + n * p.bstride_x + g * p.cin_g * uint(H * W);
-  for (uint ci = 0; ci < p.cin_g; ++ci, xc += uint(H * W)) {
-    for (int ky = 0; ky < int(p.kh); ++ky) {
-      for (int kx = 0; kx < int(p.kw); ++kx, wq += 2u) {
+  const uint xg = p.off_x + n * p.bstride_x + g * p.cin_g * plane;
+  for (int ky = 0; ky < int(p.kh); ++ky) {
+    for (int kx = 0; kx < int(p.kw); ++kx) {
+      uint addr[kMaxPix];
+      bool inside[kMaxPix];
+      for (uint j = 0; j < PIX; ++j) {
+        const int iy = iy0[j] + ky * dh, ix = ix0[j] + kx * dw;
+        inside[j] = iy >= 0 && iy < H && ix >= 0 && ix < W;
+        addr[j] = xg + uint(clamp(iy, 0, H - 1) * W + clamp(ix, 0, W - 1));
+      }
+      for (uint ci = 0; ci < p.cin_g; ++ci, wq += 2u) {
         const vec4 wlo = w4[wq], whi = w4[wq + 1u];
         for (uint j = 0; j < PIX; ++j) {
-          const int iy = iy0[j] + ky * dh, ix = ix0[j] + kx * dw;
-          const bool inside = iy >= 0 && iy < H && ix >= 0 && ix < W;
-          const float v = inside ? x[xc + uint(iy * W + ix)] : 0.0;
+          // Load from a clamped address, then select: zero padding must not let a NaN or Inf
+          // of the border pixel leak in.
+          const float loaded = x[addr[j]];
+          const float v = inside[j] ? loaded : 0.0;
+          addr[j] += plane;
           acc_lo[j] = fma(vec4(v), wlo, acc_lo[j]);
           acc_hi[j] = fma(vec4(v), whi, acc_hi[j]);
         }

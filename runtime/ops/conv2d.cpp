@@ -1,14 +1,32 @@
 #include "runtime/ops/conv2d.h"
 
+#include <algorithm>
+#include <cstdlib>
+
+#include "runtime/context.h"
 #include "runtime/error.h"
 #include "runtime/ops/checks.h"
 
 namespace dytanvo::rt::ops {
 namespace {
 
-constexpr uint32_t kLocalSize = 64;
-constexpr uint32_t kPixelsPerInvocation = 2;
-constexpr int kBlock = 8;  // output channels per invocation
+constexpr int kBlock = 8;  // output channels per invocation (two vec4s)
+
+// Work shape per device: on CPU drivers (lavapipe) a workgroup is one SIMD batch of 8 lanes
+// running on one thread, so small groups balance best and more pixels per lane amortise the
+// per-lane loads; GPUs want wide groups. DYTANVO_CONV_LOCAL / DYTANVO_CONV_PIX override, for tuning.
+uint32_t tuning(const char* env, uint32_t fallback) {
+  const char* v = std::getenv(env);
+  const int parsed = v && *v ? std::atoi(v) : 0;
+  return parsed > 0 ? uint32_t(parsed) : fallback;
+}
+struct WorkShape {
+  uint32_t local, pixels;
+};
+WorkShape work_shape(const Context& ctx) {
+  const bool cpu = ctx.info().is_cpu();
+  return {tuning("DYTANVO_CONV_LOCAL", cpu ? 8 : 64), std::min<uint32_t>(tuning("DYTANVO_CONV_PIX", cpu ? 4 : 2), 8)};
+}
 
 uint32_t pack2(int lo, int hi) { return uint32_t(lo) | (uint32_t(hi) << 16); }
 
@@ -28,13 +46,17 @@ Conv2dWeights conv2d_weights(Program& program, const std::string& name, std::spa
   expect_size(name + ".weight", weight.size(), size_t(cout) * taps);
   if (!bias.empty()) expect_size(name + ".bias", bias.size(), size_t(cout));
 
+  // Packed as [group][block of 8 output channels][ky][kx][ci][8]: the kernel walks taps
+  // outside and input channels inside, reading the 8 weights of a step as two vec4s.
   const int blocks = (cout_g + kBlock - 1) / kBlock;
+  const size_t kernel_taps = size_t(g.kh) * g.kw;
   std::vector<float> packed(size_t(g.groups) * blocks * taps * kBlock, 0.0f);
   for (int grp = 0; grp < g.groups; ++grp)
     for (int co = 0; co < cout_g; ++co) {
-      const float* src = weight.data() + size_t(grp * cout_g + co) * taps;
+      const float* src = weight.data() + size_t(grp * cout_g + co) * taps;  // [ci][ky][kx]
       float* dst = packed.data() + (size_t(grp * blocks + co / kBlock) * taps) * kBlock + co % kBlock;
-      for (size_t k = 0; k < taps; ++k) dst[k * kBlock] = src[k];
+      for (int ci = 0; ci < cin_g; ++ci)
+        for (size_t t = 0; t < kernel_taps; ++t) dst[(t * cin_g + ci) * kBlock] = src[ci * kernel_taps + t];
     }
   Conv2dWeights w;
   w.packed = program.constant({1, 1, 1, int(packed.size())}, name + ".weight", std::move(packed));
@@ -70,8 +92,9 @@ void conv2d(Program& program, const std::string& name, const Tensor& x, const Co
   Dispatch d;
   d.name = name;
   d.shader = "conv2d";
-  d.local_size = {kLocalSize, 1, 1};
-  d.constants = {kPixelsPerInvocation};
+  const WorkShape shape = work_shape(program.context());
+  d.local_size = {shape.local, 1, 1};
+  d.constants = {shape.pixels};
   d.bindings = {{out, true}, {x, false}, {w.packed, false}, {w.bias ? *w.bias : w.packed, false},
                 {residual ? *residual : x, false}};
   const uint32_t flags = (w.bias ? 1u : 0u) | (residual ? 2u : 0u) | (uint32_t(epilogue.act) << 2);
@@ -84,7 +107,8 @@ void conv2d(Program& program, const std::string& name, const Tensor& x, const Co
             flags, f32_bits(epilogue.slope)};
   const uint64_t pixels = uint64_t(want.h) * want.w;
   const int cout_g = w.cout / g.groups;
-  d.groups = {uint32_t((pixels + kLocalSize * kPixelsPerInvocation - 1) / (kLocalSize * kPixelsPerInvocation)),
+  const uint64_t per_group = uint64_t(shape.local) * shape.pixels;
+  d.groups = {uint32_t((pixels + per_group - 1) / per_group),
               uint32_t((cout_g + kBlock - 1) / kBlock), uint32_t(x.n() * g.groups)};
   program.add(std::move(d));
 }

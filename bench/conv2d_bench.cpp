@@ -1,0 +1,175 @@
+// conv2d micro-benchmark: every convolution PWC-Net runs at 448x640, timed on the chosen
+// Vulkan device (device timestamps), reported as GFLOP/s, as a fraction of the CPU's nominal
+// fp32 peak, and, with --peers, next to PyTorch's CPU time for the same convolution with the
+// same thread count, measured in the same run.
+#include <CLI/CLI.hpp>
+
+#include <chrono>
+#include <cstdio>
+#include <fstream>
+#include <iostream>
+#include <random>
+
+#include "bench_util.h"
+#include "runtime/context.h"
+#include "runtime/ops/conv2d.h"
+#include "runtime/program.h"
+
+namespace {
+
+using namespace dytanvo;
+
+struct ConvShape {
+  const char* name;
+  int cin, cout, h, w, stride, dilation;
+  bool leaky;
+};
+
+// Input sizes are those of the layer's input at the default 448x640 network input.
+std::vector<ConvShape> pwc_shapes() {
+  std::vector<ConvShape> s = {
+      {"conv1a", 3, 16, 448, 640, 2, 1, true},    {"conv1aa", 16, 16, 224, 320, 1, 1, true},
+      {"conv1b", 16, 16, 224, 320, 1, 1, true},   {"conv2a", 16, 32, 224, 320, 2, 1, true},
+      {"conv2aa", 32, 32, 112, 160, 1, 1, true},  {"conv2b", 32, 32, 112, 160, 1, 1, true},
+      {"conv3a", 32, 64, 112, 160, 2, 1, true},   {"conv3aa", 64, 64, 56, 80, 1, 1, true},
+      {"conv3b", 64, 64, 56, 80, 1, 1, true},     {"conv4a", 64, 96, 56, 80, 2, 1, true},
+      {"conv4aa", 96, 96, 28, 40, 1, 1, true},    {"conv4b", 96, 96, 28, 40, 1, 1, true},
+      {"conv5a", 96, 128, 28, 40, 2, 1, true},    {"conv5aa", 128, 128, 14, 20, 1, 1, true},
+      {"conv5b", 128, 128, 14, 20, 1, 1, true},   {"conv6aa", 128, 196, 14, 20, 2, 1, true},
+      {"conv6a", 196, 196, 7, 10, 1, 1, true},    {"conv6b", 196, 196, 7, 10, 1, 1, true},
+  };
+  // Decoder levels 6..2: level input channels, grid size.
+  const struct { int level, in, h, w; } levels[] = {{6, 81, 7, 10}, {5, 213, 14, 20}, {4, 181, 28, 40}, {3, 149, 56, 80}, {2, 117, 112, 160}};
+  static std::vector<std::string> names;  // keeps the c_str()s alive
+  names.reserve(64);
+  const int growth[] = {128, 128, 96, 64, 32};
+  for (const auto& l : levels) {
+    int cin = l.in;
+    for (int k = 0; k < 5; ++k) {
+      names.push_back("conv" + std::to_string(l.level) + "_" + std::to_string(k));
+      s.push_back({names.back().c_str(), cin, growth[k], l.h, l.w, 1, 1, true});
+      cin += growth[k];
+    }
+    names.push_back("predict_flow" + std::to_string(l.level));
+    s.push_back({names.back().c_str(), cin, 2, l.h, l.w, 1, 1, false});
+  }
+  const struct { int in, out, dil; } context[] = {{565, 128, 1}, {128, 128, 2}, {128, 128, 4}, {128, 96, 8}, {96, 64, 16}, {64, 32, 1}, {32, 2, 1}};
+  for (int k = 0; k < 7; ++k) {
+    names.push_back("dc_conv" + std::to_string(k + 1));
+    s.push_back({names.back().c_str(), context[k].in, context[k].out, 112, 160, 1, context[k].dil, k < 6});
+  }
+  return s;
+}
+
+struct Result {
+  double macs = 0;
+  bench::Stats device_ms;
+};
+
+Result time_conv(rt::Context& ctx, const ConvShape& s, int iterations) {
+  std::mt19937 rng(1);
+  std::normal_distribution<float> normal(0.0f, 1.0f);
+  rt::Program program(ctx, s.name);
+  const auto geometry = rt::ops::Conv2dGeometry::square(3, s.stride, s.dilation, s.dilation);
+  std::vector<float> weight(size_t(s.cout) * s.cin * 9), bias(s.cout);
+  for (float& v : weight) v = normal(rng) * 0.05f;
+  for (float& v : bias) v = normal(rng) * 0.1f;
+  auto w = rt::ops::conv2d_weights(program, s.name, weight, bias, s.cout, s.cin, geometry);
+  rt::Tensor x = program.persistent({1, s.cin, s.h, s.w}, "x");
+  rt::Tensor y = program.persistent(rt::ops::conv2d_output_shape(x.shape(), w), "y");
+  rt::ops::conv2d(program, s.name, x, w, y, {s.leaky ? rt::ops::Activation::LeakyReLU : rt::ops::Activation::None, 0.1f});
+  program.finalize(/*timestamps=*/true);
+  std::vector<float> input(x.shape().numel());
+  for (float& v : input) v = normal(rng);
+  program.write(x, input);
+  program.run();  // warm-up (first-touch of memory, JIT caches)
+  std::vector<double> ms;
+  for (int i = 0; i < iterations; ++i) {
+    const auto t0 = std::chrono::steady_clock::now();
+    program.run();
+    const auto timings = program.timings();
+    ms.push_back(!timings.empty() ? timings[0].ms
+                                  : std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+  }
+  return {rt::ops::conv2d_macs(x.shape(), w), bench::stats(ms)};
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"conv2d throughput on the PWC-Net layer shapes at 448x640"};
+  int threads = 0, iterations = 3;
+  bool peers = false;
+  std::string json_path, only, peer_script = DYTANVO_BENCH_DIR "/peers/torch_conv2d.py",
+                                  python = DYTANVO_PYTHON_PATH;
+  app.add_option("--threads", threads, "CPU threads for lavapipe (LP_NUM_THREADS) and PyTorch; default: all cores");
+  app.add_option("--iterations", iterations, "timed runs per shape")->check(CLI::PositiveNumber);
+  app.add_flag("--peers", peers, "also time PyTorch CPU on the same shapes, same thread count");
+  app.add_option("--only", only, "run only shapes whose name contains this");
+  app.add_option("--json", json_path, "write the results as JSON");
+  app.add_option("--python", python, "Python interpreter with torch, for --peers");
+  CLI11_PARSE(app, argc, argv);
+
+  try {
+    threads = bench::configure_lavapipe_threads(threads);
+    rt::Context ctx({.verbose = false});
+    std::string how;
+    const double peak = bench::nominal_cpu_peak_gflops(threads, &how);
+    std::printf("device: %s (%s), driver %s\nthreads: %d   commit: %s\n", ctx.info().name.c_str(), ctx.info().type.c_str(),
+                ctx.info().driver.c_str(), threads, bench::git_commit().c_str());
+    if (ctx.info().is_cpu() && peak > 0) std::printf("CPU nominal fp32 peak: %.0f GFLOP/s (%s)\n", peak, how.c_str());
+
+    std::vector<ConvShape> shapes;
+    for (const auto& s : pwc_shapes())
+      if (only.empty() || std::string(s.name).find(only) != std::string::npos) shapes.push_back(s);
+
+    nlohmann::json peer_ms = nlohmann::json::object();
+    if (peers) {
+      nlohmann::json request = {{"threads", threads}, {"iterations", iterations}, {"shapes", nlohmann::json::array()}};
+      for (const auto& s : shapes)
+        request["shapes"].push_back({{"name", s.name}, {"cin", s.cin}, {"cout", s.cout}, {"h", s.h}, {"w", s.w},
+                                     {"stride", s.stride}, {"dilation", s.dilation}, {"leaky", s.leaky}});
+      peer_ms = bench::run_json_command(python + " " + peer_script, request.dump());
+    }
+
+    std::printf("\n%-15s %5s %5s %9s %8s %10s %10s %8s", "layer", "cin", "cout", "in HxW", "GMAC", "ms (med)", "GFLOP/s",
+                "%peak");
+    if (peers) std::printf(" %10s %8s", "torch ms", "speedup");
+    std::printf("\n");
+    nlohmann::json out = {{"device", ctx.info().name}, {"driver", ctx.info().driver}, {"threads", threads},
+                          {"commit", bench::git_commit()}, {"layers", nlohmann::json::array()}};
+    double total_ms = 0, total_macs = 0, total_peer = 0;
+    for (const auto& s : shapes) {
+      const Result r = time_conv(ctx, s, iterations);
+      const double gflops = 2 * r.macs / (r.device_ms.median * 1e6);
+      char hw[32];
+      std::snprintf(hw, sizeof hw, "%dx%d", s.h, s.w);
+      std::printf("%-15s %5d %5d %9s %8.3f %10.3f %10.2f %7.1f%%", s.name, s.cin, s.cout, hw, r.macs * 1e-9,
+                  r.device_ms.median, gflops, peak > 0 ? 100 * gflops / peak : 0.0);
+      nlohmann::json row = {{"name", s.name}, {"macs", r.macs}, {"ms_median", r.device_ms.median},
+                            {"ms_min", r.device_ms.min}, {"ms_max", r.device_ms.max}, {"gflops", gflops}};
+      if (peers && peer_ms.contains(s.name)) {
+        const double t = peer_ms[s.name].get<double>();
+        std::printf(" %10.3f %7.2fx", t, t / r.device_ms.median);
+        row["torch_ms"] = t;
+        total_peer += t;
+      }
+      std::printf("\n");
+      std::fflush(stdout);
+      out["layers"].push_back(row);
+      total_ms += r.device_ms.median;
+      total_macs += r.macs;
+    }
+    std::printf("%-15s %5s %5s %9s %8.3f %10.3f %10.2f", "total", "", "", "", total_macs * 1e-9, total_ms,
+                2 * total_macs / (total_ms * 1e6));
+    if (peers && total_peer > 0) std::printf(" %18.3f %7.2fx", total_peer, total_peer / total_ms);
+    std::printf("\n");
+    out["total_ms"] = total_ms;
+    if (peers) out["torch_total_ms"] = total_peer;
+    if (!json_path.empty()) std::ofstream(json_path) << out.dump(2) << "\n";
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "dytanvo-conv-bench: %s\n", e.what());
+    return 1;
+  }
+  return 0;
+}
