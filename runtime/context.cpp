@@ -306,7 +306,7 @@ VkCommandBuffer Context::begin_one_shot() {
 void Context::end_one_shot(VkCommandBuffer cb) {
   vk_check(vkEndCommandBuffer(cb), "vkEndCommandBuffer");
   try {
-    submit_and_wait(cb);
+    submit_and_wait({cb});
   } catch (...) {
     vkFreeCommandBuffers(device_, command_pool_, 1, &cb);
     throw;
@@ -314,13 +314,13 @@ void Context::end_one_shot(VkCommandBuffer cb) {
   vkFreeCommandBuffers(device_, command_pool_, 1, &cb);
 }
 
-void Context::submit_and_wait(VkCommandBuffer cb) const {
+void Context::submit_and_wait(const std::vector<VkCommandBuffer>& cbs) const {
   VkFenceCreateInfo fi{VK_STRUCTURE_TYPE_FENCE_CREATE_INFO};
   VkFence fence = VK_NULL_HANDLE;
   vk_check(vkCreateFence(device_, &fi, nullptr, &fence), "vkCreateFence");
   VkSubmitInfo si{VK_STRUCTURE_TYPE_SUBMIT_INFO};
-  si.commandBufferCount = 1;
-  si.pCommandBuffers = &cb;
+  si.commandBufferCount = static_cast<uint32_t>(cbs.size());
+  si.pCommandBuffers = cbs.data();
   VkResult r = vkQueueSubmit(queue_, 1, &si, fence);
   if (r == VK_SUCCESS) r = vkWaitForFences(device_, 1, &fence, VK_TRUE, UINT64_MAX);
   vkDestroyFence(device_, fence, nullptr);

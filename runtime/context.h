@@ -73,7 +73,7 @@ class Context {
     record(cb);
     end_one_shot(cb);
   }
-  void submit_and_wait(VkCommandBuffer cb) const;
+  void submit_and_wait(const std::vector<VkCommandBuffer>& cbs) const;
 
   void save_pipeline_cache() const;
 

@@ -41,11 +41,16 @@ std::vector<VkBufferCopy> view_regions(const Tensor& t, bool to_device) {
 
 uint32_t f32_bits(float v) { return std::bit_cast<uint32_t>(v); }
 
-Program::Program(Context& ctx, std::string name) : ctx_(ctx), name_(std::move(name)) {}
+uint32_t Program::query_of_dispatch(size_t index) const {
+  return static_cast<uint32_t>(index + dispatch_segment_[index] + 1);
+}
+
+Program::Program(Context& ctx, std::string name) : ctx_(ctx), name_(std::move(name)) { segments_.push_back({"main"}); }
 
 Program::~Program() {
   VkDevice dev = ctx_.device();
-  if (command_buffer_) vkFreeCommandBuffers(dev, ctx_.command_pool(), 1, &command_buffer_);
+  for (Segment& s : segments_)
+    if (s.commands) vkFreeCommandBuffers(dev, ctx_.command_pool(), 1, &s.commands);
   if (descriptor_pool_) vkDestroyDescriptorPool(dev, descriptor_pool_, nullptr);
   if (query_pool_) vkDestroyQueryPool(dev, query_pool_, nullptr);
 }
@@ -86,6 +91,23 @@ void Program::touch(const Tensor& t, uint32_t step) {
   s->last_step = std::max(s->last_step, step);
 }
 
+int Program::begin_segment(std::string name) {
+  if (finalized()) throw RuntimeError("program '" + name_ + "': segment '" + name + "' begun after finalize()");
+  segments_.back().end = dispatches_.size();
+  if (segments_.back().first == dispatches_.size() && segments_.size() == 1 && segments_[0].name == "main") {
+    segments_[0].name = std::move(name);  // an empty default segment is simply renamed
+    return 0;
+  }
+  segments_.push_back({std::move(name), dispatches_.size(), dispatches_.size()});
+  return segment_count() - 1;
+}
+
+int Program::segment_index(const std::string& name) const {
+  for (size_t i = 0; i < segments_.size(); ++i)
+    if (segments_[i].name == name) return static_cast<int>(i);
+  throw RuntimeError("program '" + name_ + "' has no segment '" + name + "'");
+}
+
 void Program::add(Dispatch d) {
   if (finalized()) throw RuntimeError("program '" + name_ + "': dispatch '" + d.name + "' added after finalize()");
   const uint32_t push_bytes = 4 * static_cast<uint32_t>(d.bindings.size() + d.push.size());
@@ -103,6 +125,7 @@ void Program::add(Dispatch d) {
   KernelDesc kd{d.shader, static_cast<uint32_t>(d.bindings.size()), push_bytes, d.local_size, d.constants};
   kernels_.push_back(&ctx_.kernel(kd));
   dispatches_.push_back(std::move(d));
+  dispatch_segment_.push_back(segment_count() - 1);
 }
 
 void Program::plan_memory() {
@@ -150,8 +173,25 @@ const Buffer& Program::buffer_of(const Tensor& t) const {
   return t.slot()->storage == Storage::Constant ? *constants_ : *arena_;
 }
 
+void Program::check_segment_crossings() const {
+  std::vector<int> seen(slots_.size(), -1);
+  for (size_t i = 0; i < dispatches_.size(); ++i)
+    for (const Binding& b : dispatches_[i].bindings) {
+      const TensorSlot& s = *b.tensor.slot();
+      if (s.storage != Storage::Arena) continue;
+      int& first = seen[s.index];
+      if (first < 0) first = dispatch_segment_[i];
+      else if (first != dispatch_segment_[i])
+        throw RuntimeError("program '" + name_ + "': intermediate '" + s.name + "' is used by segments '" +
+                           segments_[first].name + "' and '" + segments_[dispatch_segment_[i]].name +
+                           "'; make it persistent");
+    }
+}
+
 void Program::finalize(bool timestamps) {
   if (finalized()) return;
+  segments_.back().end = dispatches_.size();
+  check_segment_crossings();
   plan_memory();
   upload_constants();
   VkDevice dev = ctx_.device();
@@ -166,13 +206,14 @@ void Program::finalize(bool timestamps) {
   if (timestamps && ctx_.info().timestamps) {
     VkQueryPoolCreateInfo qi{VK_STRUCTURE_TYPE_QUERY_POOL_CREATE_INFO};
     qi.queryType = VK_QUERY_TYPE_TIMESTAMP;
-    qi.queryCount = static_cast<uint32_t>(dispatches_.size() + 1);
+    qi.queryCount = static_cast<uint32_t>(dispatches_.size() + segments_.size());
     vk_check(vkCreateQueryPool(dev, &qi, nullptr, &query_pool_), "vkCreateQueryPool");
   }
-  record();
+  for (Segment& s : segments_) record_segment(s);
+  finalized_ = true;
 }
 
-void Program::record_dispatch(size_t index, HazardTracker& hazards) {
+void Program::record_dispatch(VkCommandBuffer cb, size_t index, HazardTracker& hazards) {
   const Dispatch& d = dispatches_[index];
   const Kernel& k = *kernels_[index];
   VkDevice dev = ctx_.device();
@@ -206,42 +247,47 @@ void Program::record_dispatch(size_t index, HazardTracker& hazards) {
   push.insert(push.end(), d.push.begin(), d.push.end());
 
   if (hazards.next(reads, written)) {
-    global_barrier(command_buffer_, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, kShaderRW, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT,
+    global_barrier(cb, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, kShaderRW, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT,
                    kShaderRW);
     ++barriers_;
   }
-  vkCmdBindPipeline(command_buffer_, VK_PIPELINE_BIND_POINT_COMPUTE, k.pipeline());
-  vkCmdBindDescriptorSets(command_buffer_, VK_PIPELINE_BIND_POINT_COMPUTE, k.layout(), 0, 1, &set, 0, nullptr);
+  vkCmdBindPipeline(cb, VK_PIPELINE_BIND_POINT_COMPUTE, k.pipeline());
+  vkCmdBindDescriptorSets(cb, VK_PIPELINE_BIND_POINT_COMPUTE, k.layout(), 0, 1, &set, 0, nullptr);
   if (!push.empty())
-    vkCmdPushConstants(command_buffer_, k.layout(), VK_SHADER_STAGE_COMPUTE_BIT, 0,
+    vkCmdPushConstants(cb, k.layout(), VK_SHADER_STAGE_COMPUTE_BIT, 0,
                        static_cast<uint32_t>(push.size() * 4), push.data());
-  if (d.groups[0] && d.groups[1] && d.groups[2]) vkCmdDispatch(command_buffer_, d.groups[0], d.groups[1], d.groups[2]);
+  if (d.groups[0] && d.groups[1] && d.groups[2]) vkCmdDispatch(cb, d.groups[0], d.groups[1], d.groups[2]);
   if (query_pool_)
-    vkCmdWriteTimestamp(command_buffer_, VK_PIPELINE_STAGE_BOTTOM_OF_PIPE_BIT, query_pool_, static_cast<uint32_t>(index + 1));
+    vkCmdWriteTimestamp(cb, VK_PIPELINE_STAGE_BOTTOM_OF_PIPE_BIT, query_pool_,
+                        query_of_dispatch(index));
 }
 
-void Program::record() {
+void Program::record_segment(Segment& seg) {
   VkCommandBufferAllocateInfo ai{VK_STRUCTURE_TYPE_COMMAND_BUFFER_ALLOCATE_INFO};
   ai.commandPool = ctx_.command_pool();
   ai.level = VK_COMMAND_BUFFER_LEVEL_PRIMARY;
   ai.commandBufferCount = 1;
-  vk_check(vkAllocateCommandBuffers(ctx_.device(), &ai, &command_buffer_), "vkAllocateCommandBuffers");
+  vk_check(vkAllocateCommandBuffers(ctx_.device(), &ai, &seg.commands), "vkAllocateCommandBuffers");
+  VkCommandBuffer cb = seg.commands;
   VkCommandBufferBeginInfo bi{VK_STRUCTURE_TYPE_COMMAND_BUFFER_BEGIN_INFO};
-  vk_check(vkBeginCommandBuffer(command_buffer_, &bi), "vkBeginCommandBuffer (" + name_ + ")");
-  // Host uploads made by earlier submissions become visible to the shaders.
-  global_barrier(command_buffer_, VK_PIPELINE_STAGE_TRANSFER_BIT | VK_PIPELINE_STAGE_HOST_BIT,
-                 VK_ACCESS_TRANSFER_WRITE_BIT | VK_ACCESS_HOST_WRITE_BIT, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, kShaderRW);
+  vk_check(vkBeginCommandBuffer(cb, &bi), "vkBeginCommandBuffer (" + name_ + "/" + seg.name + ")");
+  // Host uploads and earlier submissions become visible to the shaders.
+  global_barrier(cb, VK_PIPELINE_STAGE_TRANSFER_BIT | VK_PIPELINE_STAGE_HOST_BIT | VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT,
+                 VK_ACCESS_TRANSFER_WRITE_BIT | VK_ACCESS_HOST_WRITE_BIT | VK_ACCESS_SHADER_WRITE_BIT,
+                 VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, kShaderRW);
+  // Query slots: segment k's start stamp is at first + k, then one per dispatch.
+  const uint32_t first_query = static_cast<uint32_t>(seg.first + (&seg - segments_.data()));
   if (query_pool_) {
-    vkCmdResetQueryPool(command_buffer_, query_pool_, 0, static_cast<uint32_t>(dispatches_.size() + 1));
-    vkCmdWriteTimestamp(command_buffer_, VK_PIPELINE_STAGE_TOP_OF_PIPE_BIT, query_pool_, 0);
+    vkCmdResetQueryPool(cb, query_pool_, first_query, static_cast<uint32_t>(seg.end - seg.first + 1));
+    vkCmdWriteTimestamp(cb, VK_PIPELINE_STAGE_TOP_OF_PIPE_BIT, query_pool_, first_query);
   }
   HazardTracker hazards;
-  for (size_t i = 0; i < dispatches_.size(); ++i) record_dispatch(i, hazards);
-  // Results become visible to later transfers (downloads) and to the next replay.
-  global_barrier(command_buffer_, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_ACCESS_SHADER_WRITE_BIT,
+  for (size_t i = seg.first; i < seg.end; ++i) record_dispatch(cb, i, hazards);
+  // Results become visible to later transfers (downloads) and to the next segment.
+  global_barrier(cb, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_ACCESS_SHADER_WRITE_BIT,
                  VK_PIPELINE_STAGE_TRANSFER_BIT | VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT,
                  VK_ACCESS_TRANSFER_READ_BIT | VK_ACCESS_TRANSFER_WRITE_BIT | kShaderRW);
-  vk_check(vkEndCommandBuffer(command_buffer_), "vkEndCommandBuffer (" + name_ + ")");
+  vk_check(vkEndCommandBuffer(cb), "vkEndCommandBuffer (" + name_ + "/" + seg.name + ")");
 }
 
 void Program::require_finalized(const char* what) const {
@@ -250,7 +296,16 @@ void Program::require_finalized(const char* what) const {
 
 void Program::run() {
   require_finalized("run()");
-  ctx_.submit_and_wait(command_buffer_);
+  std::vector<VkCommandBuffer> all;
+  for (const Segment& s : segments_) all.push_back(s.commands);
+  ctx_.submit_and_wait(all);
+}
+
+void Program::run(int segment) {
+  require_finalized("run()");
+  if (segment < 0 || segment >= segment_count())
+    throw RuntimeError("program '" + name_ + "': no segment " + std::to_string(segment));
+  ctx_.submit_and_wait({segments_[segment].commands});
 }
 
 void Program::write(const Tensor& t, std::span<const float> data) {
@@ -297,17 +352,27 @@ void Program::fill_slot(const Tensor& t, float value) {
   });
 }
 
-std::vector<DispatchTiming> Program::timings() const {
+std::vector<DispatchTiming> Program::timings(int segment) const {
   std::vector<DispatchTiming> out;
   if (!query_pool_) return out;
-  std::vector<uint64_t> stamps(dispatches_.size() + 1);
-  vk_check(vkGetQueryPoolResults(ctx_.device(), query_pool_, 0, static_cast<uint32_t>(stamps.size()), stamps.size() * 8,
-                                 stamps.data(), 8, VK_QUERY_RESULT_64_BIT | VK_QUERY_RESULT_WAIT_BIT),
+  const uint32_t count = static_cast<uint32_t>(dispatches_.size() + segments_.size());
+  std::vector<uint64_t> stamps(count);
+  vk_check(vkGetQueryPoolResults(ctx_.device(), query_pool_, 0, count, stamps.size() * 8, stamps.data(), 8,
+                                 VK_QUERY_RESULT_64_BIT | VK_QUERY_RESULT_WAIT_BIT),
            "vkGetQueryPoolResults");
   const double ns = ctx_.info().timestamp_period_ns;
-  for (size_t i = 0; i < dispatches_.size(); ++i)
-    out.push_back({dispatches_[i].name, double(stamps[i + 1] - stamps[i]) * ns * 1e-6});
+  for (size_t i = 0; i < dispatches_.size(); ++i) {
+    if (segment >= 0 && dispatch_segment_[i] != segment) continue;
+    const size_t q = query_of_dispatch(i);  // the previous stamp (q - 1) ends the prior dispatch or starts the segment
+    out.push_back({dispatches_[i].name, double(stamps[q] - stamps[q - 1]) * ns * 1e-6});
+  }
   return out;
+}
+
+double Program::segment_ms(int segment) const {
+  double total = 0;
+  for (const auto& t : timings(segment)) total += t.ms;
+  return total;
 }
 
 }  // namespace dytanvo::rt

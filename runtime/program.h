@@ -1,6 +1,11 @@
 // A static-shape compute program: tensors and dispatches are declared once, then finalize()
-// plans the arena from the tensors' lifetimes, uploads constants, and records one command
-// buffer with barriers only where a hazard exists. run() replays it.
+// plans the arena from the tensors' lifetimes, uploads constants, and records the command
+// buffers with barriers only where a hazard exists. run() replays them.
+//
+// A program is split into segments (e.g. "first frame's pyramid", "frame pair", "pose pass
+// 2"), each recorded into its own command buffer and run on its own, so a stage can be run,
+// repeated or timed separately. Data crossing segments lives in persistent tensors; an
+// intermediate used by two segments is an error caught at finalize().
 //
 // Push-constant convention shared by every shader: the block starts with one uint per
 // binding, the element offset of that binding's tensor in its buffer, followed by the op's
@@ -63,10 +68,16 @@ class Program {
   // Read-only data uploaded once at finalize(); `data` may be longer than the shape (padding).
   Tensor constant(Shape shape, std::string name, std::vector<float> data);
 
+  // Later dispatches go to a new segment; returns its index. Segment 0 ("main") always exists.
+  int begin_segment(std::string name);
+  int segment_count() const { return static_cast<int>(segments_.size()); }
+  int segment_index(const std::string& name) const;  // throws if unknown
+
   void add(Dispatch d);
   void finalize(bool timestamps = false);
-  bool finalized() const { return command_buffer_ != VK_NULL_HANDLE; }
-  void run();
+  bool finalized() const { return finalized_; }
+  void run();                 // every segment, in order, in one submission
+  void run(int segment);      // one segment
 
   // Host transfers of persistent (or, between runs, any) tensors; views may be strided.
   void write(const Tensor& t, std::span<const float> data);
@@ -74,8 +85,10 @@ class Program {
   // Fills a whole slot with one value (used by tests to plant sentinels).
   void fill_slot(const Tensor& t, float value);
 
-  // Per-dispatch device times of the last run() (needs finalize(true) and device support).
-  std::vector<DispatchTiming> timings() const;
+  // Per-dispatch device times of the last run of each segment (needs finalize(true) and
+  // device support); `segment` -1 means all segments.
+  std::vector<DispatchTiming> timings(int segment = -1) const;
+  double segment_ms(int segment) const;  // sum of its dispatch times
 
   uint64_t arena_bytes() const { return arena_bytes_; }
   uint64_t constant_bytes() const { return constant_elements_ * 4; }
@@ -91,20 +104,29 @@ class Program {
   const Buffer& buffer_of(const Tensor& t) const;
   void plan_memory();
   void upload_constants();
-  void record();
-  void record_dispatch(size_t index, class HazardTracker& hazards);
+  void check_segment_crossings() const;
+  uint32_t query_of_dispatch(size_t index) const;
+  void record_dispatch(VkCommandBuffer cb, size_t index, class HazardTracker& hazards);
   void require_finalized(const char* what) const;
 
   Context& ctx_;
   std::string name_;
   std::deque<TensorSlot> slots_;  // stable addresses
   std::vector<std::vector<float>> constant_data_;
+  struct Segment {
+    std::string name;
+    size_t first = 0, end = 0;  // dispatch range
+    VkCommandBuffer commands = VK_NULL_HANDLE;
+  };
+  void record_segment(Segment& segment);
+  std::vector<Segment> segments_;
   std::vector<Dispatch> dispatches_;
+  std::vector<int> dispatch_segment_;
   std::vector<const Kernel*> kernels_;
+  bool finalized_ = false;
   std::unique_ptr<Buffer> arena_, constants_;
   uint64_t arena_bytes_ = 0, constant_elements_ = 0;
   VkDescriptorPool descriptor_pool_ = VK_NULL_HANDLE;
-  VkCommandBuffer command_buffer_ = VK_NULL_HANDLE;
   VkQueryPool query_pool_ = VK_NULL_HANDLE;
   size_t barriers_ = 0;
 };
