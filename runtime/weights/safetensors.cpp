@@ -1,50 +1,14 @@
 #include "runtime/weights/safetensors.h"
 
-#include <fcntl.h>
-#include <sys/mman.h>
-#include <sys/stat.h>
-#include <unistd.h>
-
 #include <algorithm>
 #include <cstring>
 #include <fstream>
 #include <limits>
 #include <nlohmann/json.hpp>
 
+#include "runtime/weights/mapped_file.h"
+
 namespace dytanvo::weights {
-
-// Read-only mapping of a whole file; unmapped when the last reader lets go.
-class MappedFile {
- public:
-  explicit MappedFile(const std::filesystem::path& path) {
-    int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
-    if (fd < 0) throw WeightError(path.string() + ": cannot open: " + std::strerror(errno));
-    struct stat st {};
-    if (::fstat(fd, &st) != 0 || !S_ISREG(st.st_mode)) {
-      ::close(fd);
-      throw WeightError(path.string() + ": not a regular file");
-    }
-    size_ = static_cast<size_t>(st.st_size);
-    if (size_ > 0) {
-      data_ = ::mmap(nullptr, size_, PROT_READ, MAP_PRIVATE, fd, 0);
-      if (data_ == MAP_FAILED) {
-        ::close(fd);
-        throw WeightError(path.string() + ": mmap failed: " + std::strerror(errno));
-      }
-    }
-    ::close(fd);
-  }
-  ~MappedFile() {
-    if (data_ && data_ != MAP_FAILED) ::munmap(data_, size_);
-  }
-  MappedFile(const MappedFile&) = delete;
-  MappedFile& operator=(const MappedFile&) = delete;
-  std::span<const std::byte> bytes() const { return {static_cast<const std::byte*>(data_), size_}; }
-
- private:
-  void* data_ = nullptr;
-  size_t size_ = 0;
-};
 
 int64_t TensorInfo::numel() const {
   int64_t n = 1;
@@ -53,6 +17,9 @@ int64_t TensorInfo::numel() const {
 }
 
 namespace {
+
+// Same bound as the reference implementation: a larger header is not a weight file.
+constexpr uint64_t kMaxHeaderSize = 100ull << 20;
 
 uint64_t read_u64_le(const std::byte* p) {
   uint64_t v = 0;
@@ -126,11 +93,14 @@ SafetensorsFile SafetensorsFile::parse(std::span<const std::byte> data, std::str
   const uint64_t header_len = read_u64_le(data.data());
   if (header_len > data.size() - 8)
     throw WeightError(src + ": safetensors header length " + std::to_string(header_len) + " exceeds the file size " +
-                      std::to_string(data.size()));
+                      std::to_string(data.size()) + " (not a safetensors file, or truncated)");
+  if (header_len > kMaxHeaderSize)
+    throw WeightError(src + ": safetensors header length " + std::to_string(header_len) + " exceeds the 100 MiB limit");
   const auto* header_begin = reinterpret_cast<const char*>(data.data() + 8);
   nlohmann::json header = nlohmann::json::parse(header_begin, header_begin + header_len, nullptr, false);
   if (header.is_discarded() || !header.is_object()) throw WeightError(src + ": safetensors header is not a JSON object");
   const auto body = data.subspan(8 + header_len);
+  std::vector<std::pair<uint64_t, uint64_t>> ranges;  // data_offsets, in header order
   for (auto it = header.begin(); it != header.end(); ++it) {
     if (it.key() == "__metadata__") {
       if (!it.value().is_object()) throw WeightError(src + ": __metadata__ is not an object");
@@ -141,10 +111,27 @@ SafetensorsFile SafetensorsFile::parse(std::span<const std::byte> data, std::str
       continue;
     }
     f.tensors_.push_back(parse_entry(src, it.key(), it.value(), body));
+    ranges.emplace_back(static_cast<uint64_t>(f.tensors_.back().bytes.data() - body.data()),
+                        static_cast<uint64_t>(f.tensors_.back().bytes.data() - body.data()) + f.tensors_.back().bytes.size());
   }
-  // Keep file order: sort by data offset so listings match the writer's order.
-  std::stable_sort(f.tensors_.begin(), f.tensors_.end(),
-                   [](const TensorInfo& a, const TensorInfo& b) { return a.bytes.data() < b.bytes.data(); });
+  // Listings follow the data order; the data must be one gap-free, non-overlapping run.
+  std::vector<size_t> order(f.tensors_.size());
+  for (size_t i = 0; i < order.size(); ++i) order[i] = i;
+  std::stable_sort(order.begin(), order.end(), [&](size_t a, size_t b) { return ranges[a] < ranges[b]; });
+  uint64_t expected_begin = 0;
+  std::vector<TensorInfo> sorted;
+  sorted.reserve(order.size());
+  for (size_t i : order) {
+    if (ranges[i].first != expected_begin)
+      throw WeightError(src + ": tensor '" + f.tensors_[i].name + "' starts at data offset " + std::to_string(ranges[i].first) +
+                        ", expected " + std::to_string(expected_begin) + " (offsets overlap or leave a gap)");
+    expected_begin = ranges[i].second;
+    sorted.push_back(std::move(f.tensors_[i]));
+  }
+  if (expected_begin != body.size())
+    throw WeightError(src + ": tensors cover " + std::to_string(expected_begin) + " bytes of a data section of " +
+                      std::to_string(body.size()) + " (trailing bytes or truncated)");
+  f.tensors_ = std::move(sorted);
   return f;
 }
 
@@ -160,22 +147,45 @@ void write_safetensors(const std::filesystem::path& path, const std::vector<Tens
   if (!metadata.empty()) header["__metadata__"] = metadata;
   uint64_t offset = 0;
   for (const auto& t : tensors) {
+    uint64_t numel = 0;
+    if (!checked_numel(t.shape, numel) || numel * dtype_size(t.dtype) != t.bytes.size())
+      throw WeightError(path.string() + ": tensor '" + t.name + "': " + std::to_string(t.bytes.size()) +
+                        " bytes do not match its shape and dtype");
+    if (t.name == "__metadata__" || header.contains(t.name))
+      throw WeightError(path.string() + ": duplicate or reserved tensor name '" + t.name + "'");
     header[t.name] = {{"dtype", std::string(dtype_name(t.dtype))},
                       {"shape", t.shape},
                       {"data_offsets", {offset, offset + t.bytes.size()}}};
     offset += t.bytes.size();
   }
-  std::string text = header.dump();
+  std::string text;
+  try {
+    text = header.dump();
+  } catch (const nlohmann::json::exception& e) {  // e.g. a name that is not valid UTF-8
+    throw WeightError(path.string() + ": cannot encode the header: " + e.what());
+  }
   text.append((8 - text.size() % 8) % 8, ' ');  // the format recommends 8-byte aligned data
-  std::ofstream out(path, std::ios::binary | std::ios::trunc);
-  if (!out) throw WeightError(path.string() + ": cannot open for writing");
-  uint64_t n = text.size();
-  std::byte len[8];
-  for (int i = 0; i < 8; ++i) len[i] = static_cast<std::byte>((n >> (8 * i)) & 0xff);
-  out.write(reinterpret_cast<const char*>(len), 8);
-  out.write(text.data(), static_cast<std::streamsize>(text.size()));
-  for (const auto& t : tensors) out.write(reinterpret_cast<const char*>(t.bytes.data()), static_cast<std::streamsize>(t.bytes.size()));
-  if (!out.flush()) throw WeightError(path.string() + ": write failed");
+  // Write next to the target and rename, so that a failed write never leaves a partial file.
+  const std::filesystem::path tmp = path.string() + ".partial";
+  {
+    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
+    if (!out) throw WeightError(path.string() + ": cannot open for writing");
+    const uint64_t n = text.size();
+    std::byte len[8];
+    for (int i = 0; i < 8; ++i) len[i] = static_cast<std::byte>((n >> (8 * i)) & 0xff);
+    out.write(reinterpret_cast<const char*>(len), 8);
+    out.write(text.data(), static_cast<std::streamsize>(text.size()));
+    for (const auto& t : tensors)
+      out.write(reinterpret_cast<const char*>(t.bytes.data()), static_cast<std::streamsize>(t.bytes.size()));
+    if (!out.flush()) {
+      std::error_code ec;
+      std::filesystem::remove(tmp, ec);
+      throw WeightError(path.string() + ": write failed");
+    }
+  }
+  std::error_code ec;
+  std::filesystem::rename(tmp, path, ec);
+  if (ec) throw WeightError(path.string() + ": cannot rename the written file: " + ec.message());
 }
 
 }  // namespace dytanvo::weights

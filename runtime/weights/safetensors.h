@@ -27,6 +27,8 @@ struct TensorInfo {
 
 class MappedFile;
 
+// Tensors are listed in data order; the data section must be covered exactly (no gaps, no
+// overlaps, nothing after the last tensor), as the safetensors specification requires.
 class SafetensorsFile {
  public:
   // Throws WeightError naming the file and what is wrong.

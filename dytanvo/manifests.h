@@ -1,0 +1,35 @@
+// Tensor manifests (state-dict name -> shape) of the networks, generated from the layer tables
+// of the specification (matching-pwc.md §3/§6.4/§7/§9, pose-voflowres.md §2.2/§4, segnet.md §7,
+// midas.md §4). Entries marked `required = false` are present in released files but not read
+// by the network (dead or unused modules, BatchNorm batch counters).
+#pragma once
+
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "runtime/weights/weight_store.h"
+
+namespace dytanvo::manifests {
+
+using weights::ExpectedTensor;
+
+std::vector<ExpectedTensor> pwc();     // PWC-DC matcher, bare keys (flownet.pkl)
+std::vector<ExpectedTensor> pose();    // VOFlowRes pose network, bare keys (posenet.pkl)
+std::vector<ExpectedTensor> vonet();   // both, behind "flowNet." / "flowPoseNet." (vonet_ft.pkl)
+enum class SegnetVariant { SceneFlow, Kitti };  // segnet-sf.pth (exp_unc) / segnet-kitti.pth
+std::vector<ExpectedTensor> segnet(SegnetVariant variant);
+std::vector<ExpectedTensor> midas();   // MiDaS v2.1 large (midas_v21_384.pt)
+
+// "pwc", "pose", "vonet", "segnet", "segnet-kitti", "midas"; nullopt for anything else.
+std::optional<std::vector<ExpectedTensor>> by_model_name(std::string_view model);
+std::vector<std::string> model_names();
+
+// Learnable parameters: every element except BatchNorm running statistics and counters.
+int64_t parameter_count(const std::vector<ExpectedTensor>& manifest, bool required_only = false);
+int64_t element_count(const ExpectedTensor& t);
+bool is_batchnorm_buffer(std::string_view name);
+
+}  // namespace dytanvo::manifests
