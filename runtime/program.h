@@ -22,6 +22,7 @@
 #include <vector>
 
 #include "runtime/buffer.h"
+#include "runtime/error.h"
 #include "runtime/kernel.h"
 #include "runtime/tensor.h"
 

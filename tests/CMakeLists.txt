@@ -33,3 +33,4 @@ add_dependencies(op_tests op_fixtures)
 gtest_discover_tests(op_tests DISCOVERY_TIMEOUT 120 PROPERTIES LABELS gpu)
 
 add_subdirectory(weights)
+add_subdirectory(networks)

@@ -1,0 +1,124 @@
+#include "dytanvo/pose_net.h"
+
+#include "dytanvo/manifests.h"
+#include "runtime/error.h"
+#include "runtime/ops/checks.h"
+#include "runtime/ops/eltwise.h"
+#include "runtime/ops/linear.h"
+
+namespace dytanvo {
+namespace {
+
+using rt::Shape;
+using rt::Tensor;
+
+constexpr int kBlocks[5] = {3, 4, 6, 7, 3};        // layer1..layer5
+constexpr int kWidths[5] = {64, 128, 128, 256, 256};
+constexpr float kPoseNorm[6] = {0.13f, 0.13f, 0.13f, 0.013f, 0.013f, 0.013f};
+
+int half_up(int n) { return (n + 1) / 2; }  // a 3x3/s2/p1 (or 1x1/s2) convolution's output size
+
+}  // namespace
+
+void PoseNet::check_grid(int h, int w) {
+  // Six stride-2 stages must leave exactly 2x3 for the 1536-wide heads (spec §6).
+  if ((h + 63) / 64 != 2 || (w + 63) / 64 != 3)
+    throw rt::RuntimeError("pose network: flow grid " + std::to_string(h) + "x" + std::to_string(w) +
+                           " does not reduce to 2x3 (needs 65..128 rows and 129..192 columns, i.e. network input "
+                           "height 320/384/448/512 and width 576/640/704/768)");
+}
+
+PoseNet::PoseNet(rt::Program& program, const weights::WeightStore& store, int h, int w, bool keep_intermediates)
+    : program_(program), h_(h), w_(w), keep_(keep_intermediates) {
+  check_grid(h, w);
+  store.check(manifests::pose(), "VOFlowRes pose network");
+  for (int k = 0; k < 3; ++k) first_[k] = load_conv(program, store, "firstconv." + std::to_string(k) + ".0", k == 0 ? 2 : 1);
+  for (int l = 0; l < 5; ++l) {
+    std::vector<Block> blocks(kBlocks[l]);
+    for (int b = 0; b < kBlocks[l]; ++b) {
+      const std::string key = "layer" + std::to_string(l + 1) + "." + std::to_string(b);
+      const int stride = b == 0 ? 2 : 1;
+      blocks[b].conv1 = load_conv(program, store, key + ".conv1.0", stride);
+      blocks[b].conv2 = load_conv(program, store, key + ".conv2");
+      if (b == 0) blocks[b].downsample = load_conv(program, store, key + ".downsample", 2, 0);
+    }
+    layers_.push_back(std::move(blocks));
+  }
+  const char* keys[3] = {"0.0", "1.0", "2"};
+  for (int k = 0; k < 3; ++k) {
+    trans_[k] = load_linear(program, store, std::string("voflow_trans.") + keys[k]);
+    rot_[k] = load_linear(program, store, std::string("voflow_rot.") + keys[k]);
+  }
+  input_ = program.persistent({1, 5, h, w}, "pose_input");
+  if (keep_) kept_.emplace_back("input", input_);
+}
+
+Tensor PoseNet::make(Shape shape, const std::string& name) {
+  if (!keep_) return program_.intermediate(shape, name);
+  Tensor t = program_.persistent(shape, name);
+  kept_.emplace_back(name, t);
+  return t;
+}
+
+void PoseNet::conv(const std::string& name, const Tensor& x, const rt::ops::Conv2dWeights& w, const Tensor& out,
+                   bool relu, const Tensor* residual) {
+  rt::ops::conv2d(program_, name, x, w, out, {relu ? rt::ops::Activation::ReLU : rt::ops::Activation::None}, residual);
+  if (!counted_) macs_per_pass_ += rt::ops::conv2d_macs(x.shape(), w);
+}
+
+void PoseNet::record(const Tensor& flow, const Tensor& mask, const Tensor& raw, const std::string& tag) {
+  rt::ops::expect_shape(tag, "flow", flow, {1, 2, h_, w_});
+  rt::ops::expect_shape(tag, "mask", mask, {1, 1, h_, w_});
+  rt::ops::expect_shape(tag, "raw motion", raw, {1, 6, 1, 1});
+  // Input: flow zeroed where mask > 0 (2), 1 - mask (1), intrinsics (2, written once).
+  rt::ops::zero_where_mask(program_, tag + ".mask_flow", flow, mask, input_.channels(0, 2));
+  rt::ops::one_minus(program_, tag + ".one_minus_mask", mask, input_.channels(2, 1));
+
+  Tensor x = make({1, 32, half_up(h_), half_up(w_)}, "firstconv_0");
+  conv(tag + ".firstconv.0", input_, first_[0], x, true);
+  for (int k = 1; k < 3; ++k) {
+    Tensor y = make(x.shape(), "firstconv_" + std::to_string(k));
+    conv(tag + ".firstconv." + std::to_string(k), x, first_[k], y, true);
+    x = y;
+  }
+  for (int l = 0; l < 5; ++l) {
+    const Shape s{1, kWidths[l], half_up(x.h()), half_up(x.w())};
+    for (size_t b = 0; b < layers_[l].size(); ++b) {
+      const Block& blk = layers_[l][b];
+      const std::string name = tag + ".layer" + std::to_string(l + 1) + "." + std::to_string(b);
+      Tensor shortcut = x;
+      if (blk.downsample) {
+        shortcut = program_.intermediate(s, name + ".downsample");
+        conv(name + ".downsample", x, *blk.downsample, shortcut, false);
+      }
+      Tensor y = program_.intermediate(s, name + ".conv1");
+      conv(name + ".conv1", x, blk.conv1, y, true);
+      // out = ReLU(conv2(y) + shortcut): the add and the ReLU are the convolution's epilogue.
+      const bool last = b + 1 == layers_[l].size();
+      Tensor out = last ? make(s, "layer" + std::to_string(l + 1)) : program_.intermediate(s, name + ".out");
+      conv(name + ".conv2", y, blk.conv2, out, true, &shortcut);
+      x = out;
+    }
+  }
+  // Heads on the NCHW-flattened [256,2,3] features.
+  auto head = [&](const std::array<rt::ops::LinearWeights, 3>& fc, const Tensor& out, const std::string& name) {
+    Tensor a = program_.intermediate({1, fc[0].out, 1, 1}, name + ".0");
+    Tensor b = program_.intermediate({1, fc[1].out, 1, 1}, name + ".1");
+    rt::ops::linear(program_, name + ".0", x, fc[0], a, {rt::ops::Activation::ReLU});
+    rt::ops::linear(program_, name + ".1", a, fc[1], b, {rt::ops::Activation::ReLU});
+    rt::ops::linear(program_, name + ".2", b, fc[2], out);
+    if (!counted_) macs_per_pass_ += double(fc[0].in) * fc[0].out + double(fc[1].in) * fc[1].out + double(fc[2].in) * fc[2].out;
+  };
+  head(trans_, raw.channels(0, 3), tag + ".voflow_trans");
+  head(rot_, raw.channels(3, 3), tag + ".voflow_rot");
+  counted_ = true;
+}
+
+std::vector<float> PoseNet::scale_motion(const std::vector<float>& raw) {
+  if (raw.size() != 6) throw rt::RuntimeError("pose output must have 6 values, got " + std::to_string(raw.size()));
+  std::vector<float> m(6);
+  for (int i = 0; i < 6; ++i) m[i] = raw[i] * kPoseNorm[i];
+  return m;
+}
+
+}  // namespace dytanvo

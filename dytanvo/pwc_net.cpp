@@ -1,0 +1,166 @@
+#include "dytanvo/pwc_net.h"
+
+#include "dytanvo/manifests.h"
+#include "runtime/error.h"
+#include "runtime/ops/checks.h"
+#include "runtime/ops/correlation.h"
+#include "runtime/ops/eltwise.h"
+#include "runtime/ops/warp.h"
+
+namespace dytanvo {
+namespace {
+
+using rt::Shape;
+using rt::Tensor;
+
+constexpr int kDenseGrowth[5] = {128, 128, 96, 64, 32};
+constexpr int kDenseOut = 448;  // 128 + 128 + 96 + 64 + 32
+constexpr int kCorrChannels = 81;
+// Level-input channels: corr (81) at level 6; corr + c1l + up-flow (2) + up-feat (2) below.
+int level_input_channels(int level) { return level == 6 ? kCorrChannels : kCorrChannels + PwcNet::kChannels[level] + 4; }
+// Flow units are input px / 20; level l pixels are 2^l input pixels (spec §6.3).
+float warp_scale(int level) { return 20.0f / float(1 << level); }
+constexpr int kContextDilation[7] = {1, 2, 4, 8, 16, 1, 1};
+
+}  // namespace
+
+void PwcNet::check_size(int height, int width) {
+  if (height <= 0 || width <= 0 || height % 64 != 0 || width % 64 != 0)
+    throw rt::RuntimeError("PWC-Net input " + std::to_string(height) + "x" + std::to_string(width) +
+                           " is invalid: height and width must be positive multiples of 64");
+}
+
+PwcNet::PwcNet(rt::Program& program, const weights::WeightStore& store, int height, int width, bool keep_intermediates)
+    : program_(program), height_(height), width_(width), keep_(keep_intermediates) {
+  check_size(height, width);
+  store.check(manifests::pwc(), "PWC-DC matching network");
+  for (int l = 1; l <= 6; ++l) {
+    const std::string n = std::to_string(l);
+    // Level 6 runs its stride-2 convolution `conv6aa` first (spec §3).
+    const std::array<std::string, 3> keys =
+        l < 6 ? std::array<std::string, 3>{"conv" + n + "a", "conv" + n + "aa", "conv" + n + "b"}
+              : std::array<std::string, 3>{"conv6aa", "conv6a", "conv6b"};
+    for (int k = 0; k < 3; ++k) pyramid_weights_[l][k] = load_conv(program, store, keys[k] + ".0", k == 0 ? 2 : 1);
+  }
+  for (int l = 6; l >= 2; --l) {
+    const std::string n = std::to_string(l);
+    for (int k = 0; k < 5; ++k) levels_[l].dense[k] = load_conv(program, store, "conv" + n + "_" + std::to_string(k) + ".0");
+    levels_[l].predict = load_conv(program, store, "predict_flow" + n);
+    if (l > 2) {
+      levels_[l].deconv = load_deconv(program, store, "deconv" + n);
+      levels_[l].upfeat = load_deconv(program, store, "upfeat" + n);
+    }
+  }
+  for (int k = 0; k < 7; ++k) {
+    const std::string key = "dc_conv" + std::to_string(k + 1) + (k < 6 ? ".0" : "");
+    context_[k] = load_conv(program, store, key, 1, kContextDilation[k], kContextDilation[k]);
+  }
+}
+
+Tensor PwcNet::make(Shape shape, const std::string& name) {
+  if (!keep_) return program_.intermediate(shape, name);
+  Tensor t = program_.persistent(shape, name);
+  kept_.emplace_back(name, t);
+  return t;
+}
+
+void PwcNet::keep(const std::string& name, const Tensor& view) {
+  if (keep_) kept_.emplace_back(name, view);
+}
+
+void PwcNet::conv(const std::string& name, const Tensor& x, const rt::ops::Conv2dWeights& w, const Tensor& out,
+                  bool leaky, const Tensor* residual) {
+  rt::ops::conv2d(program_, name, x, w, out,
+                  {leaky ? rt::ops::Activation::LeakyReLU : rt::ops::Activation::None, 0.1f}, residual);
+  macs_ += rt::ops::conv2d_macs(x.shape(), w);
+}
+
+PwcNet::Pyramid PwcNet::make_pyramid(const std::string& tag) {
+  Pyramid p;
+  for (int l = 1; l <= 6; ++l) {
+    p.level[l] = program_.persistent({1, kChannels[l], height_ >> l, width_ >> l}, tag + "_" + std::to_string(l));
+    if (keep_) kept_.emplace_back(p.level[l].name(), p.level[l]);
+  }
+  return p;
+}
+
+void PwcNet::pyramid(const Tensor& image, const Pyramid& out, const std::string& tag) {
+  rt::ops::expect_shape("PWC pyramid", "image", image, {1, 3, height_, width_});
+  Tensor x = image;
+  for (int l = 1; l <= 6; ++l) {
+    const Shape s{1, kChannels[l], height_ >> l, width_ >> l};
+    const std::string n = tag + "_" + std::to_string(l);
+    Tensor a = program_.intermediate(s, n + "a"), b = program_.intermediate(s, n + "aa");
+    conv(n + ".conv_a", x, pyramid_weights_[l][0], a, true);
+    conv(n + ".conv_aa", a, pyramid_weights_[l][1], b, true);
+    conv(n + ".conv_b", b, pyramid_weights_[l][2], out.level[l], true);
+    x = out.level[l];
+  }
+}
+
+// D = [conv4 (32), conv3 (64), conv2 (96), conv1 (128), conv0 (128), x_l]: the newest output
+// goes first, and each convolution reads everything after its own output slice.
+void PwcNet::dense_block(int level, const Tensor& d) {
+  int start = kDenseOut;
+  for (int k = 0; k < 5; ++k) {
+    const int out_start = start - kDenseGrowth[k];
+    conv("conv" + std::to_string(level) + "_" + std::to_string(k), d.channels(start, d.c() - start),
+         levels_[level].dense[k], d.channels(out_start, kDenseGrowth[k]), true);
+    start = out_start;
+  }
+}
+
+Tensor PwcNet::level_input(int level, const Pyramid& f1, const Pyramid& f2, const Tensor& d_prev) {
+  const std::string n = std::to_string(level);
+  const int h = height_ >> level, w = width_ >> level, c = kChannels[level];
+  Tensor d = make({1, kDenseOut + level_input_channels(level), h, w}, "dense_" + n);
+  Tensor x = d.channels(kDenseOut, level_input_channels(level));
+  keep("corr_" + n, x.channels(0, kCorrChannels));
+  if (level == 6) {
+    rt::ops::correlation(program_, "corr6", f1.level[6], f2.level[6], x);
+    return d;
+  }
+  const Level& prev = levels_[level + 1];
+  const std::string np = std::to_string(level + 1);
+  Tensor flow = make({1, 2, h / 2, w / 2}, "flow_" + np);
+  conv("predict_flow" + np, d_prev, prev.predict, flow, false);
+  Tensor up = x.channels(kCorrChannels + c, 2), uf = x.channels(kCorrChannels + c + 2, 2);
+  keep("up_flow_" + n, up);
+  keep("up_feat_" + n, uf);
+  rt::ops::conv_transpose2d(program_, "deconv" + np, flow, prev.deconv, up);
+  rt::ops::conv_transpose2d(program_, "upfeat" + np, d_prev, prev.upfeat, uf);
+  macs_ += rt::ops::conv_transpose2d_macs(flow.shape(), prev.deconv) +
+           rt::ops::conv_transpose2d_macs(d_prev.shape(), prev.upfeat);
+  Tensor warped = make({1, c, h, w}, "warp_" + n);
+  Tensor mask = keep_ ? make({1, 1, h, w}, "warp_mask_" + n) : Tensor();
+  rt::ops::WarpOptions wo;
+  wo.scale = warp_scale(level);
+  wo.mask_out = keep_ ? &mask : nullptr;
+  rt::ops::warp(program_, "warp" + n, f2.level[level], up, warped, wo);
+  rt::ops::correlation(program_, "corr" + n, f1.level[level], warped, x.channels(0, kCorrChannels));
+  rt::ops::copy(program_, "c1_" + n + "_into_x", f1.level[level], x.channels(kCorrChannels, c));
+  return d;
+}
+
+void PwcNet::decode(const Pyramid& f1, const Pyramid& f2, const Tensor& flow) {
+  rt::ops::expect_shape("PWC decode", "flow", flow, {1, 2, height_ / 4, width_ / 4});
+  Tensor d;
+  for (int level = 6; level >= 2; --level) {
+    d = level_input(level, f1, f2, d);
+    keep("x_" + std::to_string(level), d.channels(kDenseOut, d.c() - kDenseOut));
+    dense_block(level, d);
+  }
+  const Shape s{1, 2, height_ / 4, width_ / 4};
+  Tensor predicted = make(s, "flow_2_pred");
+  conv("predict_flow2", d, levels_[2].predict, predicted, false);
+  // Context network on D2; its last layer adds the predicted flow in its epilogue (spec §7).
+  Tensor x = d;
+  for (int k = 0; k < 6; ++k) {
+    Tensor y = program_.intermediate({1, context_[k].cout, s.h, s.w}, "dc_conv" + std::to_string(k + 1));
+    conv("dc_conv" + std::to_string(k + 1), x, context_[k], y, true);
+    x = y;
+  }
+  conv("dc_conv7", x, context_[6], flow, false, &predicted);
+}
+
+}  // namespace dytanvo

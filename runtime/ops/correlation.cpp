@@ -1,0 +1,42 @@
+#include "runtime/ops/correlation.h"
+
+#include "runtime/error.h"
+#include "runtime/ops/checks.h"
+
+namespace dytanvo::rt::ops {
+namespace {
+
+constexpr uint32_t kLocalSize = 64;
+constexpr int kPixelsPerInvocation = 4;
+
+}  // namespace
+
+Shape correlation_output_shape(const Shape& f1, int d) {
+  const int k = 2 * d + 1;
+  return {f1.n, k * k, f1.h, f1.w};
+}
+
+void correlation(Program& program, const std::string& name, const Tensor& f1, const Tensor& f2, const Tensor& out,
+                 CorrelationOptions o) {
+  const int d = o.max_displacement;
+  if (d < 0 || d > 8) throw RuntimeError(name + ": max displacement " + std::to_string(d) + " is outside [0, 8]");
+  if (f1.shape().numel() == 0) throw RuntimeError(name + ": f1 '" + f1.name() + "' is empty");
+  expect_shape(name, "f2", f2, f1.shape());
+  expect_shape(name, "output", out, correlation_output_shape(f1.shape(), d));
+
+  const uint32_t tiles = uint32_t((f1.w() + kPixelsPerInvocation - 1) / kPixelsPerInvocation);
+  Dispatch disp;
+  disp.name = name;
+  disp.shader = "correlation";
+  disp.local_size = {kLocalSize, 1, 1};
+  disp.constants = {uint32_t(d), uint32_t(kPixelsPerInvocation)};
+  disp.bindings = {{out, true}, {f1, false}, {f2, false}};
+  disp.push = {uint32_t(f1.c()), uint32_t(f1.h()), uint32_t(f1.w()), tiles,
+               uint32_t(out.batch_stride()), uint32_t(f1.batch_stride()), uint32_t(f2.batch_stride()),
+               uint32_t(o.epilogue.act), f32_bits(o.epilogue.slope)};
+  const uint64_t invocations = uint64_t(f1.h()) * tiles;
+  disp.groups = {uint32_t((invocations + kLocalSize - 1) / kLocalSize), uint32_t(2 * d + 1), uint32_t(f1.n())};
+  program.add(std::move(disp));
+}
+
+}  // namespace dytanvo::rt::ops

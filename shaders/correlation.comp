@@ -1,0 +1,77 @@
+#version 450
+// PWC-Net cost volume (matching-pwc.md §4), kernel 1, stride 1, max displacement D:
+//   out[n, (dy+D)*K + (dx+D), y, x] = (1/C) * sum_k a[n,k,y,x] * b[n,k,y+dy,x+dx],  K = 2D+1,
+// b taken as zero outside the map (the product is still formed, so Inf*0 gives NaN as in
+// the reference's zero-padded buffers). Optional LeakyReLU / ReLU epilogue.
+// Workgroup y = dy + D; each invocation computes the K dx values of PX adjacent pixels of one
+// row, reading a window of PX + 2D values of b per channel (register blocking).
+layout(local_size_x_id = 0, local_size_y_id = 1, local_size_z_id = 2) in;
+layout(constant_id = 3) const int D = 4;
+layout(constant_id = 4) const int PX = 4;
+const int K = 2 * D + 1;
+const int WIN = PX + 2 * D;
+
+layout(std430, binding = 0) writeonly buffer Out { float y[]; };
+layout(std430, binding = 1) readonly buffer A { float a[]; };
+layout(std430, binding = 2) readonly buffer B { float b[]; };
+
+layout(push_constant) uniform Params {
+  uint off_y, off_a, off_b;  // element offsets
+  uint C, H, W;
+  uint tiles;  // ceil(W / PX): pixel tiles per row
+  uint bstride_y, bstride_a, bstride_b;
+  uint flags;  // bits 0-1 activation (0 none, 1 relu, 2 leaky)
+  float slope;
+} p;
+
+void main() {
+  const uint t = gl_GlobalInvocationID.x;
+  if (t >= p.H * p.tiles) return;
+  const uint n = gl_WorkGroupID.z;
+  const int dy = int(gl_WorkGroupID.y) - D;
+  const int row = int(t / p.tiles);
+  const int x0 = int(t % p.tiles) * PX;
+  const int H = int(p.H), W = int(p.W);
+  const uint plane = p.H * p.W;
+
+  // Pixel offsets of a (clamped at the right edge) and of b's window (clamped, with validity).
+  uint oa[PX];
+  for (int j = 0; j < PX; ++j) oa[j] = uint(row * W + min(x0 + j, W - 1));
+  const int rb = row + dy;
+  const bool row_ok = rb >= 0 && rb < H;
+  const int rbc = clamp(rb, 0, H - 1);
+  // Out-of-range b values are loaded from a clamped address and masked to +0.0 with an AND
+  // (no branch, no select around the load; NaN/Inf there cannot leak in).
+  uint ob[WIN], keep[WIN];
+  for (int j = 0; j < WIN; ++j) {
+    const int xb = x0 - D + j;
+    keep[j] = (row_ok && xb >= 0 && xb < W) ? 0xffffffffu : 0u;
+    ob[j] = uint(rbc * W + clamp(xb, 0, W - 1));
+  }
+
+  float acc[PX * K];
+  for (int i = 0; i < PX * K; ++i) acc[i] = 0.0;
+
+  uint ia = p.off_a + n * p.bstride_a;
+  uint ib = p.off_b + n * p.bstride_b;
+  for (uint k = 0; k < p.C; ++k, ia += plane, ib += plane) {
+    float va[PX], vb[WIN];
+    for (int j = 0; j < PX; ++j) va[j] = a[ia + oa[j]];
+    for (int j = 0; j < WIN; ++j) vb[j] = uintBitsToFloat(floatBitsToUint(b[ib + ob[j]]) & keep[j]);
+    for (int j = 0; j < PX; ++j)
+      for (int i = 0; i < K; ++i) acc[j * K + i] = fma(va[j], vb[j + i], acc[j * K + i]);
+  }
+
+  const float cf = float(p.C);
+  const uint act = p.flags & 3u;
+  const uint yb = p.off_y + n * p.bstride_y + uint(dy + D) * uint(K) * plane + uint(row * W);
+  for (int j = 0; j < PX; ++j) {
+    if (x0 + j >= W) break;
+    for (int i = 0; i < K; ++i) {
+      float v = acc[j * K + i] / cf;
+      if (act == 1u) v = v < 0.0 ? 0.0 : v;
+      else if (act == 2u) v = v < 0.0 ? v * p.slope : v;
+      y[yb + uint(i) * plane + uint(x0 + j)] = v;
+    }
+  }
+}

@@ -1,0 +1,94 @@
+#version 450
+// Backward bilinear warp of features x [N,C,H,W] by a flow field f [N,2,H,W] (channel 0 = u,
+// the x displacement; 1 = v), reproducing PyTorch's
+//   grid = base + f*s; g = 2*grid/max(size-1,1) - 1;
+//   grid_sample(x, g, bilinear, zeros, align_corners=True)
+// in float32, including the normalise/un-normalise round trip (ix = (g+1)*((W-1)/2), the form
+// PyTorch's CPU kernel uses; it equals ((g+1)/2)*(W-1) exactly). `precise` keeps the compiler
+// from contracting those steps into fmas. Weights: w = ix - floor(ix), e = 1 - w, and
+// out = ((v_nw*nw + v_ne*ne) + v_sw*sw) + v_se*se with v = 0 for out-of-range corners (the
+// product is still taken, so NaN/Inf behave as in PyTorch).
+// Validity mask, multiplied into every channel:
+//   mode 0 (PWC-Net):   m = the same bilinear sum over an all-ones image; m < 0.9999 -> 0,
+//                       then m > 0 -> 1 (NaN stays NaN, as in the reference);
+//   mode 1 (rigidmask): m = (|gx| < 1 && |gy| < 1) ? 1 : 0 on the normalised grid.
+// Each invocation handles one pixel and a chunk of channels (workgroup y).
+layout(local_size_x_id = 0, local_size_y_id = 1, local_size_z_id = 2) in;
+
+layout(std430, binding = 0) writeonly buffer Out { float y[]; };
+layout(std430, binding = 1) readonly buffer In { float x[]; };
+layout(std430, binding = 2) readonly buffer Flow { float f[]; };
+layout(std430, binding = 3) writeonly buffer Mask { float mask[]; };
+
+layout(push_constant) uniform Params {
+  uint off_y, off_x, off_f, off_m;  // element offsets
+  uint C, H, W;
+  uint chunk;  // channels per invocation
+  uint bstride_y, bstride_x, bstride_f, bstride_m;
+  uint flags;  // bit0 rigidmask mode, bit1 write the mask
+  float scale; // flow multiplier s
+} p;
+
+void main() {
+  const uint plane = p.H * p.W;
+  const uint pix = gl_GlobalInvocationID.x;
+  if (pix >= plane) return;
+  const uint n = gl_WorkGroupID.z;
+  const uint row = pix / p.W, col = pix % p.W;
+
+  const uint fi = p.off_f + n * p.bstride_f + pix;
+  const float u = f[fi], v = f[fi + plane];
+  const float wm1 = float(max(p.W, 2u) - 1u), hm1 = float(max(p.H, 2u) - 1u);  // max(size-1, 1)
+  const float wsize = float(p.W) - 1.0, hsize = float(p.H) - 1.0;              // un-normalise
+  precise float px = float(col) + u * p.scale;
+  precise float py = float(row) + v * p.scale;
+  precise float gx = 2.0 * px / wm1 - 1.0;
+  precise float gy = 2.0 * py / hm1 - 1.0;
+  precise float ix = (gx + 1.0) * (wsize * 0.5);
+  precise float iy = (gy + 1.0) * (hsize * 0.5);
+
+  const float x0 = floor(ix), y0 = floor(iy);
+  precise float we = ix - x0;  // weight of the east column
+  precise float ww = 1.0 - we;
+  precise float ws = iy - y0;  // weight of the south row
+  precise float wn = 1.0 - ws;
+  precise float nw = wn * ww, ne = wn * we, sw = ws * ww, se = ws * we;
+
+  const float W = float(p.W), H = float(p.H);
+  const bool vx0 = x0 >= 0.0 && x0 < W, vx1 = x0 + 1.0 >= 0.0 && x0 + 1.0 < W;
+  const bool vy0 = y0 >= 0.0 && y0 < H, vy1 = y0 + 1.0 >= 0.0 && y0 + 1.0 < H;
+  const bool vnw = vx0 && vy0, vne = vx1 && vy0, vsw = vx0 && vy1, vse = vx1 && vy1;
+  // Corner offsets in the plane; clamped so that every load stays in range.
+  const int cx0 = int(clamp(x0, 0.0, W - 1.0)), cx1 = int(clamp(x0 + 1.0, 0.0, W - 1.0));
+  const int cy0 = int(clamp(y0, 0.0, H - 1.0)), cy1 = int(clamp(y0 + 1.0, 0.0, H - 1.0));
+  const uint onw = uint(cy0) * p.W + uint(cx0), one = uint(cy0) * p.W + uint(cx1);
+  const uint osw = uint(cy1) * p.W + uint(cx0), ose = uint(cy1) * p.W + uint(cx1);
+
+  precise float m;
+  if ((p.flags & 1u) != 0u) {
+    m = (abs(gx) < 1.0 && abs(gy) < 1.0) ? 1.0 : 0.0;
+  } else {
+    precise float s = (vnw ? 1.0 : 0.0) * nw + (vne ? 1.0 : 0.0) * ne;
+    s = s + (vsw ? 1.0 : 0.0) * sw;
+    s = s + (vse ? 1.0 : 0.0) * se;
+    m = s;
+    if (m < 0.9999) m = 0.0;
+    if (m > 0.0) m = 1.0;
+  }
+
+  const uint c0 = gl_WorkGroupID.y * p.chunk;
+  const uint c1 = min(c0 + p.chunk, p.C);
+  if ((p.flags & 2u) != 0u && c0 == 0u) mask[p.off_m + n * p.bstride_m + pix] = m;
+  uint xi = p.off_x + n * p.bstride_x + c0 * plane;
+  uint yi = p.off_y + n * p.bstride_y + c0 * plane + pix;
+  for (uint c = c0; c < c1; ++c, xi += plane, yi += plane) {
+    const float a = vnw ? x[xi + onw] : 0.0;
+    const float b = vne ? x[xi + one] : 0.0;
+    const float d = vsw ? x[xi + osw] : 0.0;
+    const float e = vse ? x[xi + ose] : 0.0;
+    precise float r = a * nw + b * ne;
+    r = r + d * sw;
+    r = r + e * se;
+    y[yi] = r * m;
+  }
+}

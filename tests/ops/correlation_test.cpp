@@ -1,0 +1,87 @@
+// correlation against a PyTorch reference written from matching-pwc.md §4 (zero pad + shift +
+// mean over channels; fixtures from gen_correlation.py).
+// Tolerance: 1e-5 of the output's largest magnitude (float32 reordering of the C-long sums).
+// pwc_* cases also report the device time of the dispatch (best of 5 runs).
+#include "runtime/ops/correlation.h"
+
+#include <algorithm>
+#include <iostream>
+
+#include "runtime/error.h"
+
+#include "support/test_support.h"
+
+namespace dytanvo::test {
+namespace {
+
+constexpr double kRtol = 1e-5;
+
+class CorrelationTest : public GpuTest, public ::testing::WithParamInterface<std::string> {};
+
+rt::ops::Activation activation(const std::string& name) {
+  if (name == "relu") return rt::ops::Activation::ReLU;
+  if (name == "leaky") return rt::ops::Activation::LeakyReLU;
+  return rt::ops::Activation::None;
+}
+
+TEST_P(CorrelationTest, MatchesPyTorch) {
+  const FixtureCase c = load_case("correlation", GetParam());
+  const auto& p = c.params;
+  const rt::Shape fs = c.shape("f1"), ys = c.shape("expected");
+  const bool timed = GetParam().rfind("pwc_", 0) == 0;
+  const int fb = p["f_before"], fa = p["f_after"];
+
+  rt::Program program(context(), "correlation_test");
+  rt::Tensor f1 = program.persistent({fs.n, fs.c + fb + fa, fs.h, fs.w}, "f1").channels(fb, fs.c);
+  rt::Tensor f2 = program.persistent({fs.n, fs.c + fa, fs.h, fs.w}, "f2").channels(fa, fs.c);
+  GuardedOutput out = guarded_output(program, ys, "cost", p["slice_before"], p["slice_after"]);
+  rt::ops::CorrelationOptions options;
+  options.max_displacement = p["d"];
+  options.epilogue = {activation(p["act"]), p["slope"]};
+  rt::ops::correlation(program, "corr", f1, f2, out.view, options);
+  program.finalize(timed);
+  program.write(f1, c.floats("f1"));
+  program.write(f2, c.floats("f2"));
+  plant_sentinels(program, out);
+  program.run();
+  expect_close(read_checked(program, out), c.floats("expected"), kRtol, GetParam());
+  if (timed) {
+    double best = 1e30;
+    for (int i = 0; i < 5; ++i) {
+      program.run();
+      for (const auto& t : program.timings()) best = std::min(best, t.ms);
+    }
+    std::cout << "[   TIME   ] correlation " << GetParam() << " " << fs.str() << " -> " << ys.str() << ": " << best
+              << " ms\n";
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(Fixtures, CorrelationTest, ::testing::ValuesIn(case_names("correlation")),
+                         [](const auto& info) { return info.param; });
+
+TEST_F(GpuTest, CorrelationRejectsWrongShapes) {
+  rt::Program program(context(), "correlation_shapes");
+  rt::Tensor f1 = program.persistent({1, 8, 5, 6}, "f1");
+  rt::Tensor f2 = program.persistent({1, 8, 5, 6}, "f2");
+  rt::Tensor good = program.persistent({1, 81, 5, 6}, "good");
+  EXPECT_NO_THROW(rt::ops::correlation(program, "corr", f1, f2, good));
+  EXPECT_EQ(rt::ops::correlation_output_shape(f1.shape(), 4), (rt::Shape{1, 81, 5, 6}));
+  rt::Tensor f2c = program.persistent({1, 7, 5, 6}, "f2c");
+  rt::Tensor f2s = program.persistent({1, 8, 5, 7}, "f2s");
+  rt::Tensor f2n = program.persistent({2, 8, 5, 6}, "f2n");
+  EXPECT_THROW(rt::ops::correlation(program, "corr", f1, f2c, good), rt::RuntimeError);
+  EXPECT_THROW(rt::ops::correlation(program, "corr", f1, f2s, good), rt::RuntimeError);
+  EXPECT_THROW(rt::ops::correlation(program, "corr", f1, f2n, good), rt::RuntimeError);
+  rt::Tensor y49 = program.persistent({1, 49, 5, 6}, "y49");
+  rt::Tensor yhw = program.persistent({1, 81, 6, 5}, "yhw");
+  EXPECT_THROW(rt::ops::correlation(program, "corr", f1, f2, y49), rt::RuntimeError);
+  EXPECT_THROW(rt::ops::correlation(program, "corr", f1, f2, yhw), rt::RuntimeError);
+  rt::ops::CorrelationOptions d3;
+  d3.max_displacement = 3;
+  EXPECT_NO_THROW(rt::ops::correlation(program, "corr3", f1, f2, y49, d3));
+  d3.max_displacement = -1;
+  EXPECT_THROW(rt::ops::correlation(program, "corr", f1, f2, y49, d3), rt::RuntimeError);
+}
+
+}  // namespace
+}  // namespace dytanvo::test
