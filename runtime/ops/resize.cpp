@@ -1,0 +1,102 @@
+#include "runtime/ops/resize.h"
+
+#include <algorithm>
+#include <cmath>
+#include <vector>
+
+#include "runtime/error.h"
+#include "runtime/ops/checks.h"
+
+namespace dytanvo::rt::ops {
+namespace {
+
+constexpr uint32_t kLocalSize = 64;
+constexpr uint32_t kChannelsPerInvocation = 8;
+
+// Per output index along one axis: (i0, i1, w0, w1) with value = w0 * x[i0] + w1 * x[i1]
+// (nearest: i0 only). Built on the host with torch 1.13's CPU arithmetic, so the index
+// conventions are exact: the ratio is float32 (in/out, (in-1)/(out-1) with align_corners, or
+// float32(1/scale) when a scale factor is given); the bilinear source coordinate is evaluated
+// in double from that float ratio and the weight rounded to float (measured against torch
+// 1.13: bit-identical weights); an axis whose size does not change is the identity.
+void axis_table(std::vector<float>& t, ResizeMode mode, bool align_corners, int in, int out, double scale) {
+  if (mode == ResizeMode::Nearest) {
+    for (int d = 0; d < out; ++d) {
+      int64_t src;
+      if (out == in) {
+        src = d;
+      } else if (out == 2 * in) {
+        src = d >> 1;
+      } else {
+        const float s = scale > 0 ? float(1.0 / scale) : float(in) / float(out);
+        src = std::min<int64_t>(int64_t(std::floor(float(d) * s)), in - 1);
+      }
+      t.insert(t.end(), {float(src), float(src), 1.0f, 0.0f});
+    }
+    return;
+  }
+  float ratio;
+  if (align_corners)
+    ratio = out > 1 ? float(in - 1) / float(out - 1) : 0.0f;
+  else
+    ratio = scale > 0 ? float(1.0 / scale) : float(in) / float(out);
+  for (int d = 0; d < out; ++d) {
+    if (out == in) {
+      t.insert(t.end(), {float(d), float(d), 1.0f, 0.0f});
+      continue;
+    }
+    double src = align_corners ? double(ratio) * d : double(ratio) * (d + 0.5) - 0.5;
+    if (!align_corners && src < 0) src = 0;
+    const int64_t i0 = int64_t(src);
+    const int64_t i1 = i0 < in - 1 ? i0 + 1 : i0;
+    const float l1 = float(std::clamp(src - double(i0), 0.0, 1.0));
+    t.insert(t.end(), {float(i0), float(i1), 1.0f - l1, l1});
+  }
+}
+
+}  // namespace
+
+Shape resize_output_shape(const Shape& in, double scale_h, double scale_w) {
+  return {in.n, in.c, int(std::floor(double(in.h) * scale_h)), int(std::floor(double(in.w) * scale_w))};
+}
+
+void resize(Program& program, const std::string& name, const Tensor& x, const Tensor& out, ResizeOptions o,
+            const Tensor* add) {
+  if (x.h() <= 0 || x.w() <= 0 || out.h() <= 0 || out.w() <= 0)
+    throw RuntimeError(name + ": resize of input '" + x.name() + "' " + x.shape().str() + " to output '" + out.name() +
+                       "' " + out.shape().str() + " has an empty spatial size");
+  if ((o.scale_h > 0) != (o.scale_w > 0) || o.scale_h < 0 || o.scale_w < 0)
+    throw RuntimeError(name + ": give both scale factors (> 0) or neither");
+  const Shape want = o.scale_h > 0 ? resize_output_shape(x.shape(), o.scale_h, o.scale_w)
+                                   : Shape{x.n(), x.c(), out.h(), out.w()};
+  expect_shape(name, "output", out, want);
+  if (add) expect_shape(name, "add", *add, want);
+  if (x.h() >= (1 << 24) || x.w() >= (1 << 24))
+    throw RuntimeError(name + ": input '" + x.name() + "' is too large for float indices");
+
+  std::vector<float> table;
+  table.reserve(size_t(want.w + want.h) * 4);
+  axis_table(table, o.mode, o.align_corners, x.w(), want.w, o.scale_w);
+  axis_table(table, o.mode, o.align_corners, x.h(), want.h, o.scale_h);
+  const Tensor t = program.constant({1, 1, 1, int(table.size())}, name + ".table", std::move(table));
+
+  const uint64_t plane = uint64_t(want.h) * want.w;
+  const uint64_t pixel_groups = (plane + kLocalSize - 1) / kLocalSize;
+  if (pixel_groups > 65535 || uint64_t(want.c) * plane >= (uint64_t(1) << 32))
+    throw RuntimeError(name + ": output '" + out.name() + "' " + want.str() + " is too large");
+
+  Dispatch d;
+  d.name = name;
+  d.shader = "resize";
+  d.local_size = {kLocalSize, 1, 1};
+  d.constants = {uint32_t(o.mode)};
+  d.bindings = {{out, true}, {x, false}, {t, false}, {add ? *add : x, false}};
+  d.push = {uint32_t(want.c), kChannelsPerInvocation, uint32_t(x.h()), uint32_t(x.w()), uint32_t(want.h), uint32_t(want.w),
+            uint32_t(x.batch_stride()), uint32_t(out.batch_stride()), uint32_t(add ? add->batch_stride() : 0),
+            add ? 1u : 0u, f32_bits(o.multiply)};
+  d.groups = {uint32_t(pixel_groups), (uint32_t(want.c) + kChannelsPerInvocation - 1) / kChannelsPerInvocation,
+              uint32_t(x.n())};
+  program.add(std::move(d));
+}
+
+}  // namespace dytanvo::rt::ops

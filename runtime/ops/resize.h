@@ -1,0 +1,32 @@
+// resize: PyTorch F.interpolate for 4-D NCHW tensors, bilinear (align_corners False or True)
+// and nearest ('nearest', the legacy floor rule), to a given output size or by a scale factor
+// (recompute_scale_factor unset, so the given factor drives the coordinate mapping). Optional
+// fused epilogue: out = multiply * resize(x) [+ add]. Input and output may be views (channel
+// slices of larger tensors).
+#pragma once
+
+#include <string>
+
+#include "runtime/program.h"
+
+namespace dytanvo::rt::ops {
+
+enum class ResizeMode { Nearest = 0, Bilinear = 1 };
+
+struct ResizeOptions {
+  ResizeMode mode = ResizeMode::Bilinear;
+  bool align_corners = false;  // bilinear only
+  // PyTorch's scale_factor per axis; 0 means "an output size was given" (scale = in/out).
+  // When set, the output must have resize_output_shape(x, scale_h, scale_w).
+  double scale_h = 0, scale_w = 0;
+  float multiply = 1.0f;  // fused output multiply, e.g. 2 for "resize flow then x2"
+};
+
+// floor(in * scale) per axis (computed in double, as F.interpolate does).
+Shape resize_output_shape(const Shape& input, double scale_h, double scale_w);
+
+// out = multiply * interpolate(x) (+ add, which must have out's shape). out.n/c must equal x's.
+void resize(Program& program, const std::string& name, const Tensor& x, const Tensor& out, ResizeOptions options = {},
+            const Tensor* add = nullptr);
+
+}  // namespace dytanvo::rt::ops
