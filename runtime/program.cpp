@@ -301,11 +301,16 @@ void Program::run() {
   ctx_.submit_and_wait(all);
 }
 
-void Program::run(int segment) {
+void Program::run(int segment) { run(std::vector<int>{segment}); }
+
+void Program::run(const std::vector<int>& segments) {
   require_finalized("run()");
-  if (segment < 0 || segment >= segment_count())
-    throw RuntimeError("program '" + name_ + "': no segment " + std::to_string(segment));
-  ctx_.submit_and_wait({segments_[segment].commands});
+  std::vector<VkCommandBuffer> cbs;
+  for (int s : segments) {
+    if (s < 0 || s >= segment_count()) throw RuntimeError("program '" + name_ + "': no segment " + std::to_string(s));
+    cbs.push_back(segments_[s].commands);
+  }
+  ctx_.submit_and_wait(cbs);
 }
 
 void Program::write(const Tensor& t, std::span<const float> data) {

@@ -73,12 +73,14 @@ class Program {
   int begin_segment(std::string name);
   int segment_count() const { return static_cast<int>(segments_.size()); }
   int segment_index(const std::string& name) const;  // throws if unknown
+  const std::string& segment_name(int segment) const { return segments_.at(segment).name; }
 
   void add(Dispatch d);
   void finalize(bool timestamps = false);
   bool finalized() const { return finalized_; }
   void run();                 // every segment, in order, in one submission
   void run(int segment);      // one segment
+  void run(const std::vector<int>& segments);  // these segments, in this order, in one submission
 
   // Host transfers of persistent (or, between runs, any) tensors; views may be strided.
   void write(const Tensor& t, std::span<const float> data);

@@ -1,0 +1,97 @@
+#include "dytanvo/odometry.h"
+
+#include "runtime/error.h"
+#include "runtime/ops/eltwise.h"
+
+namespace dytanvo {
+
+std::vector<float> threshold_schedule(float seg_thresh, int iterations) {
+  const int n = iterations - 1;
+  std::vector<double> v;
+  if (n == 1) v = {seg_thresh};
+  for (int i = 0; n > 1 && i < n; ++i)
+    v.push_back(i == n - 1 ? 0.95 : double(seg_thresh) + i * (0.95 - double(seg_thresh)) / (n - 1));
+  std::vector<float> reversed(v.rbegin(), v.rend());
+  return reversed;
+}
+
+Odometry::Odometry(rt::Context& ctx, const weights::WeightStore& flow_weights, const weights::WeightStore& pose_weights,
+                   const OdometryConfig& config, std::unique_ptr<SegmentationStage> segmentation)
+    : config_(config),
+      program_(ctx, "dytanvo"),
+      pwc_(program_, flow_weights, config.height, config.width),
+      pose_(program_, pose_weights, config.height / 4, config.width / 4),
+      segmentation_(std::move(segmentation)) {
+  if (config.iterations < 1) throw rt::RuntimeError("--iterations must be at least 1");
+  if (config.iterations > 1 && !segmentation_)
+    throw rt::RuntimeError("--iterations " + std::to_string(config.iterations) +
+                           " needs the motion segmentation network, which this build does not provide yet; "
+                           "use --iterations 1");
+  record();
+  program_.finalize(config.profile);
+}
+
+void Odometry::record() {
+  const int H = config_.height, W = config_.width, h = H / 4, w = W / 4;
+  frame_ = program_.persistent({1, 3, H, W}, "frame");
+  flow_ = program_.persistent({1, 2, h, w}, "flow");
+  mask_ = program_.persistent({1, 1, h, w}, "mask");
+  raw_ = program_.persistent({1, 6, 1, 1}, "raw_motion");
+  previous_ = pwc_.make_pyramid("features_t");
+  current_ = pwc_.make_pyramid("features_t1");
+
+  pyramid0_segment_ = program_.begin_segment("first frame pyramid");
+  pwc_.pyramid(frame_, previous_, "pyramid");
+
+  matching_segment_ = program_.begin_segment("matching");
+  pwc_.pyramid(frame_, current_, "pyramid");
+  pwc_.decode(previous_, current_, flow_);
+  // Frame t+1's features become frame t's for the next pair.
+  for (int l = 1; l <= 6; ++l)
+    rt::ops::copy(program_, "keep_features_" + std::to_string(l), current_.level[l], previous_.level[l]);
+
+  const auto thresholds = threshold_schedule(config_.seg_thresh, config_.iterations);
+  for (int k = 0; k < config_.iterations; ++k) {
+    const std::string tag = "pose" + std::to_string(k + 1);
+    pose_segments_.push_back(program_.begin_segment(tag));
+    pose_.record(flow_, mask_, raw_, tag);
+    if (k + 1 < config_.iterations) {
+      program_.begin_segment("segmentation" + std::to_string(k + 1));
+      segmentation_->record(program_, k, raw_, thresholds[k], mask_);
+    }
+  }
+}
+
+void Odometry::set_intrinsics(std::span<const float> layer) { program_.write(pose_.intrinsics_slot(), layer); }
+
+void Odometry::begin(std::span<const float> frame0) {
+  program_.write(frame_, frame0);
+  program_.run(pyramid0_segment_);
+  begun_ = true;
+}
+
+PairResult Odometry::step(std::span<const float> frame, std::span<const float> initial_mask) {
+  if (!begun_) throw rt::RuntimeError("Odometry::step before begin(): the first frame was not given");
+  program_.write(frame_, frame);
+  program_.write(mask_, initial_mask);
+  // Everything after the first frame's pyramid, in one submission.
+  std::vector<int> rest;
+  for (int s = matching_segment_; s < program_.segment_count(); ++s) rest.push_back(s);
+  program_.run(rest);
+  PairResult r;
+  r.motion = PoseNet::scale_motion(program_.read(raw_));
+  if (config_.keep_flow) {
+    r.flow = program_.read(pose_.input().channels(0, 2));
+    for (float& v : r.flow) v *= 20.0f;
+  }
+  return r;
+}
+
+std::vector<StageTimes> Odometry::stage_times() const {
+  std::vector<StageTimes> out;
+  for (int s = matching_segment_; s < program_.segment_count(); ++s)
+    out.push_back({program_.segment_name(s), program_.segment_ms(s)});
+  return out;
+}
+
+}  // namespace dytanvo

@@ -1,0 +1,92 @@
+// The per-pair DytanVO algorithm (spec/pipeline.md §8) on one device Program: the matcher once
+// per pair (each frame's pyramid computed once and reused), then `iterations` pose passes, with
+// the segmentation stage between passes producing the next mask. Flow, masks and features stay
+// on the device; per pair the host uploads one frame and reads back 6 numbers (plus the flow
+// when asked).
+#pragma once
+
+#include <memory>
+#include <optional>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "dytanvo/pose_net.h"
+#include "dytanvo/pwc_net.h"
+#include "runtime/context.h"
+#include "runtime/program.h"
+
+namespace dytanvo {
+
+// Turns the pose of pass k into the mask of pass k+1 on the device. Filled in by the
+// segmentation network; absent until then.
+class SegmentationStage {
+ public:
+  virtual ~SegmentationStage() = default;
+  // Records, into the current segment of `program`, the computation of `mask_out` [1,1,h,w]
+  // from pass `pass`'s raw pose output [1,6,1,1], using threshold `threshold`.
+  virtual void record(rt::Program& program, int pass, const rt::Tensor& raw_motion, float threshold,
+                      const rt::Tensor& mask_out) = 0;
+};
+
+struct OdometryConfig {
+  int height = 448, width = 640;  // network input
+  int iterations = 1;             // pose passes per pair
+  float seg_thresh = 0.7f;        // final threshold of the schedule (§8.1)
+  bool profile = false;           // per-dispatch device timestamps
+  bool keep_flow = false;         // read back the flow of every pair
+};
+
+struct PairResult {
+  std::vector<float> motion;  // tx ty tz rx ry rz: the last pass's output times pose_norm
+  std::vector<float> flow;    // [2, h, w] masked flow of the last pass times 20 (keep_flow only)
+};
+
+struct StageTimes {
+  std::string name;
+  double ms = 0;
+};
+
+// The threshold used after pass k, k = 0 .. iterations-2: NumPy linspace(seg_thresh, 0.95,
+// iterations-1), reversed (§8.1).
+std::vector<float> threshold_schedule(float seg_thresh, int iterations);
+
+class Odometry {
+ public:
+  Odometry(rt::Context& ctx, const weights::WeightStore& flow_weights, const weights::WeightStore& pose_weights,
+           const OdometryConfig& config, std::unique_ptr<SegmentationStage> segmentation = nullptr);
+
+  int flow_height() const { return config_.height / 4; }
+  int flow_width() const { return config_.width / 4; }
+
+  // The intrinsics layer [2, h, w] of this sequence (constant for a run).
+  void set_intrinsics(std::span<const float> layer);
+  // Frame 0 as network input [3, H, W] (BGR / 255): computes and keeps its pyramid.
+  void begin(std::span<const float> frame0);
+  // The next frame and the mask of pass 0 ([h, w], 1 = dynamic): runs the pair.
+  PairResult step(std::span<const float> frame, std::span<const float> initial_mask);
+
+  // Device time of each stage in the last step (profile only).
+  std::vector<StageTimes> stage_times() const;
+  uint64_t arena_bytes() const { return program_.arena_bytes(); }
+  uint64_t weight_bytes() const { return program_.constant_bytes(); }
+  double matcher_macs() const { return pwc_.macs_per_pair(); }
+  double pose_macs() const { return pose_.macs_per_pass(); }
+  rt::Program& program() { return program_; }
+
+ private:
+  void record();
+
+  OdometryConfig config_;
+  rt::Program program_;
+  PwcNet pwc_;
+  PoseNet pose_;
+  std::unique_ptr<SegmentationStage> segmentation_;
+  rt::Tensor frame_, flow_, mask_, raw_;
+  PwcNet::Pyramid previous_, current_;
+  int pyramid0_segment_ = 0, matching_segment_ = 0;
+  std::vector<int> pose_segments_;
+  bool begun_ = false;
+};
+
+}  // namespace dytanvo
