@@ -15,7 +15,7 @@ Buffer::Buffer(const Context& ctx, uint64_t bytes, Kind kind, std::string name)
   VkBufferCreateInfo bi{VK_STRUCTURE_TYPE_BUFFER_CREATE_INFO};
   bi.size = bytes;
   bi.usage = VK_BUFFER_USAGE_TRANSFER_SRC_BIT | VK_BUFFER_USAGE_TRANSFER_DST_BIT |
-             (kind == Kind::Device ? VK_BUFFER_USAGE_STORAGE_BUFFER_BIT : 0);
+             (kind == Kind::Device ? VK_BUFFER_USAGE_STORAGE_BUFFER_BIT | VK_BUFFER_USAGE_UNIFORM_TEXEL_BUFFER_BIT : 0);
   bi.sharingMode = VK_SHARING_MODE_EXCLUSIVE;
   vk_check(vkCreateBuffer(device_, &bi, nullptr, &buffer_), "vkCreateBuffer" + what);
 
@@ -36,7 +36,20 @@ Buffer::Buffer(const Context& ctx, uint64_t bytes, Kind kind, std::string name)
   if (kind == Kind::Staging) vk_check(vkMapMemory(device_, memory_, 0, VK_WHOLE_SIZE, 0, &mapped_), "vkMapMemory" + what);
 }
 
+VkBufferView Buffer::texel_view() {
+  if (!texel_view_) {
+    VkBufferViewCreateInfo vi{VK_STRUCTURE_TYPE_BUFFER_VIEW_CREATE_INFO};
+    vi.buffer = buffer_;
+    vi.format = VK_FORMAT_R32_SFLOAT;
+    vi.offset = 0;
+    vi.range = VK_WHOLE_SIZE;
+    vk_check(vkCreateBufferView(device_, &vi, nullptr, &texel_view_), "vkCreateBufferView for buffer '" + name_ + "'");
+  }
+  return texel_view_;
+}
+
 Buffer::~Buffer() {
+  if (texel_view_) vkDestroyBufferView(device_, texel_view_, nullptr);
   if (mapped_) vkUnmapMemory(device_, memory_);
   if (buffer_) vkDestroyBuffer(device_, buffer_, nullptr);
   if (memory_) vkFreeMemory(device_, memory_, nullptr);

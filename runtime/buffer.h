@@ -23,6 +23,8 @@ class Buffer {
   uint64_t bytes() const { return bytes_; }
   const std::string& name() const { return name_; }
   void* mapped() const { return mapped_; }  // staging buffers only
+  // An R32_SFLOAT view of the whole buffer, for uniform texel buffer bindings (made once).
+  VkBufferView texel_view();
 
  private:
   VkDevice device_;
@@ -30,6 +32,7 @@ class Buffer {
   VkDeviceMemory memory_ = VK_NULL_HANDLE;
   uint64_t bytes_;
   void* mapped_ = nullptr;
+  VkBufferView texel_view_ = VK_NULL_HANDLE;
   std::string name_;
 };
 

@@ -194,6 +194,7 @@ void Context::choose_device(const std::string& wanted, bool verbose) {
   info_.subgroup_size = subgroup.subgroupSize;
   info_.max_workgroup_invocations = p.limits.maxComputeWorkGroupInvocations;
   info_.max_storage_buffer_range = p.limits.maxStorageBufferRange;
+  info_.max_texel_buffer_elements = p.limits.maxTexelBufferElements;
   info_.timestamp_period_ns = p.limits.timestampPeriod;
   vkGetPhysicalDeviceMemoryProperties(physical_, &memory_);
   if (verbose)

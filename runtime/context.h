@@ -38,6 +38,7 @@ struct DeviceInfo {
   uint32_t subgroup_size = 0;
   uint32_t max_workgroup_invocations = 0;
   uint64_t max_storage_buffer_range = 0;
+  uint64_t max_texel_buffer_elements = 0;
   float timestamp_period_ns = 0;
   bool timestamps = false;
   bool is_cpu() const { return type == "CPU"; }

@@ -7,7 +7,8 @@
 namespace dytanvo::rt {
 
 std::string KernelDesc::key() const {
-  std::string k = shader + "/b" + std::to_string(bindings) + "/p" + std::to_string(push_bytes) + "/l";
+  std::string k = shader + "/b" + std::to_string(bindings) + "/t" + std::to_string(texel_bindings) + "/p" +
+                  std::to_string(push_bytes) + "/l";
   for (uint32_t v : local_size) k += std::to_string(v) + ",";
   k += "/c";
   for (uint32_t v : constants) k += std::to_string(v) + ",";
@@ -26,7 +27,10 @@ Kernel::Kernel(Context& ctx, const KernelDesc& desc) : device_(ctx.device()), de
 
   std::vector<VkDescriptorSetLayoutBinding> bindings(desc.bindings);
   for (uint32_t i = 0; i < desc.bindings; ++i)
-    bindings[i] = {i, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, 1, VK_SHADER_STAGE_COMPUTE_BIT, nullptr};
+    bindings[i] = {i,
+                   (desc.texel_bindings >> i) & 1u ? VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER
+                                                   : VK_DESCRIPTOR_TYPE_STORAGE_BUFFER,
+                   1, VK_SHADER_STAGE_COMPUTE_BIT, nullptr};
   VkDescriptorSetLayoutCreateInfo si{VK_STRUCTURE_TYPE_DESCRIPTOR_SET_LAYOUT_CREATE_INFO};
   si.bindingCount = desc.bindings;
   si.pBindings = bindings.data();

@@ -17,7 +17,11 @@ class Context;
 
 struct KernelDesc {
   std::string shader;                   // shaders/<shader>.comp
-  uint32_t bindings = 1;                // storage buffers at bindings 0..bindings-1
+  uint32_t bindings = 1;                // buffers at bindings 0..bindings-1
+  // Bit i set: binding i is a uniform texel buffer (samplerBuffer, R32_SFLOAT) instead of a
+  // storage buffer. CPU drivers fetch texels per lane far more cheaply than they load storage
+  // buffers at per-lane addresses, so hot per-lane reads go through texel buffers.
+  uint32_t texel_bindings = 0;
   uint32_t push_bytes = 0;              // size of the push-constant block
   std::array<uint32_t, 3> local_size{64, 1, 1};
   std::vector<uint32_t> constants;      // specialization constants 3, 4, ...

@@ -122,7 +122,13 @@ void Program::add(Dispatch d) {
       throw RuntimeError("dispatch '" + d.name + "': view of '" + b.tensor.name() + "' runs past its storage");
     touch(b.tensor, static_cast<uint32_t>(dispatches_.size()));
   }
-  KernelDesc kd{d.shader, static_cast<uint32_t>(d.bindings.size()), push_bytes, d.local_size, d.constants};
+  uint32_t texel = 0;
+  for (size_t i = 0; i < d.bindings.size(); ++i)
+    if (d.bindings[i].texel) {
+      if (d.bindings[i].written) throw RuntimeError("dispatch '" + d.name + "': a texel-buffer binding cannot be written");
+      texel |= 1u << i;
+    }
+  KernelDesc kd{d.shader, static_cast<uint32_t>(d.bindings.size()), texel, push_bytes, d.local_size, d.constants};
   kernels_.push_back(&ctx_.kernel(kd));
   dispatches_.push_back(std::move(d));
   dispatch_segment_.push_back(segment_count() - 1);
@@ -142,6 +148,10 @@ void Program::plan_memory() {
   ArenaPlan plan = plan_arena(requests, kSlotAlignment);
   for (size_t i = 0; i < planned.size(); ++i) planned[i]->offset = plan.offsets[i] / 4;
   arena_bytes_ = plan.total;
+  const uint64_t texel_limit = ctx_.info().max_texel_buffer_elements;
+  if (uses_texel_bindings() && (arena_bytes_ / 4 > texel_limit || constant_elements_estimate() > texel_limit))
+    throw RuntimeError("program '" + name_ + "': " + std::to_string(arena_bytes_ / 4) +
+                       " arena elements exceed the device's maxTexelBufferElements " + std::to_string(texel_limit));
   arena_ = std::make_unique<Buffer>(ctx_, std::max<uint64_t>(arena_bytes_, 4), Buffer::Kind::Device, name_ + ".arena");
 
   uint64_t offset = 0;
@@ -169,7 +179,7 @@ void Program::upload_constants() {
   constant_data_.shrink_to_fit();
 }
 
-const Buffer& Program::buffer_of(const Tensor& t) const {
+Buffer& Program::buffer_of(const Tensor& t) const {
   return t.slot()->storage == Storage::Constant ? *constants_ : *arena_;
 }
 
@@ -188,6 +198,20 @@ void Program::check_segment_crossings() const {
     }
 }
 
+bool Program::uses_texel_bindings() const {
+  for (const Dispatch& d : dispatches_)
+    for (const Binding& b : d.bindings)
+      if (b.texel) return true;
+  return false;
+}
+
+uint64_t Program::constant_elements_estimate() const {
+  uint64_t n = 0;
+  for (const TensorSlot& s : slots_)
+    if (s.storage == Storage::Constant) n += (s.elements + 15) / 16 * 16;
+  return n;
+}
+
 void Program::finalize(bool timestamps) {
   if (finalized()) return;
   segments_.back().end = dispatches_.size();
@@ -197,11 +221,12 @@ void Program::finalize(bool timestamps) {
   VkDevice dev = ctx_.device();
   uint32_t descriptors = 0;
   for (const Dispatch& d : dispatches_) descriptors += static_cast<uint32_t>(d.bindings.size());
-  VkDescriptorPoolSize size{VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, std::max(descriptors, 1u)};
+  VkDescriptorPoolSize sizes[2] = {{VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, std::max(descriptors, 1u)},
+                                   {VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER, std::max(descriptors, 1u)}};
   VkDescriptorPoolCreateInfo pi{VK_STRUCTURE_TYPE_DESCRIPTOR_POOL_CREATE_INFO};
   pi.maxSets = std::max<uint32_t>(static_cast<uint32_t>(dispatches_.size()), 1);
-  pi.poolSizeCount = 1;
-  pi.pPoolSizes = &size;
+  pi.poolSizeCount = 2;
+  pi.pPoolSizes = sizes;
   vk_check(vkCreateDescriptorPool(dev, &pi, nullptr, &descriptor_pool_), "vkCreateDescriptorPool");
   if (timestamps && ctx_.info().timestamps) {
     VkQueryPoolCreateInfo qi{VK_STRUCTURE_TYPE_QUERY_POOL_CREATE_INFO};
@@ -226,19 +251,26 @@ void Program::record_dispatch(VkCommandBuffer cb, size_t index, HazardTracker& h
   vk_check(vkAllocateDescriptorSets(dev, &ai, &set), "vkAllocateDescriptorSets (" + d.name + ")");
 
   std::vector<VkDescriptorBufferInfo> infos(d.bindings.size());
+  std::vector<VkBufferView> views(d.bindings.size());
   std::vector<VkWriteDescriptorSet> writes(d.bindings.size());
   std::vector<uint32_t> push;
   std::vector<ByteRange> reads, written;
   for (size_t i = 0; i < d.bindings.size(); ++i) {
     const Tensor& t = d.bindings[i].tensor;
-    const Buffer& buf = buffer_of(t);
-    infos[i] = {buf.handle(), 0, VK_WHOLE_SIZE};
+    Buffer& buf = buffer_of(t);
     writes[i] = {VK_STRUCTURE_TYPE_WRITE_DESCRIPTOR_SET};
     writes[i].dstSet = set;
     writes[i].dstBinding = static_cast<uint32_t>(i);
     writes[i].descriptorCount = 1;
-    writes[i].descriptorType = VK_DESCRIPTOR_TYPE_STORAGE_BUFFER;
-    writes[i].pBufferInfo = &infos[i];
+    if (d.bindings[i].texel) {
+      views[i] = buf.texel_view();
+      writes[i].descriptorType = VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER;
+      writes[i].pTexelBufferView = &views[i];
+    } else {
+      infos[i] = {buf.handle(), 0, VK_WHOLE_SIZE};
+      writes[i].descriptorType = VK_DESCRIPTOR_TYPE_STORAGE_BUFFER;
+      writes[i].pBufferInfo = &infos[i];
+    }
     push.push_back(static_cast<uint32_t>(t.element_offset()));
     ByteRange range{&buf, t.element_offset() * 4, (t.element_offset() + t.extent()) * 4};
     (d.bindings[i].written ? written : reads).push_back(range);

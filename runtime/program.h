@@ -33,6 +33,7 @@ class Context;
 struct Binding {
   Tensor tensor;
   bool written = false;
+  bool texel = false;  // read through a uniform texel buffer (see KernelDesc::texel_bindings)
 };
 
 struct Dispatch {
@@ -104,7 +105,9 @@ class Program {
   TensorSlot* new_slot(Storage storage, uint64_t elements, std::string name);
   Tensor make_tensor(Storage storage, Shape shape, std::string name);
   void touch(const Tensor& t, uint32_t step);
-  const Buffer& buffer_of(const Tensor& t) const;
+  Buffer& buffer_of(const Tensor& t) const;
+  bool uses_texel_bindings() const;
+  uint64_t constant_elements_estimate() const;
   void plan_memory();
   void upload_constants();
   void check_segment_crossings() const;

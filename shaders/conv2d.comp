@@ -11,7 +11,9 @@ layout(local_size_x_id = 0, local_size_y_id = 1, local_size_z_id = 2) in;
 layout(constant_id = 3) const uint PIX = 4;
 
 layout(std430, binding = 0) writeonly buffer Out { float y[]; };
-layout(std430, binding = 1) readonly buffer In { float x[]; };
+// Input reads go through a texel buffer: lavapipe turns a per-lane storage-buffer load into a
+// loop over lanes with two branches each, but a texel fetch into a branch-free gather.
+layout(binding = 1) uniform samplerBuffer x;
 layout(std430, binding = 2) readonly buffer Weights { vec4 w4[]; };  // [g][block][ky][kx][ci][8]
 layout(std430, binding = 3) readonly buffer Bias { float bias[]; };
 layout(std430, binding = 4) readonly buffer Residual { float res[]; };
@@ -72,7 +74,7 @@ void main() {
         for (uint j = 0; j < PIX; ++j) {
           // Load from a clamped address, then select: zero padding must not let a NaN or Inf
           // of the border pixel leak in.
-          const float loaded = x[addr[j]];
+          const float loaded = texelFetch(x, int(addr[j])).x;
           const float v = inside[j] ? loaded : 0.0;
           addr[j] += plane;
           acc_lo[j] = fma(vec4(v), wlo, acc_lo[j]);

@@ -25,7 +25,7 @@ struct WorkShape {
 };
 WorkShape work_shape(const Context& ctx) {
   const bool cpu = ctx.info().is_cpu();
-  return {tuning("DYTANVO_CONV_LOCAL", cpu ? 8 : 64), std::min<uint32_t>(tuning("DYTANVO_CONV_PIX", cpu ? 4 : 2), 8)};
+  return {tuning("DYTANVO_CONV_LOCAL", cpu ? 8 : 64), std::min<uint32_t>(tuning("DYTANVO_CONV_PIX", cpu ? 8 : 2), 8)};
 }
 
 uint32_t pack2(int lo, int hi) { return uint32_t(lo) | (uint32_t(hi) << 16); }
@@ -95,7 +95,7 @@ void conv2d(Program& program, const std::string& name, const Tensor& x, const Co
   const WorkShape shape = work_shape(program.context());
   d.local_size = {shape.local, 1, 1};
   d.constants = {shape.pixels};
-  d.bindings = {{out, true}, {x, false}, {w.packed, false}, {w.bias ? *w.bias : w.packed, false},
+  d.bindings = {{out, true}, {x, false, true}, {w.packed, false}, {w.bias ? *w.bias : w.packed, false},
                 {residual ? *residual : x, false}};
   const uint32_t flags = (w.bias ? 1u : 0u) | (residual ? 2u : 0u) | (uint32_t(epilogue.act) << 2);
   d.push = {uint32_t(w.cin / g.groups), uint32_t(x.h()), uint32_t(x.w()),
