@@ -82,7 +82,6 @@ PairResult Odometry::step(std::span<const float> frame, std::span<const float> i
   r.motion = PoseNet::scale_motion(program_.read(raw_));
   if (config_.keep_flow) {
     r.flow = program_.read(pose_.input().channels(0, 2));
-    for (float& v : r.flow) v *= 20.0f;
   }
   return r;
 }

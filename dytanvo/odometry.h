@@ -39,7 +39,7 @@ struct OdometryConfig {
 
 struct PairResult {
   std::vector<float> motion;  // tx ty tz rx ry rz: the last pass's output times pose_norm
-  std::vector<float> flow;    // [2, h, w] masked flow of the last pass times 20 (keep_flow only)
+  std::vector<float> flow;    // [2, h, w] masked flow of the last pass, px/20 (keep_flow only)
 };
 
 struct StageTimes {

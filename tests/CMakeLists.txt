@@ -34,3 +34,4 @@ gtest_discover_tests(op_tests DISCOVERY_TIMEOUT 120 PROPERTIES LABELS gpu)
 
 add_subdirectory(weights)
 add_subdirectory(networks)
+add_subdirectory(app)

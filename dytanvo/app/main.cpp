@@ -1,0 +1,72 @@
+// The `dytanvo` command: `dytanvo run ...` estimates the camera trajectory of an image sequence;
+// `dytanvo devices` lists the Vulkan devices it can use.
+#include <CLI/CLI.hpp>
+
+#include <cstdio>
+
+#include "dytanvo/app/run_options.h"
+#include "runtime/context.h"
+
+namespace {
+
+using dytanvo::app::RunOptions;
+
+void add_run_options(CLI::App& run, RunOptions& o) {
+  run.add_option("--images", o.images, "folder of .png/.jpg frames (sorted by name) or a video file")->required();
+  run.add_option("--size", o.size, "network input HxW: height 320/384/448/512, width 576/640/704/768")
+      ->capture_default_str();
+  auto* intr = run.add_option("--intrinsics", o.intrinsics, "camera intrinsics fx,fy,cx,cy at the raw frame size");
+  run.add_option("--dataset", o.dataset, "intrinsics preset: kitti, airdos, tartanair, sceneflow, rs_d435, commaai")
+      ->capture_default_str();
+  run.add_option("--kitti-calib", o.kitti_calib, "KITTI calib.txt (implies the KITTI resize path)")->excludes(intr);
+  run.add_option("--flow-weights", o.flow_weights, "matching network weights (flownet.pkl or .safetensors)");
+  run.add_option("--pose-weights", o.pose_weights, "pose network weights (posenet.pkl or .safetensors)");
+  run.add_option("--vo-weights", o.vo_weights, "combined weights (vonet_ft.pkl: flowNet.* + flowPoseNet.*)");
+  run.add_option("--seg-weights", o.seg_weights, "segmentation network weights (segnet-sf.pth / segnet-kitti.pth)");
+  run.add_option("--midas-weights", o.midas_weights, "MiDaS v2.1 weights (midas_v21_384.pt)");
+  run.add_option("--iterations", o.iterations, "pose passes per frame pair (more than 1 needs segmentation)")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
+  run.add_option("--seg-thresh", o.seg_thresh, "final foreground threshold")->capture_default_str()->check(CLI::Range(0.0, 1.0));
+  run.add_option("--init-mask", o.init_mask, "mask of the first pass: cow (random, as the reference) or none (all static)")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"cow", "none"}));
+  run.add_option("--seed", o.seed, "seed of the cow masks (reproducible runs)")->capture_default_str();
+  run.add_option("--out", o.out, "output folder (created)")->required();
+  run.add_flag("--save-flow", o.save_flow, "write flow/NNNNNN.npy (h x w x 2, x20) and a colour PNG per pair");
+  run.add_flag("--save-mask", o.save_mask, "write mask/NNNNNN.png (the mask of the last pass) per pair");
+  run.add_option("--gt", o.gt, "ground-truth poses: evaluate (ATE, RPE, KITTI) and plot");
+  run.add_option("--gt-format", o.gt_format, "ground-truth format: tartanair, kitti, airdos, tum")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"tartanair", "kitti", "airdos", "tum"}));
+  run.add_option("--max-frames", o.max_frames, "stop after this many frames (0: all)")->check(CLI::NonNegativeNumber);
+  run.add_flag("--profile", o.profile, "per-stage device timings");
+  run.add_flag("--verbose", o.verbose, "print the chosen device and the memory plan");
+  run.add_flag("--quiet", o.quiet, "no progress line");
+  run.add_option("--device", o.device, "Vulkan device index or name substring (default: $DYTANVO_DEVICE, else the best)");
+}
+
+int list_devices() {
+  try {
+    dytanvo::rt::Context ctx({.verbose = true, .cache_dir = "none"});
+    std::printf("%s (%s, %s)\n", ctx.info().name.c_str(), ctx.info().type.c_str(), ctx.info().driver.c_str());
+    return 0;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "dytanvo: %s\n", e.what());
+    return 1;
+  }
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"DytanVO visual odometry on Vulkan"};
+  app.require_subcommand(1);
+  RunOptions options;
+  auto* run = app.add_subcommand("run", "estimate the trajectory of an image sequence");
+  add_run_options(*run, options);
+  auto* devices = app.add_subcommand("devices", "show the Vulkan device that would be used");
+  CLI11_PARSE(app, argc, argv);
+  if (devices->parsed()) return list_devices();
+  return dytanvo::app::run(options);
+}

@@ -1,0 +1,29 @@
+// Options of `dytanvo run`, as parsed from the command line.
+#pragma once
+
+#include <optional>
+#include <string>
+
+namespace dytanvo::app {
+
+struct RunOptions {
+  std::string images;  // folder of frames, or a video file
+  std::string size = "448x640";
+  std::string intrinsics, dataset = "tartanair", kitti_calib;
+  std::string flow_weights, pose_weights, vo_weights, seg_weights, midas_weights;
+  int iterations = 1;
+  float seg_thresh = 0.7f;
+  std::string init_mask = "cow";
+  uint32_t seed = 0;
+  std::string out;
+  bool save_flow = false, save_mask = false;
+  std::string gt, gt_format = "tartanair";
+  bool profile = false, verbose = false, quiet = false;
+  std::string device;
+  int max_frames = 0;  // 0: all
+};
+
+// Runs the whole sequence; returns the process exit code. Errors are printed, not thrown.
+int run(const RunOptions& options);
+
+}  // namespace dytanvo::app

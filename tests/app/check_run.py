@@ -1,0 +1,91 @@
+"""End-to-end check of `dytanvo run` against the PyTorch reference (tests/reference) on the
+network fixtures: the legacy-format bare-key flownet.pkl and the zip-format `module.` posenet.pkl
+must reproduce the reference motion and flow; the combined vonet file must give the same result;
+bad input must fail with a clear message and a non-zero exit.
+
+Usage: check_run.py DYTANVO_BINARY FIXTURE_DIR WORK_DIR"""
+import json
+import os
+import subprocess
+import sys
+
+import numpy as np
+
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "reference"))
+from safetensors_io import load_file  # noqa: E402
+
+failures = []
+passes = []
+
+
+def check(condition, message):
+    print(("ok   " if condition else "FAIL ") + message)
+    (passes if condition else failures).append(message)
+
+
+def run(binary, args):
+    p = subprocess.run([binary, "run", "--quiet"] + args, capture_output=True, text=True)
+    return p.returncode, p.stdout + p.stderr
+
+
+def main():
+    binary, fixture, work = sys.argv[1:4]
+    meta = json.load(open(os.path.join(fixture, "fixture.json")))
+    ref = load_file(os.path.join(fixture, "intermediates_pose.safetensors"))
+    want_motion = np.asarray(meta["motion"], dtype=np.float64)
+    want_flow = ref["flow_out_x20"][0].transpose(1, 2, 0)  # h x w x 2
+    k = meta["intrinsics_raw"]
+    intr = "%g,%g,%g,%g" % (k["fx"], k["fy"], k["cx"], k["cy"])
+    frames = os.path.join(fixture, "frames")
+    out = os.path.join(work, "run_pkl")
+    code, log = run(binary, ["--images", frames, "--intrinsics", intr, "--flow-weights",
+                             os.path.join(fixture, "flownet.pkl"), "--pose-weights",
+                             os.path.join(fixture, "posenet.pkl"), "--iterations", "1", "--init-mask", "none",
+                             "--out", out, "--save-flow", "--save-mask"])
+    check(code == 0, "dytanvo run exits 0 with flownet.pkl (legacy) + posenet.pkl (zip, module.)\n" + log)
+    if code != 0:
+        return
+    motion = np.loadtxt(os.path.join(out, "motions.txt"), ndmin=2)
+    check(motion.shape == (1, 6), "motions.txt has one line of 6 numbers")
+    rel = np.abs(motion[0] - want_motion) / np.abs(want_motion).max()
+    check(rel.max() < 1e-4, "motion matches the reference: max error %.2e of max|motion| (bound 1e-4)" % rel.max())
+    flow = np.load(os.path.join(out, "flow", "000000.npy"))
+    check(flow.shape == want_flow.shape and flow.dtype == np.float32, "flow npy is h x w x 2 float32 %s" % (flow.shape,))
+    err = np.abs(flow - want_flow)
+    check(np.percentile(err, 99) < 2e-3, "flow 99th percentile error %.2e px (bound 2e-3), max %.2e px"
+          % (np.percentile(err, 99), err.max()))
+    for name, cols in (("trajectory.txt", 7), ("trajectory_tum.txt", 8)):
+        t = np.loadtxt(os.path.join(out, name), ndmin=2)
+        check(t.shape == (2, cols), "%s has 2 poses of %d columns" % (name, cols))
+    check(os.path.exists(os.path.join(out, "flow", "000000.png")), "flow colour PNG written")
+    check(os.path.exists(os.path.join(out, "mask", "000000.png")), "mask PNG written")
+
+    combined = os.path.join(work, "run_vonet")
+    code, log = run(binary, ["--images", frames, "--intrinsics", intr, "--vo-weights",
+                             os.path.join(fixture, "vonet.safetensors"), "--init-mask", "none", "--out", combined])
+    check(code == 0, "dytanvo run exits 0 with the combined vonet.safetensors\n" + log)
+    if code == 0:
+        same = np.loadtxt(os.path.join(combined, "motions.txt"), ndmin=2)
+        check(np.array_equal(same, motion), "combined weights give the identical motion")
+
+    bad = os.path.join(work, "bad")
+    cases = [
+        (["--flow-weights", os.path.join(fixture, "missing.pkl"), "--pose-weights",
+          os.path.join(fixture, "posenet.pkl")], "missing.pkl"),
+        (["--flow-weights", os.path.join(fixture, "posenet.pkl"), "--pose-weights",
+          os.path.join(fixture, "posenet.pkl")], "conv1a.0.weight"),
+        (["--vo-weights", os.path.join(fixture, "vonet.safetensors"), "--iterations", "2"], "--seg-weights"),
+        (["--vo-weights", os.path.join(fixture, "vonet.safetensors"), "--size", "450x640"], "450x640"),
+    ]
+    for extra, needle in cases:
+        code, log = run(binary, ["--images", frames, "--intrinsics", intr, "--out", bad] + extra)
+        check(code != 0 and needle in log, "fails clearly (exit %d) naming %r: %s" % (code, needle, log.strip()[:300]))
+    code, log = run(binary, ["--images", os.path.join(work, "no_such_dir"), "--intrinsics", intr, "--vo-weights",
+                             os.path.join(fixture, "vonet.safetensors"), "--out", bad])
+    check(code != 0 and "no_such_dir" in log, "missing frame folder fails naming it: " + log.strip()[:200])
+
+
+if __name__ == "__main__":
+    main()
+    print("%d passed, %d failed" % (len(passes), len(failures)))
+    sys.exit(1 if failures else 0)
