@@ -86,6 +86,15 @@ PairResult Odometry::step(std::span<const float> frame, std::span<const float> i
   return r;
 }
 
+std::vector<rt::DispatchTiming> Odometry::dispatch_times() const {
+  std::vector<rt::DispatchTiming> out;
+  for (int s = matching_segment_; s < program_.segment_count(); ++s) {
+    auto t = program_.timings(s);
+    out.insert(out.end(), t.begin(), t.end());
+  }
+  return out;
+}
+
 std::vector<StageTimes> Odometry::stage_times() const {
   std::vector<StageTimes> out;
   for (int s = matching_segment_; s < program_.segment_count(); ++s)

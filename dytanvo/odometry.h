@@ -66,8 +66,9 @@ class Odometry {
   // The next frame and the mask of pass 0 ([h, w], 1 = dynamic): runs the pair.
   PairResult step(std::span<const float> frame, std::span<const float> initial_mask);
 
-  // Device time of each stage in the last step (profile only).
+  // Device time of each stage, and of each dispatch, in the last step (profile only).
   std::vector<StageTimes> stage_times() const;
+  std::vector<rt::DispatchTiming> dispatch_times() const;
   uint64_t arena_bytes() const { return program_.arena_bytes(); }
   uint64_t weight_bytes() const { return program_.constant_bytes(); }
   double matcher_macs() const { return pwc_.macs_per_pair(); }

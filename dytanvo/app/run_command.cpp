@@ -81,6 +81,17 @@ class Profile {
     if (v.empty()) order_.push_back(stage);
     v.push_back(ms);
   }
+  void add_dispatch(const std::string& name, double ms) { dispatch_total_[name] += ms; }
+  void print_top_dispatches(size_t count) const {
+    std::vector<std::pair<double, std::string>> rows;
+    double total = 0;
+    for (const auto& [name, ms] : dispatch_total_) rows.push_back({ms, name}), total += ms;
+    std::sort(rows.rbegin(), rows.rend());
+    std::fprintf(stderr, "\n%-40s %12s %7s   (device time summed over the run)\n", "dispatch", "total ms", "share");
+    for (size_t i = 0; i < std::min(count, rows.size()); ++i)
+      std::fprintf(stderr, "%-40s %12.1f %6.1f%%\n", rows[i].second.c_str(), rows[i].first, 100 * rows[i].first / total);
+  }
+
   void print() const {
     std::fprintf(stderr, "\n%-28s %10s %10s %10s %6s\n", "stage", "median ms", "min ms", "max ms", "n");
     for (const auto& name : order_) {
@@ -92,6 +103,8 @@ class Profile {
   }
 
  private:
+ private:
+  std::map<std::string, double> dispatch_total_;
   std::map<std::string, std::vector<double>> stages_;
   std::vector<std::string> order_;
 };
@@ -175,7 +188,7 @@ void evaluate(const RunOptions& o, const fs::path& dir, const std::vector<Motion
   const MotionEvaluation ev = evaluateMotions(gt.poses, motions, options);
   writeMetricsJson(dir / "metrics.json", ev.result);
   writeTartanAirPoses(dir / "trajectory_aligned.txt", ev.result.ate.est_aligned);
-  writeTrajectoryPlot(dir / "trajectory.png", gt.poses, ev.result.ate.est_aligned);
+  writeTrajectoryPlot(dir / "trajectory.png", gt.poses, ev.result.ate.est_aligned, {.title = ateTitle(ev.result.ate.ate)});
   std::printf("ATE %.6f  RPE rot %.6f trans %.6f  KITTI t_err %.6f r_err %.6f\n", ev.result.ate.ate,
               ev.result.rpe.rotation, ev.result.rpe.translation, ev.result.kitti.translation_ratio,
               ev.result.kitti.rotation_deg_per_m);
@@ -231,6 +244,7 @@ int run_sequence(const RunOptions& o) {
       const PairResult r = vo.step(input, mask_plane);
       profile.add("device pair (wall)", ms_since(t0));
       for (const auto& s : vo.stage_times()) profile.add("device: " + s.name, s.ms);
+      for (const auto& d : vo.dispatch_times()) profile.add_dispatch(d.name, d.ms);
       motions.push_back(Motion(Eigen::Map<const Eigen::Matrix<float, 6, 1>>(r.motion.data())));
       write_motion_line(out.motions, r.motion);
       save_pair_files(out, motions.size() - 1, r, mask, h, wd);
@@ -246,7 +260,10 @@ int run_sequence(const RunOptions& o) {
   progress.finish();
   write_trajectories(out.dir, motions);
   if (status == 0 && !o.gt.empty()) evaluate(o, out.dir, motions);
-  if (o.profile) profile.print();
+  if (o.profile) {
+    profile.print();
+    profile.print_top_dispatches(25);
+  }
   if (!o.quiet) std::fprintf(stderr, "dytanvo: %zu frame pairs, results in %s\n", motions.size(), out.dir.c_str());
   return status;
 }
