@@ -32,7 +32,7 @@ layout(push_constant) uniform Params {
   float slope;
 } p;
 
-const uint kMaxPix = 8;  // array bound; the loops run to PIX and are unrolled after specialization
+const uint kMaxPix = 16;  // array bound; the loops run to PIX and are unrolled after specialization
 
 void main() {
   const uint block = gl_WorkGroupID.y;

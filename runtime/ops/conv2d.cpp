@@ -25,7 +25,7 @@ struct WorkShape {
 };
 WorkShape work_shape(const Context& ctx) {
   const bool cpu = ctx.info().is_cpu();
-  return {tuning("DYTANVO_CONV_LOCAL", cpu ? 8 : 64), std::min<uint32_t>(tuning("DYTANVO_CONV_PIX", cpu ? 8 : 2), 8)};
+  return {tuning("DYTANVO_CONV_LOCAL", cpu ? 8 : 64), std::min<uint32_t>(tuning("DYTANVO_CONV_PIX", cpu ? 12 : 2), 16)};
 }
 
 uint32_t pack2(int lo, int hi) { return uint32_t(lo) | (uint32_t(hi) << 16); }

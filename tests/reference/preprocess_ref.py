@@ -3,8 +3,9 @@ pose-voflowres.md section 1.3), written without OpenCV (python3-opencv is not in
 for /usr/bin/python3 here).  `cv_resize_linear` emulates OpenCV 4.4
 `resize(..., INTER_LINEAR)` per pipeline.md Appendix A:
   * float32/float64 data: exact formula (weights float32, arithmetic in the data type);
-  * uint8 data: fixed-point scalar form only (the SIMD form of x86 builds can differ by
-    1 LSB on some elements; the fixtures never resize images).
+  * uint8 data: fixed-point; the vertical pass in the scalar form, or with `u8_simd=True`
+    split between the 128-bit SIMD form and the scalar tail per output row exactly as
+    Appendix A describes (what x86 OpenCV builds with the SSE baseline do).
 """
 
 import math
@@ -31,7 +32,7 @@ def _axis_map(n_in, n_out, scale):
     return s, a
 
 
-def cv_resize_linear(img, dsize=None, fx=None, fy=None):
+def cv_resize_linear(img, dsize=None, fx=None, fy=None, u8_simd=False):
     """OpenCV-like bilinear resize. dsize = (out_w, out_h) or None with factors fx, fy."""
     src = np.asarray(img)
     H, W = src.shape[:2]
@@ -72,6 +73,8 @@ def cv_resize_linear(img, dsize=None, fx=None, fy=None):
         b0 = np.array([int(np.round(np.float32(1 - v) * np.float32(2048))) for v in ya], np.int64)
         cshape = (-1,) + (1,) * (hr.ndim - 1)
         out = (b0.reshape(cshape) * hr[ys0] + b1.reshape(cshape) * hr[ys1] + (1 << 21)) >> 22
+        if u8_simd:
+            out = _vertical_u8_simd_split(out, hr[ys0], hr[ys1], b0, b1)
         return np.clip(out, 0, 255).astype(np.uint8)
     if src.dtype not in (np.float32, np.float64):
         raise NotImplementedError("dtype %s" % src.dtype)
@@ -87,16 +90,36 @@ def cv_resize_linear(img, dsize=None, fx=None, fy=None):
     return (hr[ys0] * wb0 + hr[ys1] * wb1).astype(dt)
 
 
-def resize_data(sample, th, tw):
+def _vertical_u8_simd_split(scalar_out, h0, h1, b0, b1):
+    """Replace the elements of each output row that OpenCV's SSE vertical pass computes
+    (16-byte blocks, then one 8-byte block if more than 8 bytes remain) by the SIMD form
+    ((((H0>>4)*B0)>>16) + (((H1>>4)*B1)>>16) + 2) >> 2."""
+    oh = scalar_out.shape[0]
+    flat_out = scalar_out.reshape(oh, -1).copy()
+    n = flat_out.shape[1]
+    vec = (n // 16) * 16
+    if n - vec > 8:
+        vec += 8
+    h0 = h0.reshape(oh, -1)[:, :vec]
+    h1 = h1.reshape(oh, -1)[:, :vec]
+    b0 = b0.reshape(-1, 1)
+    b1 = b1.reshape(-1, 1)
+    simd = ((((h0 >> 4) * b0) >> 16) + (((h1 >> 4) * b1) >> 16) + 2) >> 2
+    flat_out[:, :vec] = simd
+    return flat_out.reshape(scalar_out.shape)
+
+
+def resize_data(sample, th, tw, u8_simd=False):
     """ResizeData((th, tw)); every entry resized with cv INTER_LINEAR to (tw, th)."""
     first = sample[next(iter(sample))]
     h, w = first.shape[:2]
     if (h, w) == (th, tw):
         return sample
-    return {k: (None if v is None else cv_resize_linear(v, (tw, th))) for k, v in sample.items()}
+    return {k: (None if v is None else cv_resize_linear(v, (tw, th), u8_simd=u8_simd))
+            for k, v in sample.items()}
 
 
-def crop_center(sample, th, tw):
+def crop_center(sample, th, tw, u8_simd=False):
     """CropCenter((th, tw)), pipeline.md section 4.2 (first key decides)."""
     first = sample[next(iter(sample))]
     hh, ww = first.shape[:2]
@@ -110,7 +133,7 @@ def crop_center(sample, th, tw):
     else:
         w, h = ww, hh
     if sh != 1.0 or sw != 1.0:
-        sample = resize_data(sample, h, w)
+        sample = resize_data(sample, h, w, u8_simd=u8_simd)
     x1 = int((w - tw) / 2)
     y1 = int((h - th) / 2)
     return {k: (None if v is None else v[y1:y1 + th, x1:x1 + tw, ...]) for k, v in sample.items()}
@@ -140,15 +163,15 @@ def to_tensor(sample):
     return out
 
 
-def load_pair(img1_bgr, img2_bgr, H, W, fx, fy, cx, cy, kitti=False):
+def load_pair(img1_bgr, img2_bgr, H, W, fx, fy, cx, cy, kitti=False, u8_simd=False):
     """Data-loader item for one pair of raw uint8 BGR images (HWC).
     Returns dict img1/img2 [1,3,H,W], intrinsic [1,2,H/4,W/4] (batch dim added)."""
     h_raw, w_raw = img1_bgr.shape[:2]
     sample = {"img1": img1_bgr, "img2": img2_bgr,
               "intrinsic": make_intrinsics_layer(w_raw, h_raw, fx, fy, cx, cy)}
     if kitti:
-        sample = resize_data(sample, H, 1226)
-    sample = crop_center(sample, H, W)
+        sample = resize_data(sample, H, 1226, u8_simd=u8_simd)
+    sample = crop_center(sample, H, W, u8_simd=u8_simd)
     sample = downscale_flow(sample)
     t = to_tensor(sample)
     return {k: v.unsqueeze(0) for k, v in t.items()}

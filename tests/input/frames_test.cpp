@@ -1,0 +1,263 @@
+// --size, crop/resize geometry, network input planes, the frame list and its error paths.
+#include <fstream>
+
+#include <gtest/gtest.h>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <opencv2/videoio.hpp>
+
+#include "dytanvo/camera.h"
+#include "dytanvo/frames.h"
+#include "dytanvo/input_error.h"
+#include "input_fixtures.h"
+
+namespace dytanvo {
+namespace {
+
+namespace fs = std::filesystem;
+
+TEST(SizeOption, AcceptsEveryValidSize) {
+  for (int h : valid_network_heights())
+    for (int w : valid_network_widths()) {
+      const NetworkSize s = parse_size_option(std::to_string(h) + "x" + std::to_string(w));
+      EXPECT_EQ(s.height, h);
+      EXPECT_EQ(s.width, w);
+    }
+  EXPECT_EQ(NetworkSize{}.height, 448);
+  EXPECT_EQ(NetworkSize{}.width, 640);
+}
+
+TEST(SizeOption, RejectsOtherText) {
+  for (const char* bad : {"", "448", "448x", "x640", "640x448", "448x641", "447x640", "448X640", "448x640x",
+                          "-448x640", " 448x640", "448 x 640", "0448x640", "448x0640", "256x640", "448x1024"}) {
+    EXPECT_THROW(parse_size_option(bad), InputError) << bad;
+  }
+  try {
+    parse_size_option("100x100");
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("320|384|448|512"), std::string::npos) << e.what();
+  }
+}
+
+TEST(Geometry, PlansMatchTheReferenceAndTheSpecTable) {
+  for (const auto& c : test::read_json("geometry.json")["cases"]) {
+    const std::string name = c["name"];
+    const FrameGeometry g = plan_geometry({c["raw"][0], c["raw"][1]}, {c["size"][0], c["size"][1]}, c["kitti"]);
+    const cv::Size kr(c["kitti_resize"][0], c["kitti_resize"][1]), cr(c["crop_resize"][0], c["crop_resize"][1]);
+    EXPECT_EQ(g.kitti_resize.value_or(cv::Size()), kr) << name;
+    EXPECT_EQ(g.crop_resize.value_or(cv::Size()), cr) << name;
+    EXPECT_EQ(g.crop.x, c["crop"][0]) << name;
+    EXPECT_EQ(g.crop.y, c["crop"][1]) << name;
+    EXPECT_EQ(g.network(), cv::Size(c["size"][1], c["size"][0])) << name;
+  }
+  // pipeline.md 4.5 rows, directly.
+  EXPECT_EQ(plan_geometry({640, 480}, {}, false).crop, cv::Rect(0, 16, 640, 448));
+  EXPECT_EQ(plan_geometry({960, 540}, {}, false).crop, cv::Rect(160, 46, 640, 448));
+  EXPECT_EQ(plan_geometry({1164, 874}, {}, false).crop, cv::Rect(262, 213, 640, 448));
+  EXPECT_EQ(plan_geometry({1241, 376}, {}, true).crop, cv::Rect(293, 0, 640, 448));
+  EXPECT_EQ(*plan_geometry({640, 360}, {}, false).crop_resize, cv::Size(640, 448));
+  EXPECT_FALSE(plan_geometry({640, 448}, {}, false).crop_resize.has_value());
+  EXPECT_FALSE(plan_geometry({1226, 448}, {}, true).kitti_resize.has_value());
+}
+
+TEST(Geometry, CroppedFramesMatchTheReferenceBitExactly) {
+  // Includes the uint8 bilinear resizes (KITTI, AirDOS, small/tall frames), where the model
+  // emulates OpenCV's SIMD/scalar split of the vertical pass.
+  const auto file = weights::SafetensorsFile::open(test::fixture_path("geometry.safetensors"));
+  for (const auto& c : test::read_json("geometry.json")["cases"]) {
+    const std::string name = c["name"];
+    const cv::Mat raw = test::tensor_mat(file, name + ".raw1");
+    const FrameGeometry g = plan_geometry(raw.size(), {c["size"][0], c["size"][1]}, c["kitti"]);
+    const auto d = test::compare(apply_geometry(raw, g), test::tensor_mat(file, name + ".cropped1"));
+    EXPECT_EQ(d.count, 0u) << name << " max diff " << d.max;
+  }
+}
+
+TEST(Geometry, RejectsDataOfAnotherSize) {
+  const FrameGeometry g = plan_geometry({640, 480}, {}, false);
+  EXPECT_THROW(apply_geometry(cv::Mat(100, 100, CV_8UC3), g), InputError);
+}
+
+TEST(NetworkInput, PairMatchesTheReferenceDataLoader) {
+  const auto file = weights::SafetensorsFile::open(test::fixture_path("geometry.safetensors"));
+  for (const std::string name : {"tartanair", "kitti04"}) {
+    FramePair pair;
+    pair.first.bgr = test::tensor_mat(file, name + ".raw1");
+    pair.second.bgr = test::tensor_mat(file, name + ".raw2");
+    const bool kitti = name == "kitti04";
+    const NetworkInputs in = prepare_pair(pair, dataset_intrinsics(kitti ? "kitti" : "tartanair"), {}, kitti);
+    const cv::Mat e1 = test::tensor_mat(file, name + ".img1", true), e2 = test::tensor_mat(file, name + ".img2", true);
+    ASSERT_EQ(in.img1.size(), e1.total());
+    const auto d1 = test::compare(cv::Mat(e1.size(), CV_32F, const_cast<float*>(in.img1.data())), e1);
+    const auto d2 = test::compare(cv::Mat(e2.size(), CV_32F, const_cast<float*>(in.img2.data())), e2);
+    EXPECT_EQ(d1.count, 0u) << name << " " << d1.max;
+    EXPECT_EQ(d2.count, 0u) << name << " " << d2.max;
+    const cv::Mat ei = test::tensor_mat(file, name + ".intrinsic", true);
+    const auto di = test::compare(cv::Mat(ei.size(), CV_32F, const_cast<float*>(in.intrinsic.data())), ei, 2e-7);
+    EXPECT_EQ(di.count, 0u) << name << " " << di.max;
+  }
+}
+
+TEST(NetworkInput, PlanesAreBgrOver255) {
+  cv::Mat img(2, 3, CV_8UC3);
+  for (int i = 0; i < 18; ++i) img.data[i] = uint8_t(i * 15);
+  std::vector<float> planes(18);
+  bgr_to_network_planes(img, planes.data());
+  for (int ch = 0; ch < 3; ++ch)
+    for (int p = 0; p < 6; ++p) EXPECT_EQ(planes[ch * 6 + p], float(img.data[p * 3 + ch]) / 255.0f);
+  EXPECT_EQ(255.0f / 255.0f, 1.0f);
+}
+
+// ---------------------------------------------------------------- frame list
+
+void touch(const fs::path& p) { std::ofstream(p) << "x"; }
+
+cv::Mat test_frame(int w, int h, int seed) {
+  cv::Mat img(h, w, CV_8UC3);
+  cv::randu(img, cv::Scalar::all(0), cv::Scalar::all(256));
+  img.at<cv::Vec3b>(0, 0) = {uint8_t(seed), 0, 0};
+  return img;
+}
+
+TEST(FrameList, FiltersAndSortsLikeTheReference) {
+  const auto dir = test::scratch_dir("names");
+  const auto fx = test::read_json("names.json");
+  for (const std::string name : fx["names"]) touch(dir / fs::u8path(name));
+  fs::create_directory(dir / "folder.png");  // not a file: skipped
+  std::vector<std::string> expected;
+  for (std::string s : fx["sorted"]) expected.push_back(dir.string() + s.substr(3));
+  EXPECT_EQ(list_frame_files(dir.string()), expected);
+  EXPECT_TRUE(is_frame_file_name("a.jpeg"));
+  EXPECT_FALSE(is_frame_file_name("a.PNG"));
+  EXPECT_FALSE(is_frame_file_name("a.png.bak"));
+}
+
+TEST(FrameList, MissingFolderOrNoFramesAreErrors) {
+  const auto dir = test::scratch_dir("empty");
+  EXPECT_THROW(list_frame_files((dir / "missing").string()), InputError);
+  EXPECT_THROW(FrameSource::open((dir / "missing").string()), InputError);
+  touch(dir / "readme.txt");
+  touch(dir / "x.PNG");
+  try {
+    list_frame_files(dir.string());
+    ADD_FAILURE();
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find(dir.string()), std::string::npos);
+  }
+  touch(dir / "plain_file");
+  EXPECT_THROW(list_frame_files((dir / "plain_file").string()), InputError);
+}
+
+template <class F>
+std::string error_of(F&& f) {
+  try {
+    f();
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+TEST(FrameLoading, ReadsColourFramesAsBgr) {
+  const auto dir = test::scratch_dir("load");
+  const cv::Mat img = test_frame(37, 21, 1);
+  cv::imwrite((dir / "a.png").string(), img);
+  EXPECT_EQ(test::compare(load_frame((dir / "a.png").string()), img).count, 0u);
+  cv::Mat rgba;
+  cv::cvtColor(img, rgba, cv::COLOR_BGR2BGRA);
+  cv::imwrite((dir / "b.png").string(), rgba);  // alpha is dropped as imread does by default
+  EXPECT_EQ(test::compare(load_frame((dir / "b.png").string()), img).count, 0u);
+  cv::imwrite((dir / "c.jpg").string(), img);
+  EXPECT_EQ(load_frame((dir / "c.jpg").string()).type(), CV_8UC3);
+}
+
+TEST(FrameLoading, RejectsUnreadableGrayscaleAndDeepFiles) {
+  const auto dir = test::scratch_dir("bad");
+  std::ofstream(dir / "garbage.png") << "not an image at all";
+  cv::Mat gray(8, 8, CV_8U, cv::Scalar(7)), deep(8, 8, CV_16UC3, cv::Scalar::all(1000));
+  cv::imwrite((dir / "gray.png").string(), gray);
+  cv::imwrite((dir / "gray.jpg").string(), gray);
+  cv::imwrite((dir / "deep.png").string(), deep);
+  for (const char* name : {"garbage.png", "gray.png", "gray.jpg", "deep.png", "missing.png"}) {
+    const std::string path = (dir / name).string();
+    const std::string msg = error_of([&] { load_frame(path); });
+    EXPECT_NE(msg.find(path), std::string::npos) << name << ": '" << msg << "'";
+  }
+  EXPECT_NE(error_of([&] { load_frame((dir / "gray.png").string()); }).find("grayscale"), std::string::npos);
+  EXPECT_NE(error_of([&] { load_frame((dir / "deep.png").string()); }).find("8 bits"), std::string::npos);
+}
+
+TEST(FramePairs, PairsConsecutiveFramesOfAFolder) {
+  const auto dir = test::scratch_dir("pairs");
+  std::vector<cv::Mat> frames;
+  for (int i = 0; i < 4; ++i) {
+    frames.push_back(test_frame(24, 16, i));
+    cv::imwrite((dir / ("f" + std::to_string(i) + ".png")).string(), frames.back());
+  }
+  FrameSource source = FrameSource::open(dir.string());
+  EXPECT_EQ(source.frame_count(), 4u);
+  FramePairs pairs(std::move(source));
+  FramePair p;
+  int count = 0;
+  while (pairs.next(p)) {
+    EXPECT_EQ(p.index, size_t(count));
+    EXPECT_EQ(test::compare(p.first.bgr, frames[count]).count, 0u);
+    EXPECT_EQ(test::compare(p.second.bgr, frames[count + 1]).count, 0u);
+    EXPECT_NE(p.second.name.find("f" + std::to_string(count + 1) + ".png"), std::string::npos);
+    ++count;
+  }
+  EXPECT_EQ(count, 3);
+}
+
+TEST(FramePairs, SizeMismatchAndSingleFrameAreErrors) {
+  const auto dir = test::scratch_dir("mismatch");
+  cv::imwrite((dir / "0.png").string(), test_frame(24, 16, 0));
+  cv::imwrite((dir / "1.png").string(), test_frame(24, 16, 1));
+  cv::imwrite((dir / "2.png").string(), test_frame(25, 16, 2));
+  FramePairs pairs(FrameSource::open(dir.string()));
+  FramePair p;
+  EXPECT_TRUE(pairs.next(p));
+  const std::string msg = error_of([&] { pairs.next(p); });
+  EXPECT_NE(msg.find((dir / "2.png").string()), std::string::npos) << msg;
+  EXPECT_NE(msg.find("same size"), std::string::npos) << msg;
+
+  const auto single = test::scratch_dir("single");
+  cv::imwrite((single / "0.png").string(), test_frame(24, 16, 0));
+  FramePairs one(FrameSource::open(single.string()));
+  EXPECT_THROW(one.next(p), InputError);
+}
+
+TEST(FramePairs, ReadsAVideo) {
+  const auto dir = test::scratch_dir("video");
+  const std::string path = (dir / "clip.avi").string();
+  cv::VideoWriter writer(path, cv::CAP_OPENCV_MJPEG, cv::VideoWriter::fourcc('M', 'J', 'P', 'G'), 10, {64, 48});
+  if (!writer.isOpened()) GTEST_SKIP() << "no MJPEG writer in this OpenCV build";
+  for (int i = 0; i < 5; ++i) writer.write(test_frame(64, 48, i));
+  writer.release();
+  FrameSource source = FrameSource::open(path);
+  EXPECT_FALSE(source.frame_count().has_value());
+  FramePairs pairs(std::move(source));
+  FramePair p;
+  int count = 0;
+  while (pairs.next(p)) {
+    EXPECT_EQ(p.first.bgr.size(), cv::Size(64, 48));
+    EXPECT_EQ(p.second.bgr.type(), CV_8UC3);
+    ++count;
+  }
+  EXPECT_EQ(count, 4);
+}
+
+TEST(FramePairs, UnopenableVideoIsAnError) {
+  const auto dir = test::scratch_dir("badvideo");
+  std::ofstream(dir / "clip.mp4") << "garbage";
+  EXPECT_THROW(
+      {
+        FramePairs pairs(FrameSource::open((dir / "clip.mp4").string()));
+        FramePair p;
+        pairs.next(p);
+      },
+      InputError);
+}
+
+}  // namespace
+}  // namespace dytanvo
