@@ -45,15 +45,7 @@ TEST_P(CorrelationTest, MatchesPyTorch) {
   plant_sentinels(program, out);
   program.run();
   expect_close(read_checked(program, out), c.floats("expected"), kRtol, GetParam());
-  if (timed) {
-    double best = 1e30;
-    for (int i = 0; i < 5; ++i) {
-      program.run();
-      for (const auto& t : program.timings()) best = std::min(best, t.ms);
-    }
-    std::cout << "[   TIME   ] correlation " << GetParam() << " " << fs.str() << " -> " << ys.str() << ": " << best
-              << " ms\n";
-  }
+  if (timed) print_best_time(program, "correlation " + GetParam() + " " + fs.str() + " -> " + ys.str());
 }
 
 INSTANTIATE_TEST_SUITE_P(Fixtures, CorrelationTest, ::testing::ValuesIn(case_names("correlation")),

@@ -59,14 +59,7 @@ TEST_P(WarpTest, MatchesPyTorch) {
   } else {
     for (float v : got_mask) EXPECT_EQ(v, kSentinel) << "mask written although not requested";
   }
-  if (timed) {
-    double best = 1e30;
-    for (int i = 0; i < 5; ++i) {
-      program.run();
-      for (const auto& t : program.timings()) best = std::min(best, t.ms);
-    }
-    std::cout << "[   TIME   ] warp " << GetParam() << " " << xs.str() << ": " << best << " ms\n";
-  }
+  if (timed) print_best_time(program, "warp " + GetParam() + " " + xs.str());
 }
 
 INSTANTIATE_TEST_SUITE_P(Fixtures, WarpTest, ::testing::ValuesIn(case_names("warp")),

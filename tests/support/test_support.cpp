@@ -4,6 +4,7 @@
 #include <cstdlib>
 #include <cstring>
 #include <fstream>
+#include <iostream>
 #include <memory>
 
 namespace dytanvo::test {
@@ -89,6 +90,15 @@ std::vector<float> read_checked(rt::Program& program, const GuardedOutput& out) 
   EXPECT_EQ(clobbered, 0u) << clobbered << " elements outside the output view were written (first at element " << first
                            << " of the guarded block, value " << (clobbered ? all[first] : 0.0f) << ")";
   return values;
+}
+
+void print_best_time(rt::Program& program, const std::string& label) {
+  double best = 1e30;
+  for (int i = 0; i < 5; ++i) {
+    program.run();
+    for (const auto& t : program.timings()) best = std::min(best, t.ms);
+  }
+  std::cout << "[   TIME   ] " << label << ": " << best << " ms\n";
 }
 
 void expect_close(const std::vector<float>& gpu, const std::vector<float>& ref, double rtol, const std::string& what) {

@@ -55,6 +55,10 @@ void plant_sentinels(rt::Program& program, const GuardedOutput& out);
 // Reads the view back and checks that every other element of the block still holds the sentinel.
 std::vector<float> read_checked(rt::Program& program, const GuardedOutput& out);
 
+// Prints the best of five timed runs of `program` (informational only: speed is measured in
+// bench/, never asserted in tests). The program must be finalized with timestamps.
+void print_best_time(rt::Program& program, const std::string& label);
+
 // Per element |gpu - ref| <= rtol * max|ref| (relative to the tensor's largest finite magnitude),
 // and NaN / +Inf / -Inf in exactly the same places.
 void expect_close(const std::vector<float>& gpu, const std::vector<float>& ref, double rtol, const std::string& what);
