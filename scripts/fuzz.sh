@@ -48,7 +48,13 @@ shutil.rmtree(fixtures)
 PY
 
 echo "fuzzing for ${FUZZ_SECONDS}s with $(ls "$SEEDS" | wc -l) seeds"
+# libFuzzer reports every new input; keep that in a log and show its end (the final stats, or
+# the crash report when it fails).
+log="$BUILD/fuzz.log"
+status=0
 "$BUILD/bin/weights_fuzzer" \
   -max_total_time="$FUZZ_SECONDS" -max_len=65536 -timeout=10 -rss_limit_mb=2048 \
   -print_final_stats=1 -artifact_prefix="$BUILD/artifacts/" \
-  "$CORPUS" "$SEEDS"
+  "$CORPUS" "$SEEDS" >"$log" 2>&1 || status=$?
+tail -n 40 "$log"
+exit "$status"

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
-# Sets up (scripts/setup.sh), then runs the whole test suite on the chosen Vulkan device (lavapipe
-# on a machine without a GPU) with the validation layer on, the PyTorch reference self-checks,
-# and a bounded fuzz run of the checkpoint readers.
+# Sets up (scripts/setup.sh), then runs the PyTorch reference self-checks, a bounded fuzz run of
+# the checkpoint readers, and the whole ctest suite on the chosen Vulkan device (lavapipe on a
+# machine without a GPU) with the validation layer on.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/setup.sh
@@ -10,8 +10,8 @@ export XDG_CACHE_HOME="${XDG_CACHE_HOME:-$PWD/build/cache}"  # pipeline cache, k
 echo "== PyTorch reference model self-checks"
 /usr/bin/python3 tests/reference/test_reference_models.py
 
-echo "== ctest"
-ctest --test-dir build --output-on-failure -j"$(nproc)" --timeout 900
-
 echo "== fuzzing the checkpoint readers"
 scripts/fuzz.sh "${DYTANVO_FUZZ_SECONDS:-60}"
+
+echo "== ctest"
+ctest --test-dir build --output-on-failure -j"$(nproc)" --timeout 900
