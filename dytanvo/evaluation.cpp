@@ -61,9 +61,9 @@ std::uint64_t freshSeed() {
 
 }  // namespace
 
-std::vector<Motion> perFrameScaleAlignment(const std::vector<Motion>& gt_motions, const std::vector<Motion>& est_motions) {
+std::vector<Motion> per_frame_scale_alignment(const std::vector<Motion>& gt_motions, const std::vector<Motion>& est_motions) {
   if (gt_motions.size() != est_motions.size())
-    throw std::invalid_argument("perFrameScaleAlignment: " + std::to_string(gt_motions.size()) +
+    throw std::invalid_argument("per_frame_scale_alignment: " + std::to_string(gt_motions.size()) +
                                 " ground-truth motions for " + std::to_string(est_motions.size()) + " estimated ones");
   std::vector<Motion> scaled = est_motions;
   for (std::size_t i = 0; i < scaled.size(); ++i) {
@@ -73,16 +73,16 @@ std::vector<Motion> perFrameScaleAlignment(const std::vector<Motion>& gt_motions
   return scaled;
 }
 
-std::vector<PoseQuat> shiftToOrigin(const std::vector<PoseQuat>& poses) {
+std::vector<PoseQuat> shift_to_origin(const std::vector<PoseQuat>& poses) {
   if (poses.empty()) return {};
-  const std::vector<Eigen::Matrix4d> transforms = posesToTransforms(poses);
+  const std::vector<Eigen::Matrix4d> transforms = poses_to_transforms(poses);
   const Eigen::Matrix4d first_inverse = transforms.front().inverse();
   std::vector<PoseQuat> shifted;
-  for (const Eigen::Matrix4d& T : transforms) shifted.push_back(transformToPose(first_inverse * T));
+  for (const Eigen::Matrix4d& T : transforms) shifted.push_back(transform_to_pose(first_inverse * T));
   return shifted;
 }
 
-double rescaleToGroundTruth(const std::vector<PoseQuat>& gt, std::vector<PoseQuat>& est) {
+double rescale_to_ground_truth(const std::vector<PoseQuat>& gt, std::vector<PoseQuat>& est) {
   double ratio_sum = 0;
   std::size_t counted = 0;
   for (std::size_t i = 0; i + 1 < gt.size() && i + 1 < est.size(); ++i) {
@@ -98,9 +98,9 @@ double rescaleToGroundTruth(const std::vector<PoseQuat>& gt, std::vector<PoseQua
   return scale;
 }
 
-AteResult computeAte(const std::vector<PoseQuat>& gt, const std::vector<PoseQuat>& est) {
+AteResult compute_ate(const std::vector<PoseQuat>& gt, const std::vector<PoseQuat>& est) {
   if (gt.size() != est.size() || gt.empty())
-    throw std::invalid_argument("computeAte: trajectories of " + std::to_string(gt.size()) + " and " +
+    throw std::invalid_argument("compute_ate: trajectories of " + std::to_string(gt.size()) + " and " +
                                 std::to_string(est.size()) + " poses");
   const Eigen::Matrix3Xd model = positionsOf(gt), data = positionsOf(est);
   const Eigen::Vector3d model_mean = columnMean(model), data_mean = columnMean(data);
@@ -123,9 +123,9 @@ AteResult computeAte(const std::vector<PoseQuat>& gt, const std::vector<PoseQuat
   gt_to_est.topRightCorner<3, 1>() = result.translation;
   const Eigen::Matrix4d est_to_gt = gt_to_est.inverse();
   for (const PoseQuat& pose : est) {
-    Eigen::Matrix4d T = poseToTransform(pose);
+    Eigen::Matrix4d T = pose_to_transform(pose);
     T.topRightCorner<3, 1>() *= result.scale;
-    result.est_aligned.push_back(transformToPose(est_to_gt * T));
+    result.est_aligned.push_back(transform_to_pose(est_to_gt * T));
   }
   return result;
 }
@@ -136,7 +136,7 @@ PythonRandom::PythonRandom(std::uint64_t seed) {
   // random.seed(int) feeds the integer's 32-bit words, least significant first, to init_by_array.
   std::vector<std::uint32_t> key{static_cast<std::uint32_t>(seed)};
   if (seed >> 32) key.push_back(static_cast<std::uint32_t>(seed >> 32));
-  initGenrand(19650218U);
+  init_genrand(19650218U);
   const std::size_t n = state_.size();
   std::size_t i = 1, j = 0;
   for (std::size_t k = std::max(n, key.size()); k > 0; --k) {
@@ -154,7 +154,7 @@ PythonRandom::PythonRandom(std::uint64_t seed) {
   index_ = static_cast<int>(n);
 }
 
-void PythonRandom::initGenrand(std::uint32_t s) {
+void PythonRandom::init_genrand(std::uint32_t s) {
   state_[0] = s;
   for (std::size_t i = 1; i < state_.size(); ++i)
     state_[i] = 1812433253U * (state_[i - 1] ^ (state_[i - 1] >> 30)) + static_cast<std::uint32_t>(i);
@@ -170,7 +170,7 @@ void PythonRandom::twist() {
   index_ = 0;
 }
 
-std::uint32_t PythonRandom::nextUint32() {
+std::uint32_t PythonRandom::next_uint32() {
   if (index_ >= 624) twist();
   std::uint32_t y = state_[index_++];
   y ^= y >> 11;
@@ -180,7 +180,7 @@ std::uint32_t PythonRandom::nextUint32() {
   return y;
 }
 
-std::uint32_t PythonRandom::getrandbits(int k) { return nextUint32() >> (32 - k); }
+std::uint32_t PythonRandom::getrandbits(int k) { return next_uint32() >> (32 - k); }
 
 std::int64_t PythonRandom::randint(std::int64_t a, std::int64_t b) {
   const std::uint64_t width = static_cast<std::uint64_t>(b - a + 1);
@@ -200,7 +200,7 @@ bool drawsRandomPairs(std::size_t num_poses, std::size_t max_pairs) {
 }
 }  // namespace
 
-std::vector<std::pair<std::size_t, std::size_t>> rpePairs(std::size_t num_poses, std::size_t max_pairs, std::uint64_t seed) {
+std::vector<std::pair<std::size_t, std::size_t>> rpe_pairs(std::size_t num_poses, std::size_t max_pairs, std::uint64_t seed) {
   std::vector<std::pair<std::size_t, std::size_t>> pairs;
   if (!drawsRandomPairs(num_poses, max_pairs)) {
     for (std::size_t i = 0; i < num_poses; ++i)
@@ -217,17 +217,17 @@ std::vector<std::pair<std::size_t, std::size_t>> rpePairs(std::size_t num_poses,
   return pairs;
 }
 
-RpeResult computeRpe(const std::vector<Eigen::Matrix4d>& gt, const std::vector<Eigen::Matrix4d>& est,
+RpeResult compute_rpe(const std::vector<Eigen::Matrix4d>& gt, const std::vector<Eigen::Matrix4d>& est,
                      const RpeOptions& options) {
   if (gt.size() != est.size())
-    throw std::invalid_argument("computeRpe: trajectories of " + std::to_string(gt.size()) + " and " +
+    throw std::invalid_argument("compute_rpe: trajectories of " + std::to_string(gt.size()) + " and " +
                                 std::to_string(est.size()) + " poses");
   RpeResult result;
   const std::uint64_t seed = options.seed ? *options.seed : freshSeed();
-  const auto pairs = rpePairs(est.size(), options.max_pairs, seed);
+  const auto pairs = rpe_pairs(est.size(), options.max_pairs, seed);
   result.random_pairs = drawsRandomPairs(est.size(), options.max_pairs);
   if (result.random_pairs) result.seed = seed;
-  if (pairs.size() < 2) throw std::invalid_argument("computeRpe: fewer than 2 pose pairs between ground truth and estimate");
+  if (pairs.size() < 2) throw std::invalid_argument("compute_rpe: fewer than 2 pose pairs between ground truth and estimate");
 
   double rotation_sum = 0, translation_sum = 0;
   for (const auto& [i, j] : pairs) {
@@ -245,7 +245,7 @@ RpeResult computeRpe(const std::vector<Eigen::Matrix4d>& gt, const std::vector<E
 
 // --- KITTI segment metric -------------------------------------------------------------------
 
-std::vector<double> trajectoryDistances(const std::vector<Eigen::Matrix4d>& poses) {
+std::vector<double> trajectory_distances(const std::vector<Eigen::Matrix4d>& poses) {
   std::vector<double> distances{0.0};
   for (std::size_t i = 1; i < poses.size(); ++i)
     distances.push_back(distances.back() + (poses[i - 1].topRightCorner<3, 1>() - poses[i].topRightCorner<3, 1>()).norm());
@@ -276,14 +276,14 @@ double meanOf(const std::vector<double>& values) {
 
 }  // namespace
 
-KittiResult computeKittiMetric(const std::vector<Eigen::Matrix4d>& gt, const std::vector<Eigen::Matrix4d>& est,
+KittiResult compute_kitti_metric(const std::vector<Eigen::Matrix4d>& gt, const std::vector<Eigen::Matrix4d>& est,
                                bool kitti_lengths) {
   if (gt.size() != est.size())
-    throw std::invalid_argument("computeKittiMetric: trajectories of " + std::to_string(gt.size()) + " and " +
+    throw std::invalid_argument("compute_kitti_metric: trajectories of " + std::to_string(gt.size()) + " and " +
                                 std::to_string(est.size()) + " poses");
   KittiResult result;
   result.lengths = segmentLengths(kitti_lengths);
-  const std::vector<double> distances = trajectoryDistances(gt);
+  const std::vector<double> distances = trajectory_distances(gt);
   const std::size_t num_lengths = result.lengths.size();
   std::vector<std::vector<double>> rotation_per_length(num_lengths), translation_per_length(num_lengths);
   for (std::size_t first = 0; first < gt.size(); ++first) {
@@ -313,7 +313,7 @@ KittiResult computeKittiMetric(const std::vector<Eigen::Matrix4d>& gt, const std
 
 // --- whole evaluation -----------------------------------------------------------------------
 
-EvaluationResult evaluateTrajectory(const std::vector<PoseQuat>& gt, const std::vector<PoseQuat>& est,
+EvaluationResult evaluate_trajectory(const std::vector<PoseQuat>& gt, const std::vector<PoseQuat>& est,
                                     const EvaluationOptions& options) {
   if (gt.size() != est.size())
     throw std::invalid_argument("POSEFILE_LENGTH_ILLEGAL: " + std::to_string(gt.size()) + " ground-truth poses, " +
@@ -322,31 +322,31 @@ EvaluationResult evaluateTrajectory(const std::vector<PoseQuat>& gt, const std::
   result.num_frames = gt.size();
   result.kitti_lengths = options.kitti_lengths;
   // RPE and the KITTI metric see both trajectories started at the origin, estimate rescaled.
-  const std::vector<PoseQuat> gt_shifted = shiftToOrigin(gt);
-  std::vector<PoseQuat> est_shifted = shiftToOrigin(est);
-  result.rescale_factor = rescaleToGroundTruth(gt_shifted, est_shifted);
-  const std::vector<Eigen::Matrix4d> gt_transforms = posesToTransforms(gt_shifted);
-  const std::vector<Eigen::Matrix4d> est_transforms = posesToTransforms(est_shifted);
+  const std::vector<PoseQuat> gt_shifted = shift_to_origin(gt);
+  std::vector<PoseQuat> est_shifted = shift_to_origin(est);
+  result.rescale_factor = rescale_to_ground_truth(gt_shifted, est_shifted);
+  const std::vector<Eigen::Matrix4d> gt_transforms = poses_to_transforms(gt_shifted);
+  const std::vector<Eigen::Matrix4d> est_transforms = poses_to_transforms(est_shifted);
 
   // ATE uses the trajectories as given; its own alignment handles offset and scale.
-  result.ate = computeAte(gt, est);
-  result.rpe = computeRpe(gt_transforms, est_transforms, options.rpe);
-  result.kitti = computeKittiMetric(gt_transforms, est_transforms, options.kitti_lengths);
+  result.ate = compute_ate(gt, est);
+  result.rpe = compute_rpe(gt_transforms, est_transforms, options.rpe);
+  result.kitti = compute_kitti_metric(gt_transforms, est_transforms, options.kitti_lengths);
   result.gt_aligned = gt;
   return result;
 }
 
-MotionEvaluation evaluateMotions(const std::vector<PoseQuat>& gt, const std::vector<Motion>& est_motions,
+MotionEvaluation evaluate_motions(const std::vector<PoseQuat>& gt, const std::vector<Motion>& est_motions,
                                  const EvaluationOptions& options) {
   if (gt.size() != est_motions.size() + 1)
-    throw std::invalid_argument("evaluateMotions: " + std::to_string(gt.size()) + " ground-truth poses for " +
+    throw std::invalid_argument("evaluate_motions: " + std::to_string(gt.size()) + " ground-truth poses for " +
                                 std::to_string(est_motions.size() + 1) + " frames (" +
                                 std::to_string(est_motions.size()) + " motions); they must match");
   MotionEvaluation run;
-  run.gt_motions = posesToMotions(gt);
-  run.scaled_motions = perFrameScaleAlignment(run.gt_motions, est_motions);
-  run.est_poses = composeTrajectory(run.scaled_motions);
-  run.result = evaluateTrajectory(gt, run.est_poses, options);
+  run.gt_motions = poses_to_motions(gt);
+  run.scaled_motions = per_frame_scale_alignment(run.gt_motions, est_motions);
+  run.est_poses = compose_trajectory(run.scaled_motions);
+  run.result = evaluate_trajectory(gt, run.est_poses, options);
   return run;
 }
 
@@ -356,7 +356,7 @@ namespace {
 nlohmann::json finiteOrNull(double value) { return std::isfinite(value) ? nlohmann::json(value) : nlohmann::json(nullptr); }
 }  // namespace
 
-nlohmann::json metricsJson(const EvaluationResult& result) {
+nlohmann::json metrics_json(const EvaluationResult& result) {
   nlohmann::json j;
   j["num_frames"] = result.num_frames;
   j["ate"] = finiteOrNull(result.ate.ate);
@@ -375,10 +375,10 @@ nlohmann::json metricsJson(const EvaluationResult& result) {
   return j;
 }
 
-void writeMetricsJson(const std::filesystem::path& file, const EvaluationResult& result) {
+void write_metrics_json(const std::filesystem::path& file, const EvaluationResult& result) {
   std::ofstream out(file);
   if (!out) throw std::runtime_error(file.string() + ": cannot open for writing");
-  out << metricsJson(result).dump(2) << '\n';
+  out << metrics_json(result).dump(2) << '\n';
   if (!out) throw std::runtime_error(file.string() + ": write failed");
 }
 

@@ -19,13 +19,13 @@ namespace dytanvo {
 
 // §11.3: t_est,i *= ‖t_gt,i‖ / ‖t_est,i‖ in float32; rotations unchanged. A zero estimated
 // translation gives inf/nan exactly like the reference (not guarded).
-std::vector<Motion> perFrameScaleAlignment(const std::vector<Motion>& gt_motions, const std::vector<Motion>& est_motions);
+std::vector<Motion> per_frame_scale_alignment(const std::vector<Motion>& gt_motions, const std::vector<Motion>& est_motions);
 
 // shift0: every pose left-multiplied by the inverse of the first (quaternions re-derived).
-std::vector<PoseQuat> shiftToOrigin(const std::vector<PoseQuat>& poses);
+std::vector<PoseQuat> shift_to_origin(const std::vector<PoseQuat>& poses);
 // rescale: est positions *= 1 / mean(d_est,i / d_gt,i) over steps with d_gt,i > 1e-4
 // (d = length of consecutive position differences). Returns that factor (NaN if no step counts).
-double rescaleToGroundTruth(const std::vector<PoseQuat>& gt, std::vector<PoseQuat>& est);
+double rescale_to_ground_truth(const std::vector<PoseQuat>& gt, std::vector<PoseQuat>& est);
 
 struct AteResult {
   double ate = 0;                          // RMS position error, ground-truth units
@@ -35,19 +35,19 @@ struct AteResult {
   std::vector<PoseQuat> est_aligned;       // estimate scaled by s and moved into the GT frame
 };
 // §12.5 on the positions of the trajectories as given.
-AteResult computeAte(const std::vector<PoseQuat>& gt, const std::vector<PoseQuat>& est);
+AteResult compute_ate(const std::vector<PoseQuat>& gt, const std::vector<PoseQuat>& est);
 
 // CPython's `random` (MT19937, init_by_array seeding, randint via getrandbits rejection), so a
 // seeded C++ run draws the same RPE pairs as `random.seed(seed)` would in the reference.
 class PythonRandom {
  public:
   explicit PythonRandom(std::uint64_t seed);
-  std::uint32_t nextUint32();
+  std::uint32_t next_uint32();
   std::uint32_t getrandbits(int k);  // 1 <= k <= 32
   std::int64_t randint(std::int64_t a, std::int64_t b);  // inclusive, b - a < 2^32
 
  private:
-  void initGenrand(std::uint32_t s);
+  void init_genrand(std::uint32_t s);
   void twist();
   std::array<std::uint32_t, 624> state_{};
   int index_ = 624;
@@ -66,9 +66,9 @@ struct RpeResult {
 };
 // §12.6: all ordered pairs (i = j included) when n < sqrt(max_pairs), else max_pairs random
 // pairs. Throws std::invalid_argument with fewer than 2 pairs, like the reference.
-RpeResult computeRpe(const std::vector<Eigen::Matrix4d>& gt, const std::vector<Eigen::Matrix4d>& est,
+RpeResult compute_rpe(const std::vector<Eigen::Matrix4d>& gt, const std::vector<Eigen::Matrix4d>& est,
                      const RpeOptions& options = {});
-std::vector<std::pair<std::size_t, std::size_t>> rpePairs(std::size_t num_poses, std::size_t max_pairs, std::uint64_t seed);
+std::vector<std::pair<std::size_t, std::size_t>> rpe_pairs(std::size_t num_poses, std::size_t max_pairs, std::uint64_t seed);
 
 struct KittiResult {
   double rotation_deg_per_m = 0;  // NaN when no segment fits (short sequences)
@@ -77,9 +77,9 @@ struct KittiResult {
   std::size_t num_segments = 0;
 };
 // §12.7; `kitti_lengths`: 100..800 m, otherwise 5..40 m.
-KittiResult computeKittiMetric(const std::vector<Eigen::Matrix4d>& gt, const std::vector<Eigen::Matrix4d>& est,
+KittiResult compute_kitti_metric(const std::vector<Eigen::Matrix4d>& gt, const std::vector<Eigen::Matrix4d>& est,
                                bool kitti_lengths);
-std::vector<double> trajectoryDistances(const std::vector<Eigen::Matrix4d>& poses);
+std::vector<double> trajectory_distances(const std::vector<Eigen::Matrix4d>& poses);
 
 struct EvaluationOptions {
   bool kitti_lengths = false;  // the reference passes kittitype = (dataset == kitti)
@@ -96,7 +96,7 @@ struct EvaluationResult {
 };
 // evaluate_one_trajectory(gt, est, scale=True, kittitype): throws std::invalid_argument
 // "POSEFILE_LENGTH_ILLEGAL" when the lengths differ.
-EvaluationResult evaluateTrajectory(const std::vector<PoseQuat>& gt, const std::vector<PoseQuat>& est,
+EvaluationResult evaluate_trajectory(const std::vector<PoseQuat>& gt, const std::vector<PoseQuat>& est,
                                     const EvaluationOptions& options = {});
 
 // The pipeline's ground-truth path (§11.2-§12): GT motions, per-frame scale alignment,
@@ -107,11 +107,11 @@ struct MotionEvaluation {
   std::vector<PoseQuat> est_poses;  // composed from scaled_motions
   EvaluationResult result;
 };
-MotionEvaluation evaluateMotions(const std::vector<PoseQuat>& gt, const std::vector<Motion>& est_motions,
+MotionEvaluation evaluate_motions(const std::vector<PoseQuat>& gt, const std::vector<Motion>& est_motions,
                                  const EvaluationOptions& options = {});
 
 // metrics.json content; NaN/inf become null.
-nlohmann::json metricsJson(const EvaluationResult& result);
-void writeMetricsJson(const std::filesystem::path& file, const EvaluationResult& result);
+nlohmann::json metrics_json(const EvaluationResult& result);
+void write_metrics_json(const std::filesystem::path& file, const EvaluationResult& result);
 
 }  // namespace dytanvo

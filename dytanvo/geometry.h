@@ -23,46 +23,46 @@ struct PoseQuat {
 // --- rotations (SciPy 1.5 `Rotation` semantics) ---------------------------------------------
 
 // from_rotvec(r).as_quat(): not normalised afterwards, like SciPy.
-Eigen::Vector4d rotvecToQuat(const Eigen::Vector3d& rotvec);
+Eigen::Vector4d rotvec_to_quat(const Eigen::Vector3d& rotvec);
 // as_matrix() of a quaternion used as given (no normalisation).
-Eigen::Matrix3d quatToMatrixUnnormalised(const Eigen::Vector4d& q);
+Eigen::Matrix3d quat_to_matrix_unnormalised(const Eigen::Vector4d& q);
 // from_quat(q).as_matrix(): normalises first; throws std::invalid_argument for a zero quaternion.
-Eigen::Matrix3d quatToMatrix(const Eigen::Vector4d& q);
+Eigen::Matrix3d quat_to_matrix(const Eigen::Vector4d& q);
 // from_matrix(R).as_quat(): SciPy's branch choice, normalised, no sign canonicalisation.
-Eigen::Vector4d matrixToQuat(const Eigen::Matrix3d& R);
+Eigen::Vector4d matrix_to_quat(const Eigen::Matrix3d& R);
 // as_rotvec() of a unit quaternion (flipped to w >= 0 first).
-Eigen::Vector3d quatToRotvec(const Eigen::Vector4d& q);
-Eigen::Matrix3d rotvecToMatrix(const Eigen::Vector3d& rotvec);
-Eigen::Vector3d matrixToRotvec(const Eigen::Matrix3d& R);
+Eigen::Vector3d quat_to_rotvec(const Eigen::Vector4d& q);
+Eigen::Matrix3d rotvec_to_matrix(const Eigen::Vector3d& rotvec);
+Eigen::Vector3d matrix_to_rotvec(const Eigen::Matrix3d& R);
 
 // --- motions and poses ----------------------------------------------------------------------
 
 // se2SE: (t, rotvec) -> 4x4.
-Eigen::Matrix4d motionToTransform(const Vector6d& motion);
-inline Eigen::Matrix4d motionToTransform(const Motion& motion) { return motionToTransform(Vector6d(motion.cast<double>())); }
+Eigen::Matrix4d motion_to_transform(const Vector6d& motion);
+inline Eigen::Matrix4d motion_to_transform(const Motion& motion) { return motion_to_transform(Vector6d(motion.cast<double>())); }
 // SE2se: 4x4 -> (t, rotvec) via from_matrix().as_rotvec().
-Vector6d transformToMotion(const Eigen::Matrix4d& T);
+Vector6d transform_to_motion(const Eigen::Matrix4d& T);
 
 // pos_quat2SE / SE2pos_quat.
-Eigen::Matrix4d poseToTransform(const PoseQuat& pose);
-PoseQuat transformToPose(const Eigen::Matrix4d& T);
-std::vector<Eigen::Matrix4d> posesToTransforms(const std::vector<PoseQuat>& poses);
-std::vector<PoseQuat> transformsToPoses(const std::vector<Eigen::Matrix4d>& transforms);
+Eigen::Matrix4d pose_to_transform(const PoseQuat& pose);
+PoseQuat transform_to_pose(const Eigen::Matrix4d& T);
+std::vector<Eigen::Matrix4d> poses_to_transforms(const std::vector<PoseQuat>& poses);
+std::vector<PoseQuat> transforms_to_poses(const std::vector<Eigen::Matrix4d>& transforms);
 
 // §9.2: camTᵀ·se2SE(m)·camT, top 3x4 — the motion re-expressed in the x-right, y-down,
 // z-forward camera frame, as the segmentation network takes it.
-Matrix34d segnetMotion(const Motion& motion);
+Matrix34d segnet_motion(const Motion& motion);
 // The camera-frame/NED permutation camT = [[0,0,1],[1,0,0],[0,1,0]] as a 4x4.
-Eigen::Matrix4d cameraFrameChange();
+Eigen::Matrix4d camera_frame_change();
 
 // kitti2tartan / tartan2kitti: re-express a camera-frame (x right, y down, z forward) pose in
 // the NED body convention (x forward, y right, z down) the pose network predicts, and back.
-Eigen::Matrix4d cameraToNed(const Eigen::Matrix4d& camera_pose);
-Eigen::Matrix4d nedToCamera(const Eigen::Matrix4d& ned_pose);
+Eigen::Matrix4d camera_to_ned(const Eigen::Matrix4d& camera_pose);
+Eigen::Matrix4d ned_to_camera(const Eigen::Matrix4d& ned_pose);
 
 // §10 motion_ses2pose_quats: P_0 = I, P_{i+1} = P_i·se2SE(m_i); M motions give M+1 poses.
-std::vector<PoseQuat> composeTrajectory(const std::vector<Motion>& motions);
+std::vector<PoseQuat> compose_trajectory(const std::vector<Motion>& motions);
 // §11.2 pose_quats2motion_ses: inv(P_i)·P_{i+1} as (t, rotvec), rounded to float32.
-std::vector<Motion> posesToMotions(const std::vector<PoseQuat>& poses);
+std::vector<Motion> poses_to_motions(const std::vector<PoseQuat>& poses);
 
 }  // namespace dytanvo

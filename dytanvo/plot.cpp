@@ -82,8 +82,8 @@ void drawVerticalText(cv::Mat& img, const std::string& text, cv::Point centre) {
 
 void drawAxes(cv::Mat& img, const Mapping& m) {
   const cv::Rect& a = m.area;
-  const std::vector<double> xs = niceTicks(m.worldX(a.x), m.worldX(a.x + a.width));
-  const std::vector<double> ys = niceTicks(m.worldY(a.y + a.height), m.worldY(a.y));
+  const std::vector<double> xs = nice_ticks(m.worldX(a.x), m.worldX(a.x + a.width));
+  const std::vector<double> ys = nice_ticks(m.worldY(a.y + a.height), m.worldY(a.y));
   const double x_step = xs.size() > 1 ? xs[1] - xs[0] : 1, y_step = ys.size() > 1 ? ys[1] - ys[0] : 1;
   for (double x : xs) {
     const int px = static_cast<int>(std::lround(m.toPixel(x, 0).x));
@@ -154,7 +154,7 @@ void drawLegend(cv::Mat& img, const cv::Rect& area, const std::vector<std::pair<
 
 }  // namespace
 
-std::vector<double> niceTicks(double lo, double hi, int target) {
+std::vector<double> nice_ticks(double lo, double hi, int target) {
   if (!(hi > lo) || !std::isfinite(lo) || !std::isfinite(hi)) return {};
   const double raw_step = (hi - lo) / std::max(target, 1);
   const double magnitude = std::pow(10.0, std::floor(std::log10(raw_step)));
@@ -168,14 +168,14 @@ std::vector<double> niceTicks(double lo, double hi, int target) {
   return ticks;
 }
 
-std::string ateTitle(double ate) {
+std::string ate_title(double ate) {
   char buffer[64];
   std::snprintf(buffer, sizeof buffer, "ATE %.4f", ate);
   return buffer;
 }
 
-cv::Mat plotTrajectories(const std::vector<PoseQuat>& gt, const std::vector<PoseQuat>& est, const PlotOptions& options) {
-  if (options.width < 200 || options.height < 200) throw std::invalid_argument("plotTrajectories: image smaller than 200x200");
+cv::Mat plot_trajectories(const std::vector<PoseQuat>& gt, const std::vector<PoseQuat>& est, const PlotOptions& options) {
+  if (options.width < 200 || options.height < 200) throw std::invalid_argument("plot_trajectories: image smaller than 200x200");
   cv::Mat img(options.height, options.width, CV_8UC3, kWhite);
   const cv::Rect area(80, 40, options.width - 100, options.height - 100);
   const Mapping mapping = makeMapping(boundsOf(gt, est), area);
@@ -193,9 +193,9 @@ cv::Mat plotTrajectories(const std::vector<PoseQuat>& gt, const std::vector<Pose
   return img;
 }
 
-void writeTrajectoryPlot(const std::filesystem::path& file, const std::vector<PoseQuat>& gt,
+void write_trajectory_plot(const std::filesystem::path& file, const std::vector<PoseQuat>& gt,
                          const std::vector<PoseQuat>& est, const PlotOptions& options) {
-  const cv::Mat img = plotTrajectories(gt, est, options);
+  const cv::Mat img = plot_trajectories(gt, est, options);
   if (!cv::imwrite(file.string(), img)) throw std::runtime_error(file.string() + ": could not write the plot");
 }
 

@@ -23,13 +23,13 @@ struct PlotOptions {
 };
 
 // Either trajectory may be empty (then it is neither drawn nor listed in the legend).
-cv::Mat plotTrajectories(const std::vector<PoseQuat>& gt, const std::vector<PoseQuat>& est, const PlotOptions& options = {});
-void writeTrajectoryPlot(const std::filesystem::path& file, const std::vector<PoseQuat>& gt,
+cv::Mat plot_trajectories(const std::vector<PoseQuat>& gt, const std::vector<PoseQuat>& est, const PlotOptions& options = {});
+void write_trajectory_plot(const std::filesystem::path& file, const std::vector<PoseQuat>& gt,
                          const std::vector<PoseQuat>& est, const PlotOptions& options = {});
 // The reference's title text: "ATE %.4f".
-std::string ateTitle(double ate);
+std::string ate_title(double ate);
 
 // Tick positions at 1, 2 or 5 times a power of ten covering [lo, hi], about `target` of them.
-std::vector<double> niceTicks(double lo, double hi, int target = 6);
+std::vector<double> nice_ticks(double lo, double hi, int target = 6);
 
 }  // namespace dytanvo

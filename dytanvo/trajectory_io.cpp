@@ -100,7 +100,7 @@ void checkQuaternions(const std::filesystem::path& file, const NumericTable& tab
 
 // Timestamped formats (airdos, tum): column 0 is the time, columns 1..7 the pose.
 GroundTruth readTimestampedPoses(const std::filesystem::path& file, std::string_view what) {
-  const NumericTable table = readNumericTable(file, 8, what);
+  const NumericTable table = read_numeric_table(file, 8, what);
   checkQuaternions(file, table, 4);
   GroundTruth gt;
   for (const std::vector<double>& row : table.rows) {
@@ -115,7 +115,7 @@ GroundTruth readTimestampedPoses(const std::filesystem::path& file, std::string_
 TrajectoryFileError::TrajectoryFileError(const std::filesystem::path& file, std::size_t line, const std::string& what)
     : std::runtime_error(describe(file, line, what)), file_(file), line_(line) {}
 
-NumericTable readNumericTable(const std::filesystem::path& file, std::optional<std::size_t> expected_columns,
+NumericTable read_numeric_table(const std::filesystem::path& file, std::optional<std::size_t> expected_columns,
                               std::string_view expected_what) {
   std::ifstream in(file, std::ios::binary);
   if (!in) throw TrajectoryFileError(file, 0, "cannot open file (expected " + std::string(expected_what) + ")");
@@ -145,7 +145,7 @@ NumericTable readNumericTable(const std::filesystem::path& file, std::optional<s
   return table;
 }
 
-GtFormat parseGtFormat(std::string_view name) {
+GtFormat parse_gt_format(std::string_view name) {
   if (name == "tartanair") return GtFormat::TartanAir;
   if (name == "kitti") return GtFormat::Kitti;
   if (name == "airdos") return GtFormat::AirDos;
@@ -154,7 +154,7 @@ GtFormat parseGtFormat(std::string_view name) {
                               "' (expected tartanair, kitti, airdos or tum)");
 }
 
-std::string_view gtFormatName(GtFormat format) {
+std::string_view gt_format_name(GtFormat format) {
   switch (format) {
     case GtFormat::TartanAir: return "tartanair";
     case GtFormat::Kitti: return "kitti";
@@ -164,23 +164,23 @@ std::string_view gtFormatName(GtFormat format) {
   return "?";
 }
 
-std::vector<PoseQuat> readTartanAirPoses(const std::filesystem::path& file) {
-  const NumericTable table = readNumericTable(file, 7, "tx ty tz qx qy qz qw");
+std::vector<PoseQuat> read_tartan_air_poses(const std::filesystem::path& file) {
+  const NumericTable table = read_numeric_table(file, 7, "tx ty tz qx qy qz qw");
   checkQuaternions(file, table, 3);
   std::vector<PoseQuat> poses;
   for (const std::vector<double>& row : table.rows) poses.push_back(poseFromColumns(row, 0));
   return poses;
 }
 
-std::vector<Eigen::Matrix4d> readKittiPoses(const std::filesystem::path& file) {
-  const NumericTable table = readNumericTable(file, 12, "a row-major 3x4 pose matrix, 12 values");
+std::vector<Eigen::Matrix4d> read_kitti_poses(const std::filesystem::path& file) {
+  const NumericTable table = read_numeric_table(file, 12, "a row-major 3x4 pose matrix, 12 values");
   std::vector<Eigen::Matrix4d> poses;
   for (const std::vector<double>& row : table.rows) poses.push_back(matrixFromRow(row));
   return poses;
 }
 
-std::vector<Motion> readMotions(const std::filesystem::path& file) {
-  const NumericTable table = readNumericTable(file, 6, "tx ty tz rx ry rz");
+std::vector<Motion> read_motions(const std::filesystem::path& file) {
+  const NumericTable table = read_numeric_table(file, 6, "tx ty tz rx ry rz");
   std::vector<Motion> motions;
   for (const std::vector<double>& row : table.rows) {
     Motion m;
@@ -190,30 +190,30 @@ std::vector<Motion> readMotions(const std::filesystem::path& file) {
   return motions;
 }
 
-GroundTruth readGroundTruth(const std::filesystem::path& file, GtFormat format) {
+GroundTruth read_ground_truth(const std::filesystem::path& file, GtFormat format) {
   switch (format) {
-    case GtFormat::TartanAir: return {readTartanAirPoses(file), {}};
+    case GtFormat::TartanAir: return {read_tartan_air_poses(file), {}};
     case GtFormat::AirDos: return readTimestampedPoses(file, "timestamp tx ty tz qx qy qz qw");
     case GtFormat::Tum: return readTimestampedPoses(file, "t tx ty tz qx qy qz qw (TUM)");
     case GtFormat::Kitti: {
       GroundTruth gt;
-      for (const Eigen::Matrix4d& camera_pose : readKittiPoses(file)) gt.poses.push_back(transformToPose(cameraToNed(camera_pose)));
+      for (const Eigen::Matrix4d& camera_pose : read_kitti_poses(file)) gt.poses.push_back(transform_to_pose(camera_to_ned(camera_pose)));
       return gt;
     }
   }
   throw std::invalid_argument("unknown ground-truth format");
 }
 
-void writeTartanAirPoses(const std::filesystem::path& file, const std::vector<PoseQuat>& poses) {
+void write_tartan_air_poses(const std::filesystem::path& file, const std::vector<PoseQuat>& poses) {
   std::vector<std::string> lines;
   for (const PoseQuat& pose : poses) lines.push_back(poseLine(pose));
   writeLines(file, lines);
 }
 
-void writeTumPoses(const std::filesystem::path& file, const std::vector<PoseQuat>& poses,
+void write_tum_poses(const std::filesystem::path& file, const std::vector<PoseQuat>& poses,
                    const std::vector<double>& timestamps) {
   if (!timestamps.empty() && timestamps.size() != poses.size())
-    throw std::invalid_argument("writeTumPoses: " + std::to_string(timestamps.size()) + " timestamps for " +
+    throw std::invalid_argument("write_tum_poses: " + std::to_string(timestamps.size()) + " timestamps for " +
                                 std::to_string(poses.size()) + " poses");
   std::vector<std::string> lines;
   for (std::size_t i = 0; i < poses.size(); ++i) {
@@ -224,7 +224,7 @@ void writeTumPoses(const std::filesystem::path& file, const std::vector<PoseQuat
   writeLines(file, lines);
 }
 
-void writeKittiPoses(const std::filesystem::path& file, const std::vector<Eigen::Matrix4d>& poses) {
+void write_kitti_poses(const std::filesystem::path& file, const std::vector<Eigen::Matrix4d>& poses) {
   std::vector<std::string> lines;
   for (const Eigen::Matrix4d& T : poses) {
     std::string line;
@@ -235,7 +235,7 @@ void writeKittiPoses(const std::filesystem::path& file, const std::vector<Eigen:
   writeLines(file, lines);
 }
 
-void writeMotions(const std::filesystem::path& file, const std::vector<Motion>& motions) {
+void write_motions(const std::filesystem::path& file, const std::vector<Motion>& motions) {
   std::vector<std::string> lines;
   for (const Motion& m : motions) {
     std::string line;
@@ -245,7 +245,7 @@ void writeMotions(const std::filesystem::path& file, const std::vector<Motion>& 
   writeLines(file, lines);
 }
 
-std::string resultName(std::string_view dataset, std::string_view vo_model_name, std::string_view test_dir) {
+std::string result_name(std::string_view dataset, std::string_view vo_model_name, std::string_view test_dir) {
   const std::string_view model_stem = vo_model_name.substr(0, vo_model_name.find('.'));
   const std::size_t slash = test_dir.rfind('/');
   const std::string_view last_component = slash == std::string_view::npos ? test_dir : test_dir.substr(slash + 1);

@@ -37,7 +37,7 @@ struct NumericTable {
 };
 // Throws TrajectoryFileError for a missing file, a non-number, a wrong column count
 // (`expected_columns`, or the first row's count when empty) or a file without data rows.
-NumericTable readNumericTable(const std::filesystem::path& file, std::optional<std::size_t> expected_columns,
+NumericTable read_numeric_table(const std::filesystem::path& file, std::optional<std::size_t> expected_columns,
                               std::string_view expected_what);
 
 // tartanair: `tx ty tz qx qy qz qw` (NED body convention, used as is).
@@ -48,30 +48,30 @@ NumericTable readNumericTable(const std::filesystem::path& file, std::optional<s
 // tum:       `t tx ty tz qx qy qz qw` (evo's TUM format), used as is.
 enum class GtFormat { TartanAir, Kitti, AirDos, Tum };
 // Accepts "tartanair", "kitti", "airdos", "tum"; throws std::invalid_argument otherwise.
-GtFormat parseGtFormat(std::string_view name);
-std::string_view gtFormatName(GtFormat format);
+GtFormat parse_gt_format(std::string_view name);
+std::string_view gt_format_name(GtFormat format);
 
 struct GroundTruth {
   std::vector<PoseQuat> poses;    // TartanAir convention: camera-to-world, NED body axes
   std::vector<double> timestamps;  // from airdos/tum files; empty for the other formats
 };
-GroundTruth readGroundTruth(const std::filesystem::path& file, GtFormat format);
+GroundTruth read_ground_truth(const std::filesystem::path& file, GtFormat format);
 
-std::vector<PoseQuat> readTartanAirPoses(const std::filesystem::path& file);
-std::vector<Eigen::Matrix4d> readKittiPoses(const std::filesystem::path& file);  // as stored, no frame change
-std::vector<Motion> readMotions(const std::filesystem::path& file);              // `tx ty tz rx ry rz`
+std::vector<PoseQuat> read_tartan_air_poses(const std::filesystem::path& file);
+std::vector<Eigen::Matrix4d> read_kitti_poses(const std::filesystem::path& file);  // as stored, no frame change
+std::vector<Motion> read_motions(const std::filesystem::path& file);              // `tx ty tz rx ry rz`
 
 // `tx ty tz qx qy qz qw` per line.
-void writeTartanAirPoses(const std::filesystem::path& file, const std::vector<PoseQuat>& poses);
+void write_tartan_air_poses(const std::filesystem::path& file, const std::vector<PoseQuat>& poses);
 // `t tx ty tz qx qy qz qw` per line; t = frame index when `timestamps` is empty.
-void writeTumPoses(const std::filesystem::path& file, const std::vector<PoseQuat>& poses,
+void write_tum_poses(const std::filesystem::path& file, const std::vector<PoseQuat>& poses,
                    const std::vector<double>& timestamps = {});
 // 12 values per line (row-major 3x4), KITTI odometry style.
-void writeKittiPoses(const std::filesystem::path& file, const std::vector<Eigen::Matrix4d>& poses);
+void write_kitti_poses(const std::filesystem::path& file, const std::vector<Eigen::Matrix4d>& poses);
 // `tx ty tz rx ry rz` per line.
-void writeMotions(const std::filesystem::path& file, const std::vector<Motion>& motions);
+void write_motions(const std::filesystem::path& file, const std::vector<Motion>& motions);
 
 // §13 `<name>` = `<dataset>_<vo model name up to its first '.'>_<last '/'-component of test dir>`.
-std::string resultName(std::string_view dataset, std::string_view vo_model_name, std::string_view test_dir);
+std::string result_name(std::string_view dataset, std::string_view vo_model_name, std::string_view test_dir);
 
 }  // namespace dytanvo

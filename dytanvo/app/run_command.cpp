@@ -173,22 +173,22 @@ void save_pair_files(const Outputs& out, size_t pair, const PairResult& r, const
 }
 
 void write_trajectories(const fs::path& dir, const std::vector<Motion>& motions) {
-  const auto poses = composeTrajectory(motions);
-  writeTartanAirPoses(dir / "trajectory.txt", poses);
-  writeTumPoses(dir / "trajectory_tum.txt", poses);
+  const auto poses = compose_trajectory(motions);
+  write_tartan_air_poses(dir / "trajectory.txt", poses);
+  write_tum_poses(dir / "trajectory_tum.txt", poses);
 }
 
 void evaluate(const RunOptions& o, const fs::path& dir, const std::vector<Motion>& motions) {
-  const GroundTruth gt = readGroundTruth(o.gt, parseGtFormat(o.gt_format));
+  const GroundTruth gt = read_ground_truth(o.gt, parse_gt_format(o.gt_format));
   if (gt.poses.size() != motions.size() + 1)
     throw UsageError("--gt " + o.gt + ": has " + std::to_string(gt.poses.size()) + " poses, but the run has " +
                      std::to_string(motions.size() + 1) + " frames");
   EvaluationOptions options;
   options.kitti_lengths = kitti_geometry(o);
-  const MotionEvaluation ev = evaluateMotions(gt.poses, motions, options);
-  writeMetricsJson(dir / "metrics.json", ev.result);
-  writeTartanAirPoses(dir / "trajectory_aligned.txt", ev.result.ate.est_aligned);
-  writeTrajectoryPlot(dir / "trajectory.png", gt.poses, ev.result.ate.est_aligned, {.title = ateTitle(ev.result.ate.ate)});
+  const MotionEvaluation ev = evaluate_motions(gt.poses, motions, options);
+  write_metrics_json(dir / "metrics.json", ev.result);
+  write_tartan_air_poses(dir / "trajectory_aligned.txt", ev.result.ate.est_aligned);
+  write_trajectory_plot(dir / "trajectory.png", gt.poses, ev.result.ate.est_aligned, {.title = ate_title(ev.result.ate.ate)});
   std::printf("ATE %.6f  RPE rot %.6f trans %.6f  KITTI t_err %.6f r_err %.6f\n", ev.result.ate.ate,
               ev.result.rpe.rotation, ev.result.rpe.translation, ev.result.kitti.translation_ratio,
               ev.result.kitti.rotation_deg_per_m);

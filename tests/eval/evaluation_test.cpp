@@ -38,12 +38,12 @@ void expectMotionsMatch(const std::vector<Motion>& actual, const nlohmann::json&
 // The whole ground-truth path of the pipeline on one fixture case.
 void checkPipelineCase(const std::string& name, GtFormat format, const std::string& gt_file, bool kitti_lengths) {
   const auto& want = expected()[name];
-  const GroundTruth gt = readGroundTruth(fixture(gt_file), format);
-  const std::vector<Motion> est_motions = readMotions(fixture(name + "_est_motions.txt"));
+  const GroundTruth gt = read_ground_truth(fixture(gt_file), format);
+  const std::vector<Motion> est_motions = read_motions(fixture(name + "_est_motions.txt"));
   EvaluationOptions options;
   options.kitti_lengths = kitti_lengths;
   options.rpe.seed = want["seed"].get<std::uint64_t>();
-  const MotionEvaluation run = evaluateMotions(gt.poses, est_motions, options);
+  const MotionEvaluation run = evaluate_motions(gt.poses, est_motions, options);
   expectMotionsMatch(run.gt_motions, want["gt_motions"]);
   expectMotionsMatch(run.scaled_motions, want["scaled_motions"]);
   testing::expectPosesClose(run.est_poses, want["est_poses"], 1e-9);
@@ -55,9 +55,9 @@ TEST(ReferenceParity, FigureEightTumRandomPairs) { checkPipelineCase("figure8", 
 TEST(ReferenceParity, KittiThreeByFourLongSegments) { checkPipelineCase("kitti", GtFormat::Kitti, "kitti_gt.txt", true); }
 
 TEST(ReferenceParity, AirDosDirectEvaluationWithGlobalScale) {
-  const GroundTruth gt = readGroundTruth(fixture("airdos_gt.txt"), GtFormat::AirDos);
-  const std::vector<PoseQuat> est = readTartanAirPoses(fixture("airdos_est.txt"));
-  expectMetricsMatch(evaluateTrajectory(gt.poses, est), expected()["airdos_direct"]);
+  const GroundTruth gt = read_ground_truth(fixture("airdos_gt.txt"), GtFormat::AirDos);
+  const std::vector<PoseQuat> est = read_tartan_air_poses(fixture("airdos_est.txt"));
+  expectMetricsMatch(evaluate_trajectory(gt.poses, est), expected()["airdos_direct"]);
 }
 
 TEST(PythonRandom, MatchesCPython) {
@@ -69,10 +69,10 @@ TEST(PythonRandom, MatchesCPython) {
 }
 
 TEST(Rpe, PairSelection) {
-  EXPECT_EQ(rpePairs(99, 10000, 1).size(), 99u * 99u);  // all pairs below sqrt(max_pairs)
-  EXPECT_EQ(rpePairs(100, 10000, 1).size(), 10000u);    // random from 100 poses on
-  EXPECT_EQ(rpePairs(100, 10000, 4), rpePairs(100, 10000, 4));
-  EXPECT_EQ(rpePairs(150, 0, 1).size(), 150u * 150u);  // 0: every pair
+  EXPECT_EQ(rpe_pairs(99, 10000, 1).size(), 99u * 99u);  // all pairs below sqrt(max_pairs)
+  EXPECT_EQ(rpe_pairs(100, 10000, 1).size(), 10000u);    // random from 100 poses on
+  EXPECT_EQ(rpe_pairs(100, 10000, 4), rpe_pairs(100, 10000, 4));
+  EXPECT_EQ(rpe_pairs(150, 0, 1).size(), 150u * 150u);  // 0: every pair
 }
 
 // A smooth 3-D trajectory of n poses (NED convention), rotating as it goes.
@@ -83,14 +83,14 @@ std::vector<PoseQuat> helix(int n) {
     m << 0.5f, 0.02f * std::sin(0.3f * k), 0.01f, 0.001f, 0.002f * std::cos(0.1f * k), 0.05f;
     motions.push_back(m);
   }
-  return composeTrajectory(motions);
+  return compose_trajectory(motions);
 }
 
 TEST(KnownValues, IdenticalTrajectoriesHaveZeroError) {
   const std::vector<PoseQuat> gt = helix(120);
   EvaluationOptions options;
   options.rpe.seed = 1;
-  const EvaluationResult r = evaluateTrajectory(gt, gt, options);
+  const EvaluationResult r = evaluate_trajectory(gt, gt, options);
   EXPECT_NEAR(r.ate.ate, 0, 1e-12);
   EXPECT_NEAR(r.ate.scale, 1, 1e-12);
   EXPECT_NEAR(r.rescale_factor, 1, 1e-12);
@@ -105,20 +105,20 @@ TEST(KnownValues, IdenticalTrajectoriesHaveZeroError) {
 TEST(KnownValues, StaticTrajectoryGivesNanAteLikeTheReference) {
   // All poses at the origin: the scale is 0/0 in the reference too.
   const std::vector<PoseQuat> still(10);
-  EXPECT_TRUE(std::isnan(computeAte(still, still).ate));
+  EXPECT_TRUE(std::isnan(compute_ate(still, still).ate));
 }
 
 TEST(KnownValues, PureScaleAndRigidOffsetVanishAfterAlignment) {
   const std::vector<PoseQuat> gt = helix(60);
   // The estimate: the GT scaled by 0.25 and seen from a rotated, shifted world frame.
-  Eigen::Matrix4d world = motionToTransform(Vector6d((Vector6d() << 3, -2, 1, 0.3, -0.4, 1.2).finished()));
+  Eigen::Matrix4d world = motion_to_transform(Vector6d((Vector6d() << 3, -2, 1, 0.3, -0.4, 1.2).finished()));
   std::vector<PoseQuat> est;
   for (const PoseQuat& p : gt) {
-    Eigen::Matrix4d T = poseToTransform(p);
+    Eigen::Matrix4d T = pose_to_transform(p);
     T.topRightCorner<3, 1>() *= 0.25;
-    est.push_back(transformToPose(world * T));
+    est.push_back(transform_to_pose(world * T));
   }
-  const EvaluationResult r = evaluateTrajectory(gt, est);
+  const EvaluationResult r = evaluate_trajectory(gt, est);
   EXPECT_NEAR(r.ate.ate, 0, 1e-9);
   EXPECT_NEAR(r.ate.scale, 4, 1e-9);
   EXPECT_NEAR(r.rescale_factor, 4, 1e-9);
@@ -134,7 +134,7 @@ TEST(KnownValues, ConstantOffsetIsRemovedByTheAlignment) {
     gt[i].position = {xs[i], ys[i], 0};
     est[i].position = {xs[i] + 5, ys[i] - 2, 0.5};
   }
-  const AteResult ate = computeAte(gt, est);
+  const AteResult ate = compute_ate(gt, est);
   EXPECT_NEAR(ate.ate, 0, 1e-12);
   EXPECT_NEAR(ate.scale, 1, 1e-12);
   EXPECT_LT((ate.translation - Eigen::Vector3d(5, -2, 0.5)).norm(), 1e-12);
@@ -149,53 +149,53 @@ TEST(KnownValues, AteOfAKnownError) {
     gt[i].position = {xs[i], ys[i], 0};
     est[i].position = {xs[i], ys[i], dz[i]};
   }
-  EXPECT_NEAR(computeAte(gt, est).ate, 0.1, 1e-12);
+  EXPECT_NEAR(compute_ate(gt, est).ate, 0.1, 1e-12);
 }
 
 TEST(KnownValues, PerFrameScaleAlignmentInFloat32) {
   Motion gt, est;
   gt << 3, 4, 0, 0.1f, 0.2f, 0.3f;   // |t| = 5
   est << 0.6f, 0, 0.8f, -0.1f, 0, 0;  // |t| = 1
-  const std::vector<Motion> scaled = perFrameScaleAlignment({gt}, {est});
+  const std::vector<Motion> scaled = per_frame_scale_alignment({gt}, {est});
   EXPECT_FLOAT_EQ(scaled[0][0], 3.0f);
   EXPECT_FLOAT_EQ(scaled[0][2], 4.0f);
   EXPECT_EQ(scaled[0].tail<3>(), est.tail<3>());
   // A zero estimated step is not guarded, as in the reference.
   Motion zero = Motion::Zero();
-  EXPECT_TRUE(std::isnan(perFrameScaleAlignment({gt}, {zero})[0][0]));
+  EXPECT_TRUE(std::isnan(per_frame_scale_alignment({gt}, {zero})[0][0]));
 }
 
 TEST(KnownValues, ShortSequencesGiveNanKittiMetric) {
   const std::vector<PoseQuat> gt = helix(5);  // 2 m of path: no 5 m segment
-  const EvaluationResult r = evaluateTrajectory(gt, gt);
+  const EvaluationResult r = evaluate_trajectory(gt, gt);
   EXPECT_TRUE(std::isnan(r.kitti.rotation_deg_per_m));
   EXPECT_TRUE(std::isnan(r.kitti.translation_ratio));
   EXPECT_EQ(r.kitti.num_segments, 0u);
-  const nlohmann::json j = metricsJson(r);
+  const nlohmann::json j = metrics_json(r);
   EXPECT_TRUE(j["kitti_t_err"].is_null());
   EXPECT_FALSE(j["ate"].is_null());
 }
 
 TEST(Errors, LengthMismatchAndTooFewPairs) {
   try {
-    evaluateTrajectory(helix(10), helix(11));
+    evaluate_trajectory(helix(10), helix(11));
     FAIL();
   } catch (const std::invalid_argument& e) {
     EXPECT_NE(std::string(e.what()).find("POSEFILE_LENGTH_ILLEGAL"), std::string::npos);
   }
-  EXPECT_THROW(evaluateMotions(helix(10), std::vector<Motion>(10, Motion::Ones())), std::invalid_argument);
+  EXPECT_THROW(evaluate_motions(helix(10), std::vector<Motion>(10, Motion::Ones())), std::invalid_argument);
   const std::vector<Eigen::Matrix4d> one{Eigen::Matrix4d::Identity()};
-  EXPECT_THROW(computeRpe(one, one), std::invalid_argument);
+  EXPECT_THROW(compute_rpe(one, one), std::invalid_argument);
 }
 
 TEST(MetricsJson, HasTheReportedFields) {
   const auto& want = expected()["circle"];
   EvaluationOptions options;
   options.rpe.seed = 11;
-  const MotionEvaluation run = evaluateMotions(readTartanAirPoses(fixture("circle_gt.txt")),
-                                               readMotions(fixture("circle_est_motions.txt")), options);
+  const MotionEvaluation run = evaluate_motions(read_tartan_air_poses(fixture("circle_gt.txt")),
+                                               read_motions(fixture("circle_est_motions.txt")), options);
   const auto dir = testing::scratchDir();
-  writeMetricsJson(dir / "metrics.json", run.result);
+  write_metrics_json(dir / "metrics.json", run.result);
   std::ifstream in(dir / "metrics.json");
   const nlohmann::json j = nlohmann::json::parse(in);
   EXPECT_TRUE(closeRel(j["ate"].get<double>(), want["ate"].get<double>()));

@@ -19,19 +19,19 @@ int countColour(const cv::Mat& img, const cv::Vec3b& colour) {
 }
 
 TEST(Plot, DrawsBothTrajectoriesAndWritesPng) {
-  const std::vector<PoseQuat> gt = readTartanAirPoses(testing::fixture("circle_gt.txt"));
+  const std::vector<PoseQuat> gt = read_tartan_air_poses(testing::fixture("circle_gt.txt"));
   std::vector<PoseQuat> est = gt;
   for (PoseQuat& p : est) p.position *= 1.1;
   PlotOptions options;
-  options.title = ateTitle(0.12345);
-  const cv::Mat img = plotTrajectories(gt, est, options);
+  options.title = ate_title(0.12345);
+  const cv::Mat img = plot_trajectories(gt, est, options);
   EXPECT_EQ(img.size(), cv::Size(800, 800));
   EXPECT_EQ(img.type(), CV_8UC3);
   EXPECT_GT(countColour(img, {14, 127, 255}), 500);  // the orange estimate
   EXPECT_GT(countColour(img, {0, 0, 0}), 1500);      // dashed GT, axes and text
 
   const auto dir = testing::scratchDir();
-  writeTrajectoryPlot(dir / "trajectory.png", gt, est, options);
+  write_trajectory_plot(dir / "trajectory.png", gt, est, options);
   const cv::Mat back = cv::imread((dir / "trajectory.png").string());
   ASSERT_FALSE(back.empty());
   EXPECT_EQ(cv::norm(back, img, cv::NORM_INF), 0);
@@ -39,16 +39,16 @@ TEST(Plot, DrawsBothTrajectoriesAndWritesPng) {
 
 TEST(Plot, EstimateOnlyAndDegenerateInputs) {
   std::vector<PoseQuat> est(5);  // static: all at the origin
-  EXPECT_NO_THROW(plotTrajectories({}, est));
-  EXPECT_NO_THROW(plotTrajectories({}, {}));
-  EXPECT_THROW(plotTrajectories({}, est, PlotOptions{100, 100}), std::invalid_argument);
+  EXPECT_NO_THROW(plot_trajectories({}, est));
+  EXPECT_NO_THROW(plot_trajectories({}, {}));
+  EXPECT_THROW(plot_trajectories({}, est, PlotOptions{100, 100}), std::invalid_argument);
 }
 
 TEST(Plot, TitleAndTicks) {
-  EXPECT_EQ(ateTitle(0.123456), "ATE 0.1235");
-  EXPECT_EQ(niceTicks(0, 10, 5), (std::vector<double>{0, 2, 4, 6, 8, 10}));
-  EXPECT_EQ(niceTicks(-0.3, 0.3, 6).size(), 7u);
-  EXPECT_TRUE(niceTicks(1, 1).empty());
+  EXPECT_EQ(ate_title(0.123456), "ATE 0.1235");
+  EXPECT_EQ(nice_ticks(0, 10, 5), (std::vector<double>{0, 2, 4, 6, 8, 10}));
+  EXPECT_EQ(nice_ticks(-0.3, 0.3, 6).size(), 7u);
+  EXPECT_TRUE(nice_ticks(1, 1).empty());
 }
 
 }  // namespace

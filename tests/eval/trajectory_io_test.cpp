@@ -38,18 +38,18 @@ std::string readAll(const std::filesystem::path& file) {
 }
 
 TEST(GtFormat, ParsesTheFourNames) {
-  EXPECT_EQ(parseGtFormat("tartanair"), GtFormat::TartanAir);
-  EXPECT_EQ(parseGtFormat("kitti"), GtFormat::Kitti);
-  EXPECT_EQ(parseGtFormat("airdos"), GtFormat::AirDos);
-  EXPECT_EQ(parseGtFormat("tum"), GtFormat::Tum);
-  EXPECT_EQ(gtFormatName(GtFormat::Tum), "tum");
-  EXPECT_THROW(parseGtFormat("euroc"), std::invalid_argument);
+  EXPECT_EQ(parse_gt_format("tartanair"), GtFormat::TartanAir);
+  EXPECT_EQ(parse_gt_format("kitti"), GtFormat::Kitti);
+  EXPECT_EQ(parse_gt_format("airdos"), GtFormat::AirDos);
+  EXPECT_EQ(parse_gt_format("tum"), GtFormat::Tum);
+  EXPECT_EQ(gt_format_name(GtFormat::Tum), "tum");
+  EXPECT_THROW(parse_gt_format("euroc"), std::invalid_argument);
 }
 
 TEST(Readers, TartanAirSkipsCommentsBlankLinesAndAcceptsPlusSigns) {
   const auto dir = scratchDir();
   writeText(dir / "gt.txt", "# header\n\n1 2 3 0 0 0 1  # trailing comment\n  +4\t5 6e0 0 0 1 0\r\n");
-  const std::vector<PoseQuat> poses = readTartanAirPoses(dir / "gt.txt");
+  const std::vector<PoseQuat> poses = read_tartan_air_poses(dir / "gt.txt");
   ASSERT_EQ(poses.size(), 2u);
   EXPECT_EQ(poses[0].position, Eigen::Vector3d(1, 2, 3));
   EXPECT_EQ(poses[1].position, Eigen::Vector3d(4, 5, 6));
@@ -57,7 +57,7 @@ TEST(Readers, TartanAirSkipsCommentsBlankLinesAndAcceptsPlusSigns) {
 }
 
 TEST(Readers, MissingFileNamesTheFile) {
-  const auto e = expectFileError([] { readTartanAirPoses("/nonexistent/pose_left.txt"); });
+  const auto e = expectFileError([] { read_tartan_air_poses("/nonexistent/pose_left.txt"); });
   EXPECT_THAT(e.what(), HasSubstr("/nonexistent/pose_left.txt"));
   EXPECT_THAT(e.what(), HasSubstr("cannot open"));
   EXPECT_EQ(e.line(), 0u);
@@ -66,7 +66,7 @@ TEST(Readers, MissingFileNamesTheFile) {
 TEST(Readers, WrongColumnCountNamesLineAndExpectation) {
   const auto dir = scratchDir();
   writeText(dir / "gt.txt", "0 0 0 0 0 0 1\n# comment\n1 2 3 4 5 6\n");
-  const auto e = expectFileError([&] { readTartanAirPoses(dir / "gt.txt"); });
+  const auto e = expectFileError([&] { read_tartan_air_poses(dir / "gt.txt"); });
   EXPECT_EQ(e.line(), 3u);
   EXPECT_THAT(e.what(), HasSubstr("gt.txt:3"));
   EXPECT_THAT(e.what(), HasSubstr("found 6 columns, expected 7"));
@@ -76,7 +76,7 @@ TEST(Readers, WrongColumnCountNamesLineAndExpectation) {
 TEST(Readers, BadNumberNamesLineAndColumn) {
   const auto dir = scratchDir();
   writeText(dir / "motions.txt", "0 0 0 0 0 0\n0 0 0.1x 0 0 0\n");
-  const auto e = expectFileError([&] { readMotions(dir / "motions.txt"); });
+  const auto e = expectFileError([&] { read_motions(dir / "motions.txt"); });
   EXPECT_EQ(e.line(), 2u);
   EXPECT_THAT(e.what(), HasSubstr("column 3 '0.1x' is not a number"));
 }
@@ -84,7 +84,7 @@ TEST(Readers, BadNumberNamesLineAndColumn) {
 TEST(Readers, KittiNeedsTwelveColumns) {
   const auto dir = scratchDir();
   writeText(dir / "00.txt", "1 0 0 0 0 1 0 0 0 0 1 0\n0 0 0 1 0 0 0\n");
-  const auto e = expectFileError([&] { readKittiPoses(dir / "00.txt"); });
+  const auto e = expectFileError([&] { read_kitti_poses(dir / "00.txt"); });
   EXPECT_EQ(e.line(), 2u);
   EXPECT_THAT(e.what(), HasSubstr("expected 12"));
   EXPECT_THAT(e.what(), HasSubstr("3x4"));
@@ -93,32 +93,32 @@ TEST(Readers, KittiNeedsTwelveColumns) {
 TEST(Readers, EmptyFileAndZeroQuaternionAreErrors) {
   const auto dir = scratchDir();
   writeText(dir / "empty.txt", "# nothing\n\n");
-  EXPECT_THAT(expectFileError([&] { readTartanAirPoses(dir / "empty.txt"); }).what(), HasSubstr("no data lines"));
+  EXPECT_THAT(expectFileError([&] { read_tartan_air_poses(dir / "empty.txt"); }).what(), HasSubstr("no data lines"));
   writeText(dir / "zero.txt", "0 0 0 0 0 0 1\n1 1 1 0 0 0 0\n");
-  const auto e = expectFileError([&] { readTartanAirPoses(dir / "zero.txt"); });
+  const auto e = expectFileError([&] { read_tartan_air_poses(dir / "zero.txt"); });
   EXPECT_EQ(e.line(), 2u);
   EXPECT_THAT(e.what(), HasSubstr("zero norm"));
 }
 
 TEST(Readers, AirDosDropsTheTimestampColumn) {
-  const GroundTruth gt = readGroundTruth(fixture("airdos_gt.txt"), GtFormat::AirDos);
+  const GroundTruth gt = read_ground_truth(fixture("airdos_gt.txt"), GtFormat::AirDos);
   ASSERT_EQ(gt.poses.size(), 40u);
   ASSERT_EQ(gt.timestamps.size(), 40u);
   EXPECT_DOUBLE_EQ(gt.timestamps[3], 0.30000000000000004);
   EXPECT_EQ(gt.poses[0].position, Eigen::Vector3d(6, 0, 0));
   // Seven columns are wrong for AirDOS.
-  EXPECT_THROW(readGroundTruth(fixture("circle_gt.txt"), GtFormat::AirDos), TrajectoryFileError);
+  EXPECT_THROW(read_ground_truth(fixture("circle_gt.txt"), GtFormat::AirDos), TrajectoryFileError);
 }
 
 TEST(Readers, TumReadsTimestampsAndSkipsTheHeader) {
-  const GroundTruth gt = readGroundTruth(fixture("figure8_gt.tum"), GtFormat::Tum);
+  const GroundTruth gt = read_ground_truth(fixture("figure8_gt.tum"), GtFormat::Tum);
   const auto& want = expected()["figure8"];
   ASSERT_EQ(gt.poses.size(), 150u);
   for (std::size_t i = 0; i < gt.timestamps.size(); ++i) EXPECT_EQ(gt.timestamps[i], want["timestamps"][i].get<double>());
 }
 
 TEST(Readers, KittiIsConvertedToNed) {
-  const GroundTruth gt = readGroundTruth(fixture("kitti_gt.txt"), GtFormat::Kitti);
+  const GroundTruth gt = read_ground_truth(fixture("kitti_gt.txt"), GtFormat::Kitti);
   testing::expectPosesClose(gt.poses, expected()["kitti"]["gt_ned_poses"], 1e-12);
   // The car drives along camera z, which is NED x.
   EXPECT_NEAR(gt.poses[1].position.x(), 3.0, 1e-12);
@@ -127,10 +127,10 @@ TEST(Readers, KittiIsConvertedToNed) {
 
 TEST(Writers, TartanAirUsesSavetxtFormatAndRoundTrips) {
   const auto dir = scratchDir();
-  const std::vector<PoseQuat> poses = readTartanAirPoses(fixture("circle_gt.txt"));
-  writeTartanAirPoses(dir / "out.txt", poses);
+  const std::vector<PoseQuat> poses = read_tartan_air_poses(fixture("circle_gt.txt"));
+  write_tartan_air_poses(dir / "out.txt", poses);
   EXPECT_EQ(readAll(dir / "out.txt"), readAll(fixture("circle_gt.txt")));  // byte-identical to NumPy's savetxt
-  const std::vector<PoseQuat> back = readTartanAirPoses(dir / "out.txt");
+  const std::vector<PoseQuat> back = read_tartan_air_poses(dir / "out.txt");
   for (std::size_t i = 0; i < poses.size(); ++i) {
     EXPECT_EQ(back[i].position, poses[i].position);
     EXPECT_EQ(back[i].quat, poses[i].quat);
@@ -141,43 +141,43 @@ TEST(Writers, TumWithFrameIndicesOrGivenTimes) {
   const auto dir = scratchDir();
   std::vector<PoseQuat> poses(3);
   poses[1].position = {1, 2, 3};
-  writeTumPoses(dir / "index.tum", poses);
-  const GroundTruth by_index = readGroundTruth(dir / "index.tum", GtFormat::Tum);
+  write_tum_poses(dir / "index.tum", poses);
+  const GroundTruth by_index = read_ground_truth(dir / "index.tum", GtFormat::Tum);
   EXPECT_EQ(by_index.timestamps, (std::vector<double>{0, 1, 2}));
   EXPECT_EQ(by_index.poses[1].position, Eigen::Vector3d(1, 2, 3));
   EXPECT_THAT(readAll(dir / "index.tum"), ::testing::StartsWith("0 0.000000000000000000e+00 "));
 
-  writeTumPoses(dir / "times.tum", poses, {1305031102.175304, 1305031102.211214, 1305031102.243211});
-  const GroundTruth timed = readGroundTruth(dir / "times.tum", GtFormat::Tum);
+  write_tum_poses(dir / "times.tum", poses, {1305031102.175304, 1305031102.211214, 1305031102.243211});
+  const GroundTruth timed = read_ground_truth(dir / "times.tum", GtFormat::Tum);
   EXPECT_EQ(timed.timestamps[1], 1305031102.211214);
   EXPECT_THAT(readAll(dir / "times.tum"), ::testing::StartsWith("1305031102.175304 "));
-  EXPECT_THROW(writeTumPoses(dir / "bad.tum", poses, {1.0}), std::invalid_argument);
+  EXPECT_THROW(write_tum_poses(dir / "bad.tum", poses, {1.0}), std::invalid_argument);
 }
 
 TEST(Writers, MotionsRoundTripExactly) {
   const auto dir = scratchDir();
-  const std::vector<Motion> motions = readMotions(fixture("circle_est_motions.txt"));
+  const std::vector<Motion> motions = read_motions(fixture("circle_est_motions.txt"));
   ASSERT_EQ(motions.size(), 59u);
-  writeMotions(dir / "motions.txt", motions);
+  write_motions(dir / "motions.txt", motions);
   EXPECT_EQ(readAll(dir / "motions.txt"), readAll(fixture("circle_est_motions.txt")));
-  EXPECT_EQ(readMotions(dir / "motions.txt"), motions);
+  EXPECT_EQ(read_motions(dir / "motions.txt"), motions);
 }
 
 TEST(Writers, KittiRoundTrip) {
   const auto dir = scratchDir();
-  const std::vector<Eigen::Matrix4d> poses = readKittiPoses(fixture("kitti_gt.txt"));
-  writeKittiPoses(dir / "00.txt", poses);
-  EXPECT_EQ(readKittiPoses(dir / "00.txt"), poses);
+  const std::vector<Eigen::Matrix4d> poses = read_kitti_poses(fixture("kitti_gt.txt"));
+  write_kitti_poses(dir / "00.txt", poses);
+  EXPECT_EQ(read_kitti_poses(dir / "00.txt"), poses);
 }
 
 TEST(Writers, UnwritablePathIsAnError) {
-  EXPECT_THROW(writeMotions("/nonexistent/dir/motions.txt", {}), TrajectoryFileError);
+  EXPECT_THROW(write_motions("/nonexistent/dir/motions.txt", {}), TrajectoryFileError);
 }
 
 TEST(ResultName, FollowsTheReference) {
-  EXPECT_EQ(resultName("airdos", "", "data/AirDOS/image_0"), "airdos__image_0");
-  EXPECT_EQ(resultName("kitti", "vonet_ft.pkl", "/data/kitti/00/image_2"), "kitti_vonet_ft_image_2");
-  EXPECT_EQ(resultName("tartanair", "a.b.c", "frames/"), "tartanair_a_");
+  EXPECT_EQ(result_name("airdos", "", "data/AirDOS/image_0"), "airdos__image_0");
+  EXPECT_EQ(result_name("kitti", "vonet_ft.pkl", "/data/kitti/00/image_2"), "kitti_vonet_ft_image_2");
+  EXPECT_EQ(result_name("tartanair", "a.b.c", "frames/"), "tartanair_a_");
 }
 
 }  // namespace
