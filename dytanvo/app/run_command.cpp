@@ -252,7 +252,7 @@ int run_sequence(const RunOptions& o) {
     }
   } catch (const std::exception& e) {
     progress.finish();
-    std::fprintf(stderr, "dytanvo: stopped at frame %zu (%s): %s\n", frame.index, frame.name.c_str(), e.what());
+    std::fprintf(stderr, "dytanvo: stopped after frame %zu (%s): %s\n", frame.index, frame.name.c_str(), e.what());
     std::fprintf(stderr, "dytanvo: the %zu motions computed before it are in %s\n", motions.size(),
                  (out.dir / "motions.txt").c_str());
     status = 1;
