@@ -23,9 +23,14 @@ uint32_t tuning(const char* env, uint32_t fallback) {
 struct WorkShape {
   uint32_t local, pixels;
 };
-WorkShape work_shape(const Context& ctx) {
+// Small maps (the pose network's last stages are 4x5 and 2x3) get fewer pixels per lane, so
+// lanes are not left idle.
+WorkShape work_shape(const Context& ctx, uint64_t output_pixels) {
   const bool cpu = ctx.info().is_cpu();
-  return {tuning("DYTANVO_CONV_LOCAL", cpu ? 8 : 64), std::min<uint32_t>(tuning("DYTANVO_CONV_PIX", cpu ? 12 : 2), 16)};
+  WorkShape s{tuning("DYTANVO_CONV_LOCAL", cpu ? 8 : 64), std::min<uint32_t>(tuning("DYTANVO_CONV_PIX", cpu ? 12 : 2), 16)};
+  const uint64_t needed = (output_pixels + s.local - 1) / s.local;
+  s.pixels = uint32_t(std::clamp<uint64_t>(needed, 1, s.pixels));
+  return s;
 }
 
 uint32_t pack2(int lo, int hi) { return uint32_t(lo) | (uint32_t(hi) << 16); }
@@ -92,7 +97,7 @@ void conv2d(Program& program, const std::string& name, const Tensor& x, const Co
   Dispatch d;
   d.name = name;
   d.shader = "conv2d";
-  const WorkShape shape = work_shape(program.context());
+  const WorkShape shape = work_shape(program.context(), uint64_t(want.h) * want.w);
   d.local_size = {shape.local, 1, 1};
   d.constants = {shape.pixels};
   d.bindings = {{out, true}, {x, false, true}, {w.packed, false}, {w.bias ? *w.bias : w.packed, false},
