@@ -1,11 +1,9 @@
-execute_process(COMMAND git -C ${PROJECT_SOURCE_DIR} rev-parse --short HEAD OUTPUT_VARIABLE git_commit
-                OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
 find_package(CLI11 QUIET)
 
 add_library(dytanvo_bench_util STATIC bench_util.cpp)
 target_include_directories(dytanvo_bench_util PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(dytanvo_bench_util PUBLIC nlohmann_json::nlohmann_json)
-target_compile_definitions(dytanvo_bench_util PRIVATE DYTANVO_GIT_COMMIT="${git_commit}")
+target_compile_definitions(dytanvo_bench_util PRIVATE DYTANVO_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
 add_executable(dytanvo-conv-bench conv2d_bench.cpp)
 target_link_libraries(dytanvo-conv-bench dytanvo_runtime dytanvo_bench_util)

@@ -72,11 +72,15 @@ int configure_lavapipe_threads(int requested) {
 }
 
 std::string git_commit() {
-#ifdef DYTANVO_GIT_COMMIT
-  return DYTANVO_GIT_COMMIT;
-#else
-  return "unknown";
-#endif
+  // Asked at run time, so a rebuilt binary never reports the commit it was configured at.
+  FILE* pipe = popen("git -C '" DYTANVO_SOURCE_DIR "' describe --always --dirty 2>/dev/null", "r");
+  if (!pipe) return "unknown";
+  char buf[128] = {};
+  const bool got = fgets(buf, sizeof buf, pipe) != nullptr;
+  pclose(pipe);
+  std::string commit = got ? std::string(buf) : "unknown";
+  while (!commit.empty() && (commit.back() == '\n' || commit.back() == '\r')) commit.pop_back();
+  return commit.empty() ? "unknown" : commit;
 }
 
 }  // namespace dytanvo::bench
