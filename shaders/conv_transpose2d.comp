@@ -14,7 +14,8 @@ layout(constant_id = 5) const int NTX = 2;   // ceil(kw / sw): taps per kernel r
 const int WIN = TX + NTX - 1;
 
 layout(std430, binding = 0) writeonly buffer Out { float y[]; };
-layout(std430, binding = 1) readonly buffer In { float x[]; };
+// Per-lane reads through texel buffers: branch-free gathers on CPU drivers (see conv2d.comp).
+layout(binding = 1) uniform samplerBuffer x;
 layout(std430, binding = 2) readonly buffer Weights { float w[]; };  // [block][ky][kx][ci][OB]
 layout(std430, binding = 3) readonly buffer Bias { float bias[]; };
 
@@ -73,7 +74,7 @@ void main() {
     const uint wrow = p.off_w + (block * p.kh + ky) * p.kw * p.cin * OB;
     for (uint ci = 0; ci < p.cin; ++ci, xr += plane) {
       float win[WIN];
-      for (int m = 0; m < WIN; ++m) win[m] = uintBitsToFloat(floatBitsToUint(x[xr + wcol[m]]) & keep[m]);
+      for (int m = 0; m < WIN; ++m) win[m] = uintBitsToFloat(floatBitsToUint(texelFetch(x, int(xr + wcol[m])).x) & keep[m]);
       for (int b = 0; b < NTX; ++b) {
         const uint kx = kx0 + uint(b) * sw;
         if (kx >= p.kw) break;

@@ -12,8 +12,9 @@ const int K = 2 * D + 1;
 const int WIN = PX + 2 * D;
 
 layout(std430, binding = 0) writeonly buffer Out { float y[]; };
-layout(std430, binding = 1) readonly buffer A { float a[]; };
-layout(std430, binding = 2) readonly buffer B { float b[]; };
+// Per-lane reads through texel buffers: branch-free gathers on CPU drivers (see conv2d.comp).
+layout(binding = 1) uniform samplerBuffer a;
+layout(binding = 2) uniform samplerBuffer b;
 
 layout(push_constant) uniform Params {
   uint off_y, off_a, off_b;  // element offsets
@@ -56,8 +57,8 @@ void main() {
   uint ib = p.off_b + n * p.bstride_b;
   for (uint k = 0; k < p.C; ++k, ia += plane, ib += plane) {
     float va[PX], vb[WIN];
-    for (int j = 0; j < PX; ++j) va[j] = a[ia + oa[j]];
-    for (int j = 0; j < WIN; ++j) vb[j] = uintBitsToFloat(floatBitsToUint(b[ib + ob[j]]) & keep[j]);
+    for (int j = 0; j < PX; ++j) va[j] = texelFetch(a, int(ia + oa[j])).x;
+    for (int j = 0; j < WIN; ++j) vb[j] = uintBitsToFloat(floatBitsToUint(texelFetch(b, int(ib + ob[j])).x) & keep[j]);
     for (int j = 0; j < PX; ++j)
       for (int i = 0; i < K; ++i) acc[j * K + i] = fma(va[j], vb[j + i], acc[j * K + i]);
   }

@@ -79,7 +79,7 @@ void conv_transpose2d(Program& program, const std::string& name, const Tensor& x
   const int tx = std::min(8, std::max(1, 16 / w.block));
   const int ntx = (g.kw + g.stride_w - 1) / g.stride_w;
   d.constants = {uint32_t(w.block), uint32_t(tx), uint32_t(ntx)};
-  d.bindings = {{out, true}, {x, false}, {w.packed, false}, {w.bias ? *w.bias : w.packed, false}};
+  d.bindings = {{out, true}, {x, false, true}, {w.packed, false}, {w.bias ? *w.bias : w.packed, false}};
   const uint32_t flags = (w.bias ? 1u : 0u) | (uint32_t(epilogue.act) << 1);
   d.push = {uint32_t(w.cin), uint32_t(x.h()), uint32_t(x.w()),
             uint32_t(w.cout), uint32_t(want.h), uint32_t(want.w),

@@ -30,7 +30,7 @@ void correlation(Program& program, const std::string& name, const Tensor& f1, co
   disp.shader = "correlation";
   disp.local_size = {kLocalSize, 1, 1};
   disp.constants = {uint32_t(d), uint32_t(kPixelsPerInvocation)};
-  disp.bindings = {{out, true}, {f1, false}, {f2, false}};
+  disp.bindings = {{out, true}, {f1, false, true}, {f2, false, true}};
   disp.push = {uint32_t(f1.c()), uint32_t(f1.h()), uint32_t(f1.w()), tiles,
                uint32_t(out.batch_stride()), uint32_t(f1.batch_stride()), uint32_t(f2.batch_stride()),
                uint32_t(o.epilogue.act), f32_bits(o.epilogue.slope)};
