@@ -13,6 +13,7 @@
 #include "bench_util.h"
 #include "runtime/context.h"
 #include "runtime/ops/conv2d.h"
+#include "runtime/ops/winograd.h"
 #include "runtime/program.h"
 
 namespace {
@@ -66,7 +67,11 @@ struct Result {
   bench::Stats device_ms;
 };
 
-Result time_conv(rt::Context& ctx, const ConvShape& s, int iterations) {
+// Largest transformed-input chunk the Winograd path may use, in floats (keeps one dedicated
+// buffer well under lavapipe's 128 MiB storage-buffer range).
+constexpr uint64_t kWinogradChunkFloats = 24u << 20;
+
+Result time_conv(rt::Context& ctx, const ConvShape& s, int iterations, bool winograd) {
   std::mt19937 rng(1);
   std::normal_distribution<float> normal(0.0f, 1.0f);
   rt::Program program(ctx, s.name);
@@ -77,7 +82,16 @@ Result time_conv(rt::Context& ctx, const ConvShape& s, int iterations) {
   auto w = rt::ops::conv2d_weights(program, s.name, weight, bias, s.cout, s.cin, geometry);
   rt::Tensor x = program.persistent({1, s.cin, s.h, s.w}, "x");
   rt::Tensor y = program.persistent(rt::ops::conv2d_output_shape(x.shape(), w), "y");
-  rt::ops::conv2d(program, s.name, x, w, y, {s.leaky ? rt::ops::Activation::LeakyReLU : rt::ops::Activation::None, 0.1f});
+  const rt::ops::Epilogue epilogue{s.leaky ? rt::ops::Activation::LeakyReLU : rt::ops::Activation::None, 0.1f};
+  if (winograd && rt::ops::winograd_applies(geometry)) {
+    const uint64_t tiles = rt::ops::winograd_tiles(s.h, s.w);
+    const int chunk = int(std::min<uint64_t>(s.cin, kWinogradChunkFloats / (16 * tiles)));
+    auto ww = rt::ops::winograd_weights(program, s.name, weight, bias, s.cout, s.cin, chunk);
+    auto scratch = rt::ops::make_winograd_scratch(program, 16 * chunk * tiles, 16 * s.cout * tiles);
+    rt::ops::conv2d_winograd(program, s.name, x, ww, y, scratch, epilogue);
+  } else {
+    rt::ops::conv2d(program, s.name, x, w, y, epilogue);
+  }
   program.finalize(/*timestamps=*/true);
   std::vector<float> input(x.shape().numel());
   for (float& v : input) v = normal(rng);
@@ -88,7 +102,9 @@ Result time_conv(rt::Context& ctx, const ConvShape& s, int iterations) {
     const auto t0 = std::chrono::steady_clock::now();
     program.run();
     const auto timings = program.timings();
-    ms.push_back(!timings.empty() ? timings[0].ms
+    double device = 0;
+    for (const auto& t : timings) device += t.ms;
+    ms.push_back(!timings.empty() ? device
                                   : std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
   }
   return {rt::ops::conv2d_macs(x.shape(), w), bench::stats(ms)};
@@ -99,12 +115,13 @@ Result time_conv(rt::Context& ctx, const ConvShape& s, int iterations) {
 int main(int argc, char** argv) {
   CLI::App app{"conv2d throughput on the PWC-Net layer shapes at 448x640"};
   int threads = 0, iterations = 3;
-  bool peers = false;
+  bool peers = false, winograd = false;
   std::string json_path, only, peer_script = DYTANVO_BENCH_DIR "/peers/torch_conv2d.py",
                                   python = DYTANVO_PYTHON_PATH;
   app.add_option("--threads", threads, "CPU threads for lavapipe (LP_NUM_THREADS) and PyTorch; default: all cores");
   app.add_option("--iterations", iterations, "timed runs per shape")->check(CLI::PositiveNumber);
   app.add_flag("--peers", peers, "also time PyTorch CPU on the same shapes, same thread count");
+  app.add_flag("--winograd", winograd, "use Winograd F(2x2,3x3) for the 3x3 stride-1 layers (MACs stay the direct count)");
   app.add_option("--only", only, "run only shapes whose name contains this");
   app.add_option("--json", json_path, "write the results as JSON");
   app.add_option("--python", python, "Python interpreter with torch, for --peers");
@@ -140,7 +157,7 @@ int main(int argc, char** argv) {
                           {"commit", bench::git_commit()}, {"layers", nlohmann::json::array()}};
     double total_ms = 0, total_macs = 0, total_peer = 0;
     for (const auto& s : shapes) {
-      const Result r = time_conv(ctx, s, iterations);
+      const Result r = time_conv(ctx, s, iterations, winograd);
       const double gflops = 2 * r.macs / (r.device_ms.median * 1e6);
       char hw[32];
       std::snprintf(hw, sizeof hw, "%dx%d", s.h, s.w);

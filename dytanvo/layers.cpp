@@ -1,5 +1,9 @@
 #include "dytanvo/layers.h"
 
+#include <algorithm>
+#include <cstdlib>
+
+#include "runtime/context.h"
 #include "runtime/error.h"
 
 namespace dytanvo {
@@ -26,6 +30,52 @@ rt::ops::Conv2dWeights load_conv(rt::Program& program, const weights::WeightStor
   const int cout = int(w.shape[0]), cin = int(w.shape[1]), kh = int(w.shape[2]), kw = int(w.shape[3]);
   rt::ops::Conv2dGeometry g{kh, kw, stride, stride, pad, pad, dilation, dilation, 1};
   return rt::ops::conv2d_weights(program, key, w.data, optional_bias(store, key), cout, cin, g);
+}
+
+namespace {
+constexpr int kWinogradMinChannels = 64;
+// Transformed-input chunk (floats): one dedicated buffer well under lavapipe's 128 MiB
+// storage-buffer range.
+constexpr uint64_t kWinogradChunkFloats = 24u << 20;
+
+bool winograd_wanted(const rt::Context& ctx) {
+  const char* env = std::getenv("DYTANVO_WINOGRAD");
+  if (env && *env) return std::string(env) != "0";
+  return ctx.info().is_cpu();  // measured there; GPUs keep the direct kernel until measured
+}
+}  // namespace
+
+ConvLoader::ConvLoader(rt::Program& program) : program_(program), winograd_enabled_(winograd_wanted(program.context())) {}
+
+ConvLayer ConvLoader::load(const weights::WeightStore& store, const std::string& key, int out_h, int out_w, int stride,
+                           int pad, int dilation) {
+  const auto& w = weight_of_rank(store, key, 4);
+  ConvLayer layer;
+  layer.cout = int(w.shape[0]);
+  layer.cin = int(w.shape[1]);
+  const rt::ops::Conv2dGeometry g{int(w.shape[2]), int(w.shape[3]), stride, stride, pad, pad, dilation, dilation, 1};
+  if (winograd_enabled_ && rt::ops::winograd_applies(g) && layer.cin >= kWinogradMinChannels) {
+    layer.tiles = rt::ops::winograd_tiles(out_h, out_w);
+    const int chunk = int(std::clamp<uint64_t>(kWinogradChunkFloats / (16 * layer.tiles), 1, uint64_t(layer.cin)));
+    layer.winograd = rt::ops::winograd_weights(program_, key, w.data, optional_bias(store, key), layer.cout, layer.cin, chunk);
+    v_elements_ = std::max(v_elements_, 16 * uint64_t(chunk) * layer.tiles);
+    m_elements_ = std::max(m_elements_, 16 * uint64_t(layer.cout) * layer.tiles);
+  } else {
+    layer.direct = rt::ops::conv2d_weights(program_, key, w.data, optional_bias(store, key), layer.cout, layer.cin, g);
+  }
+  return layer;
+}
+
+void ConvLoader::record(const std::string& name, const rt::Tensor& x, const ConvLayer& layer, const rt::Tensor& out,
+                        rt::ops::Epilogue epilogue, const rt::Tensor* residual) {
+  if (layer.direct) return rt::ops::conv2d(program_, name, x, *layer.direct, out, epilogue, residual);
+  if (!scratch_) scratch_ = rt::ops::make_winograd_scratch(program_, v_elements_, m_elements_);
+  rt::ops::conv2d_winograd(program_, name, x, *layer.winograd, out, *scratch_, epilogue, residual);
+}
+
+double ConvLoader::macs(const rt::Shape& input, const ConvLayer& layer) const {
+  if (layer.direct) return rt::ops::conv2d_macs(input, *layer.direct);
+  return double(input.h) * input.w * layer.cout * layer.cin * 9;  // the direct count, for comparable GFLOP/s
 }
 
 rt::ops::ConvTranspose2dWeights load_deconv(rt::Program& program, const weights::WeightStore& store,

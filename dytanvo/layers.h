@@ -7,6 +7,7 @@
 #include "runtime/ops/conv2d.h"
 #include "runtime/ops/conv_transpose2d.h"
 #include "runtime/ops/linear.h"
+#include "runtime/ops/winograd.h"
 #include "runtime/weights/weight_store.h"
 
 namespace dytanvo {
@@ -19,6 +20,35 @@ rt::ops::ConvTranspose2dWeights load_deconv(rt::Program& program, const weights:
                                             const std::string& key, int stride = 2, int pad = 1);
 // `<key>.weight` [out, in] and `<key>.bias`.
 rt::ops::LinearWeights load_linear(rt::Program& program, const weights::WeightStore& store, const std::string& key);
+
+// A convolution loaded for the faster of the two paths: Winograd F(2x2,3x3) for 3x3 stride-1
+// layers with enough input channels where the device profits from it (measured on lavapipe:
+// 1.3-1.7x from 64 input channels on, slower below), the direct kernel otherwise.
+struct ConvLayer {
+  std::optional<rt::ops::Conv2dWeights> direct;
+  std::optional<rt::ops::WinogradWeights> winograd;
+  int cin = 0, cout = 0;
+  uint64_t tiles = 0;  // Winograd tiles of the output
+};
+
+// Decides the path per layer and sizes the Winograd scratch that all of them share.
+class ConvLoader {
+ public:
+  explicit ConvLoader(rt::Program& program);
+  // `out_h` x `out_w`: the layer's output size (the Winograd tiling depends on it).
+  ConvLayer load(const weights::WeightStore& store, const std::string& key, int out_h, int out_w, int stride = 1,
+                 int pad = 1, int dilation = 1);
+  // Records one convolution; call after the last load().
+  void record(const std::string& name, const rt::Tensor& x, const ConvLayer& layer, const rt::Tensor& out,
+              rt::ops::Epilogue epilogue, const rt::Tensor* residual = nullptr);
+  double macs(const rt::Shape& input, const ConvLayer& layer) const;
+
+ private:
+  rt::Program& program_;
+  bool winograd_enabled_;
+  uint64_t v_elements_ = 0, m_elements_ = 0;
+  std::optional<rt::ops::WinogradScratch> scratch_;
+};
 
 // Tensors a network exposes by name (its intermediates when kept, for parity tests).
 using NamedTensors = std::vector<std::pair<std::string, rt::Tensor>>;

@@ -31,7 +31,7 @@ void PwcNet::check_size(int height, int width) {
 }
 
 PwcNet::PwcNet(rt::Program& program, const weights::WeightStore& store, int height, int width, bool keep_intermediates)
-    : program_(program), height_(height), width_(width), keep_(keep_intermediates) {
+    : program_(program), height_(height), width_(width), keep_(keep_intermediates), convs_(program) {
   check_size(height, width);
   store.check(manifests::pwc(), "PWC-DC matching network");
   for (int l = 1; l <= 6; ++l) {
@@ -40,12 +40,14 @@ PwcNet::PwcNet(rt::Program& program, const weights::WeightStore& store, int heig
     const std::array<std::string, 3> keys =
         l < 6 ? std::array<std::string, 3>{"conv" + n + "a", "conv" + n + "aa", "conv" + n + "b"}
               : std::array<std::string, 3>{"conv6aa", "conv6a", "conv6b"};
-    for (int k = 0; k < 3; ++k) pyramid_weights_[l][k] = load_conv(program, store, keys[k] + ".0", k == 0 ? 2 : 1);
+    for (int k = 0; k < 3; ++k)
+      pyramid_weights_[l][k] = convs_.load(store, keys[k] + ".0", height >> l, width >> l, k == 0 ? 2 : 1);
   }
   for (int l = 6; l >= 2; --l) {
     const std::string n = std::to_string(l);
-    for (int k = 0; k < 5; ++k) levels_[l].dense[k] = load_conv(program, store, "conv" + n + "_" + std::to_string(k) + ".0");
-    levels_[l].predict = load_conv(program, store, "predict_flow" + n);
+    const int h = height >> l, w = width >> l;
+    for (int k = 0; k < 5; ++k) levels_[l].dense[k] = convs_.load(store, "conv" + n + "_" + std::to_string(k) + ".0", h, w);
+    levels_[l].predict = convs_.load(store, "predict_flow" + n, h, w);
     if (l > 2) {
       levels_[l].deconv = load_deconv(program, store, "deconv" + n);
       levels_[l].upfeat = load_deconv(program, store, "upfeat" + n);
@@ -53,7 +55,7 @@ PwcNet::PwcNet(rt::Program& program, const weights::WeightStore& store, int heig
   }
   for (int k = 0; k < 7; ++k) {
     const std::string key = "dc_conv" + std::to_string(k + 1) + (k < 6 ? ".0" : "");
-    context_[k] = load_conv(program, store, key, 1, kContextDilation[k], kContextDilation[k]);
+    context_[k] = convs_.load(store, key, height >> 2, width >> 2, 1, kContextDilation[k], kContextDilation[k]);
   }
 }
 
@@ -68,11 +70,10 @@ void PwcNet::keep(const std::string& name, const Tensor& view) {
   if (keep_) kept_.emplace_back(name, view);
 }
 
-void PwcNet::conv(const std::string& name, const Tensor& x, const rt::ops::Conv2dWeights& w, const Tensor& out,
-                  bool leaky, const Tensor* residual) {
-  rt::ops::conv2d(program_, name, x, w, out,
-                  {leaky ? rt::ops::Activation::LeakyReLU : rt::ops::Activation::None, 0.1f}, residual);
-  macs_ += rt::ops::conv2d_macs(x.shape(), w);
+void PwcNet::conv(const std::string& name, const Tensor& x, const ConvLayer& w, const Tensor& out, bool leaky,
+                  const Tensor* residual) {
+  convs_.record(name, x, w, out, {leaky ? rt::ops::Activation::LeakyReLU : rt::ops::Activation::None, 0.1f}, residual);
+  macs_ += convs_.macs(x.shape(), w);
 }
 
 PwcNet::Pyramid PwcNet::make_pyramid(const std::string& tag) {

@@ -40,13 +40,13 @@ class PwcNet {
 
  private:
   struct Level {  // decoder weights of level l
-    std::array<rt::ops::Conv2dWeights, 5> dense;
-    rt::ops::Conv2dWeights predict;
+    std::array<ConvLayer, 5> dense;
+    ConvLayer predict;
     rt::ops::ConvTranspose2dWeights deconv, upfeat;  // unused at level 2
   };
   rt::Tensor make(rt::Shape shape, const std::string& name);
   void keep(const std::string& name, const rt::Tensor& view);  // a view of a kept tensor
-  void conv(const std::string& name, const rt::Tensor& x, const rt::ops::Conv2dWeights& w, const rt::Tensor& out,
+  void conv(const std::string& name, const rt::Tensor& x, const ConvLayer& w, const rt::Tensor& out,
             bool leaky, const rt::Tensor* residual = nullptr);
   void dense_block(int level, const rt::Tensor& d);
   rt::Tensor level_input(int level, const Pyramid& f1, const Pyramid& f2, const rt::Tensor& d_prev);
@@ -54,9 +54,10 @@ class PwcNet {
   rt::Program& program_;
   int height_, width_;
   bool keep_;
-  std::array<std::array<rt::ops::Conv2dWeights, 3>, 7> pyramid_weights_;
+  ConvLoader convs_;
+  std::array<std::array<ConvLayer, 3>, 7> pyramid_weights_;
   std::array<Level, 7> levels_;
-  std::array<rt::ops::Conv2dWeights, 7> context_;
+  std::array<ConvLayer, 7> context_;
   NamedTensors kept_;
   double macs_ = 0;
 };

@@ -74,6 +74,13 @@ Tensor Program::make_tensor(Storage storage, Shape shape, std::string name) {
 
 Tensor Program::intermediate(Shape shape, std::string name) { return make_tensor(Storage::Arena, shape, std::move(name)); }
 Tensor Program::persistent(Shape shape, std::string name) { return make_tensor(Storage::Persistent, shape, std::move(name)); }
+Tensor Program::dedicated(Shape shape, std::string name) { return make_tensor(Storage::Dedicated, shape, std::move(name)); }
+
+uint64_t Program::dedicated_bytes() const {
+  uint64_t n = 0;
+  for (const auto& b : dedicated_) n += b->bytes();
+  return n;
+}
 
 Tensor Program::constant(Shape shape, std::string name, std::vector<float> data) {
   if (data.size() < uint64_t(shape.numel()))
@@ -139,7 +146,7 @@ void Program::plan_memory() {
   std::vector<ArenaRequest> requests;
   std::vector<TensorSlot*> planned;
   for (TensorSlot& s : slots_) {
-    if (s.storage == Storage::Constant) continue;
+    if (s.storage == Storage::Constant || s.storage == Storage::Dedicated) continue;
     ArenaRequest r{s.elements * 4, s.first_step, s.last_step};
     if (s.storage == Storage::Persistent || s.first_step == UINT32_MAX) r = {s.elements * 4, 0, last};
     requests.push_back(r);
@@ -153,6 +160,15 @@ void Program::plan_memory() {
     throw RuntimeError("program '" + name_ + "': " + std::to_string(arena_bytes_ / 4) +
                        " arena elements exceed the device's maxTexelBufferElements " + std::to_string(texel_limit));
   arena_ = std::make_unique<Buffer>(ctx_, std::max<uint64_t>(arena_bytes_, 4), Buffer::Kind::Device, name_ + ".arena");
+  for (TensorSlot& s : slots_) {
+    if (s.storage != Storage::Dedicated) continue;
+    if (uses_texel_bindings() && s.elements > texel_limit)
+      throw RuntimeError("program '" + name_ + "': dedicated tensor '" + s.name + "' exceeds maxTexelBufferElements");
+    s.offset = 0;
+    s.buffer = static_cast<uint32_t>(dedicated_.size());
+    dedicated_.push_back(std::make_unique<Buffer>(ctx_, std::max<uint64_t>(s.elements * 4, 4), Buffer::Kind::Device,
+                                                  name_ + "." + s.name));
+  }
 
   uint64_t offset = 0;
   for (TensorSlot& s : slots_) {
@@ -180,7 +196,11 @@ void Program::upload_constants() {
 }
 
 Buffer& Program::buffer_of(const Tensor& t) const {
-  return t.slot()->storage == Storage::Constant ? *constants_ : *arena_;
+  switch (t.slot()->storage) {
+    case Storage::Constant: return *constants_;
+    case Storage::Dedicated: return *dedicated_[t.slot()->buffer];
+    default: return *arena_;
+  }
 }
 
 void Program::check_segment_crossings() const {
@@ -358,7 +378,7 @@ void Program::write(const Tensor& t, std::span<const float> data) {
   ctx_.one_shot([&](VkCommandBuffer cb) {
     global_barrier(cb, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, kShaderRW, VK_PIPELINE_STAGE_TRANSFER_BIT,
                    VK_ACCESS_TRANSFER_WRITE_BIT);
-    vkCmdCopyBuffer(cb, staging.handle(), arena_->handle(), static_cast<uint32_t>(regions.size()), regions.data());
+    vkCmdCopyBuffer(cb, staging.handle(), buffer_of(t).handle(), static_cast<uint32_t>(regions.size()), regions.data());
   });
 }
 
@@ -385,7 +405,7 @@ void Program::fill_slot(const Tensor& t, float value) {
   ctx_.one_shot([&](VkCommandBuffer cb) {
     global_barrier(cb, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, kShaderRW, VK_PIPELINE_STAGE_TRANSFER_BIT,
                    VK_ACCESS_TRANSFER_WRITE_BIT);
-    vkCmdFillBuffer(cb, arena_->handle(), s.offset * 4, std::max<uint64_t>(s.elements, 1) * 4, std::bit_cast<uint32_t>(value));
+    vkCmdFillBuffer(cb, buffer_of(t).handle(), s.offset * 4, std::max<uint64_t>(s.elements, 1) * 4, std::bit_cast<uint32_t>(value));
   });
 }
 

@@ -67,6 +67,8 @@ class Program {
   Tensor intermediate(Shape shape, std::string name);
   // Lives for the whole program: inputs, outputs and state kept across runs.
   Tensor persistent(Shape shape, std::string name);
+  // A buffer of its own, alive for the whole program (big scratch shared by many dispatches).
+  Tensor dedicated(Shape shape, std::string name);
   // Read-only data uploaded once at finalize(); `data` may be longer than the shape (padding).
   Tensor constant(Shape shape, std::string name, std::vector<float> data);
 
@@ -95,6 +97,7 @@ class Program {
   double segment_ms(int segment) const;  // sum of its dispatch times
 
   uint64_t arena_bytes() const { return arena_bytes_; }
+  uint64_t dedicated_bytes() const;
   uint64_t constant_bytes() const { return constant_elements_ * 4; }
   size_t dispatch_count() const { return dispatches_.size(); }
   size_t barrier_count() const { return barriers_; }
@@ -131,6 +134,7 @@ class Program {
   std::vector<const Kernel*> kernels_;
   bool finalized_ = false;
   std::unique_ptr<Buffer> arena_, constants_;
+  std::vector<std::unique_ptr<Buffer>> dedicated_;  // indexed by TensorSlot::buffer
   uint64_t arena_bytes_ = 0, constant_elements_ = 0;
   VkDescriptorPool descriptor_pool_ = VK_NULL_HANDLE;
   VkQueryPool query_pool_ = VK_NULL_HANDLE;

@@ -16,7 +16,10 @@ struct Shape {
   std::string str() const;
 };
 
-enum class Storage { Arena, Persistent, Constant };
+// Arena: shares the program's arena by lifetime; Persistent: in the arena for the whole program;
+// Constant: uploaded once; Dedicated: a buffer of its own for the whole program (large scratch
+// that would push the one arena past the device's storage-buffer range).
+enum class Storage { Arena, Persistent, Constant, Dedicated };
 
 // Owned by a Program; offsets are known once the program is finalized.
 struct TensorSlot {
@@ -26,6 +29,7 @@ struct TensorSlot {
   uint32_t first_step = UINT32_MAX, last_step = 0;
   uint64_t offset = 0;  // elements from the start of its buffer, after planning
   uint32_t index = 0;   // position among the program's slots
+  uint32_t buffer = 0;  // Dedicated slots: which of the program's dedicated buffers
 };
 
 class Tensor {

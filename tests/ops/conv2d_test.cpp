@@ -1,6 +1,7 @@
 // conv2d against PyTorch's F.conv2d (fixtures from gen_conv2d.py).
 // Tolerance: 1e-5 of the output's largest magnitude (float32 reordering of the K-long sums).
 #include "runtime/ops/conv2d.h"
+#include "runtime/ops/winograd.h"
 
 #include "runtime/error.h"
 
@@ -46,6 +47,38 @@ TEST_P(Conv2dTest, MatchesPyTorch) {
 
 INSTANTIATE_TEST_SUITE_P(Fixtures, Conv2dTest, ::testing::ValuesIn(case_names("conv2d")),
                          [](const auto& info) { return info.param; });
+
+// The Winograd F(2x2,3x3) path on every fixture it applies to (3x3, stride 1, pad 1, batch 1),
+// with input-channel chunks of a third of the channels so the chunk accumulation is exercised.
+// Same tolerance as the direct convolution. Non-finite inputs are excluded: Winograd spreads a
+// NaN/Inf over its 2x2 tile by design (see winograd.h).
+TEST_P(Conv2dTest, WinogradMatchesPyTorch) {
+  const FixtureCase c = load_case("conv2d", GetParam());
+  const auto& p = c.params;
+  const rt::Shape xs = c.shape("x"), ws = c.shape("weight"), ys = c.shape("expected");
+  rt::ops::Conv2dGeometry g{p["kernel"][0], p["kernel"][1], p["stride"][0], p["stride"][1], p["pad"][0],
+                            p["pad"][1],    p["dilation"][0], p["dilation"][1], p["groups"]};
+  if (!rt::ops::winograd_applies(g) || xs.n != 1 || GetParam() == "nan_inf_propagation")
+    GTEST_SKIP() << "not a Winograd case";
+  rt::Program program(context(), "winograd_test");
+  const int chunk = std::max(1, (xs.c + 2) / 3);
+  const auto bias = c.has("bias") ? c.floats("bias") : std::vector<float>{};
+  auto w = rt::ops::winograd_weights(program, "conv", c.floats("weight"), bias, ws.n, xs.c, chunk);
+  const uint64_t tiles = rt::ops::winograd_tiles(xs.h, xs.w);
+  auto scratch = rt::ops::make_winograd_scratch(program, 16 * chunk * tiles, 16 * ws.n * tiles);
+  rt::Tensor x = program.persistent(xs, "x");
+  rt::Tensor residual;
+  if (c.has("residual")) residual = program.persistent(ys, "residual");
+  GuardedOutput out = guarded_output(program, ys, "y", p["slice_before"], p["slice_after"]);
+  rt::ops::conv2d_winograd(program, "conv", x, w, out.view, scratch, {activation(p["act"]), p["slope"]},
+                           residual.valid() ? &residual : nullptr);
+  program.finalize();
+  program.write(x, c.floats("x"));
+  if (residual.valid()) program.write(residual, c.floats("residual"));
+  plant_sentinels(program, out);
+  program.run();
+  expect_close(read_checked(program, out), c.floats("expected"), kRtol, GetParam() + " (Winograd)");
+}
 
 TEST_F(GpuTest, Conv2dRejectsWrongShapes) {
   rt::Program program(context(), "conv2d_shapes");

@@ -1,0 +1,112 @@
+#include "runtime/ops/winograd.h"
+
+#include <algorithm>
+
+#include "runtime/error.h"
+#include "runtime/ops/checks.h"
+
+namespace dytanvo::rt::ops {
+namespace {
+
+constexpr int kPositions = 16;  // 4x4 transform positions
+constexpr uint32_t kLocal = 64;
+
+// G = [1 0 0; 1/2 1/2 1/2; 1/2 -1/2 1/2; 0 0 1]; U = G g Gᵀ in double, rounded once.
+std::array<float, 16> transform_kernel(const float* g) {
+  const double G[4][3] = {{1, 0, 0}, {0.5, 0.5, 0.5}, {0.5, -0.5, 0.5}, {0, 0, 1}};
+  double t[4][3];
+  for (int i = 0; i < 4; ++i)
+    for (int j = 0; j < 3; ++j) t[i][j] = G[i][0] * g[j] + G[i][1] * g[3 + j] + G[i][2] * g[6 + j];
+  std::array<float, 16> u{};
+  for (int i = 0; i < 4; ++i)
+    for (int k = 0; k < 4; ++k) u[i * 4 + k] = float(t[i][0] * G[k][0] + t[i][1] * G[k][1] + t[i][2] * G[k][2]);
+  return u;
+}
+
+Tensor flat_view(const Tensor& flat, Shape shape, const char* what) {
+  if (uint64_t(shape.numel()) > flat.slot()->elements)
+    throw RuntimeError(std::string("Winograd scratch '") + flat.name() + "' is too small for the " + what);
+  return Tensor(flat.slot(), 0, shape, uint64_t(shape.c) * shape.plane());
+}
+
+uint32_t groups_for(uint64_t n, uint32_t per) { return uint32_t((n + per - 1) / per); }
+
+}  // namespace
+
+bool winograd_applies(const Conv2dGeometry& g) {
+  return g.kh == 3 && g.kw == 3 && g.stride_h == 1 && g.stride_w == 1 && g.pad_h == 1 && g.pad_w == 1 && g.dil_h == 1 &&
+         g.dil_w == 1 && g.groups == 1;
+}
+
+uint64_t winograd_tiles(int h, int w) { return uint64_t((h + 1) / 2) * ((w + 1) / 2); }
+
+WinogradWeights winograd_weights(Program& program, const std::string& name, std::span<const float> weight,
+                                 std::span<const float> bias, int cout, int cin, int chunk_channels) {
+  expect_size(name + ".weight", weight.size(), size_t(cout) * cin * 9);
+  if (!bias.empty()) expect_size(name + ".bias", bias.size(), size_t(cout));
+  if (chunk_channels <= 0) throw RuntimeError(name + ": Winograd chunk must hold at least one channel");
+  std::vector<std::array<float, 16>> u(size_t(cout) * cin);
+  for (size_t i = 0; i < u.size(); ++i) u[i] = transform_kernel(weight.data() + i * 9);
+
+  WinogradWeights w;
+  w.cout = cout;
+  w.cin = cin;
+  for (int begin = 0; begin < cin; begin += chunk_channels) {
+    const int n = std::min(chunk_channels, cin - begin);
+    // Group k of the 1x1 convolution multiplies position k: weight[(k*cout + co)][ci].
+    std::vector<float> gemm(size_t(kPositions) * cout * n);
+    for (int k = 0; k < kPositions; ++k)
+      for (int co = 0; co < cout; ++co)
+        for (int ci = 0; ci < n; ++ci) gemm[(size_t(k) * cout + co) * n + ci] = u[size_t(co) * cin + begin + ci][k];
+    auto g = Conv2dGeometry::square(1, 1, 0, 1, kPositions);
+    w.chunks.push_back({begin, n,
+                        conv2d_weights(program, name + ".winograd" + std::to_string(begin), gemm, {}, kPositions * cout,
+                                       kPositions * n, g)});
+  }
+  if (!bias.empty()) w.bias = program.constant({1, cout, 1, 1}, name + ".bias", std::vector<float>(bias.begin(), bias.end()));
+  return w;
+}
+
+WinogradScratch make_winograd_scratch(Program& program, uint64_t v_elements, uint64_t m_elements) {
+  return {program.dedicated({1, 1, 1, int(v_elements)}, "winograd.V"),
+          program.dedicated({1, 1, 1, int(m_elements)}, "winograd.M")};
+}
+
+void conv2d_winograd(Program& program, const std::string& name, const Tensor& x, const WinogradWeights& w,
+                     const Tensor& out, const WinogradScratch& scratch, Epilogue epilogue, const Tensor* residual) {
+  expect_channels(name, "input", x, w.cin);
+  const Shape want{x.n(), w.cout, x.h(), x.w()};
+  expect_shape(name, "output", out, want);
+  if (residual) expect_shape(name, "residual", *residual, want);
+  if (x.n() != 1) throw RuntimeError(name + ": the Winograd convolution takes batch 1");
+  const uint64_t tiles = winograd_tiles(x.h(), x.w());
+  const uint32_t tiles_w = uint32_t((x.w() + 1) / 2);
+  const Tensor m = flat_view(scratch.m, {1, kPositions * w.cout, 1, int(tiles)}, "products");
+
+  for (size_t c = 0; c < w.chunks.size(); ++c) {
+    const auto& chunk = w.chunks[c];
+    const Tensor v = flat_view(scratch.v, {1, kPositions * chunk.channels, 1, int(tiles)}, "transformed input");
+    Dispatch in;
+    in.name = name + ".winograd_in" + std::to_string(c);
+    in.shader = "winograd_input";
+    in.local_size = {kLocal, 1, 1};
+    in.bindings = {{v, true}, {x.channels(chunk.begin, chunk.channels), false, true}};
+    in.push = {uint32_t(x.h()), uint32_t(x.w()), tiles_w, uint32_t(tiles), uint32_t(chunk.channels)};
+    in.groups = {groups_for(tiles, kLocal), uint32_t(chunk.channels), 1};
+    program.add(std::move(in));
+    // The 16 products, summed over this chunk's channels and added to the earlier chunks'.
+    conv2d(program, name + ".winograd_gemm" + std::to_string(c), v, chunk.gemm, m, {}, c > 0 ? &m : nullptr);
+  }
+
+  Dispatch o;
+  o.name = name + ".winograd_out";
+  o.shader = "winograd_output";
+  o.local_size = {kLocal, 1, 1};
+  o.bindings = {{out, true}, {m, false, true}, {w.bias ? *w.bias : m, false}, {residual ? *residual : m, false}};
+  o.push = {uint32_t(out.h()), uint32_t(out.w()), tiles_w, uint32_t(tiles), uint32_t(w.cout),
+            (w.bias ? 1u : 0u) | (residual ? 2u : 0u) | (uint32_t(epilogue.act) << 2), f32_bits(epilogue.slope)};
+  o.groups = {groups_for(tiles, kLocal), uint32_t(w.cout), 1};
+  program.add(std::move(o));
+}
+
+}  // namespace dytanvo::rt::ops
