@@ -104,7 +104,10 @@ int main(int argc, char** argv) {
     std::printf("device: %s (%s)\ndriver: %s\nthreads: %d   commit: %s   size: %dx%d   pairs: %d (+%d warm-up)\n",
                 ctx.info().name.c_str(), ctx.info().type.c_str(), ctx.info().driver.c_str(), threads,
                 bench::git_commit().c_str(), H, W, pairs, warmup);
-    std::printf("arena %.1f MiB, weights %.1f MiB\n\n", vo.arena_bytes() / 1048576.0, vo.weight_bytes() / 1048576.0);
+    const uint64_t device_bytes = vo.arena_bytes() + vo.scratch_bytes() + vo.weight_bytes();
+    std::printf("arena %.1f MiB, scratch %.1f MiB, weights %.1f MiB: %.1f MiB of device memory\n\n",
+                vo.arena_bytes() / 1048576.0, vo.scratch_bytes() / 1048576.0, vo.weight_bytes() / 1048576.0,
+                device_bytes / 1048576.0);
     nlohmann::json peer;
     if (peers) {
       nlohmann::json req = {{"threads", threads}, {"height", H}, {"width", W}, {"pairs", pairs}, {"warmup", warmup}};
@@ -115,7 +118,8 @@ int main(int argc, char** argv) {
     std::printf("\n");
     nlohmann::json out = {{"device", ctx.info().name}, {"driver", ctx.info().driver}, {"threads", threads},
                           {"commit", bench::git_commit()}, {"size", size}, {"arena_bytes", vo.arena_bytes()},
-                          {"weight_bytes", vo.weight_bytes()}, {"stages", nlohmann::json::object()}};
+                          {"weight_bytes", vo.weight_bytes()}, {"scratch_bytes", vo.scratch_bytes()},
+                          {"device_bytes", device_bytes}, {"stages", nlohmann::json::object()}};
     auto row = [&](const std::string& name, const std::vector<double>& v, double macs, const char* peer_key) {
       const auto s = bench::stats(v);
       std::printf("%-34s %10.2f %10.2f %10.2f", name.c_str(), s.median, s.min, s.max);

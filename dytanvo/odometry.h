@@ -71,6 +71,7 @@ class Odometry {
   std::vector<rt::DispatchTiming> dispatch_times() const;
   uint64_t arena_bytes() const { return program_.arena_bytes(); }
   uint64_t weight_bytes() const { return program_.constant_bytes(); }
+  uint64_t scratch_bytes() const { return program_.dedicated_bytes(); }  // e.g. Winograd buffers
   double matcher_macs() const { return pwc_.macs_per_pair(); }
   double pose_macs() const { return pose_.macs_per_pass(); }
   rt::Program& program() { return program_; }

@@ -218,8 +218,9 @@ int run_sequence(const RunOptions& o) {
   config.keep_flow = o.save_flow;
   Odometry vo(ctx, w.flow, w.pose, config);
   if (o.verbose)
-    std::fprintf(stderr, "dytanvo: arena %.1f MiB, weights %.1f MiB, %.2f GMAC matching + %.2f GMAC per pose pass\n",
-                 vo.arena_bytes() / 1048576.0, vo.weight_bytes() / 1048576.0, vo.matcher_macs() * 1e-9,
+    std::fprintf(stderr,
+                 "dytanvo: arena %.1f MiB, scratch %.1f MiB, weights %.1f MiB, %.2f GMAC matching + %.2f GMAC per pose pass\n",
+                 vo.arena_bytes() / 1048576.0, vo.scratch_bytes() / 1048576.0, vo.weight_bytes() / 1048576.0, vo.matcher_macs() * 1e-9,
                  vo.pose_macs() * 1e-9);
   vo.set_intrinsics(to_planes(network_intrinsics_layer(intrinsics, geometry)));
 
