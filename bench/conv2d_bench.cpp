@@ -84,9 +84,9 @@ Result time_conv(rt::Context& ctx, const ConvShape& s, int iterations, bool wino
   rt::Tensor y = program.persistent(rt::ops::conv2d_output_shape(x.shape(), w), "y");
   const rt::ops::Epilogue epilogue{s.leaky ? rt::ops::Activation::LeakyReLU : rt::ops::Activation::None, 0.1f};
   if (winograd && rt::ops::winograd_applies(geometry)) {
-    const uint64_t tiles = rt::ops::winograd_tiles(s.h, s.w);
+    const uint64_t tiles = rt::ops::winograd_tiles(s.h, s.w, s.dilation);
     const int chunk = int(std::min<uint64_t>(s.cin, kWinogradChunkFloats / (16 * tiles)));
-    auto ww = rt::ops::winograd_weights(program, s.name, weight, bias, s.cout, s.cin, chunk);
+    auto ww = rt::ops::winograd_weights(program, s.name, weight, bias, s.cout, s.cin, chunk, s.dilation);
     auto scratch = rt::ops::make_winograd_scratch(program, 16 * chunk * tiles, 16 * s.cout * tiles);
     rt::ops::conv2d_winograd(program, s.name, x, ww, y, scratch, epilogue);
   } else {

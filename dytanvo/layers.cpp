@@ -55,9 +55,10 @@ ConvLayer ConvLoader::load(const weights::WeightStore& store, const std::string&
   layer.cin = int(w.shape[1]);
   const rt::ops::Conv2dGeometry g{int(w.shape[2]), int(w.shape[3]), stride, stride, pad, pad, dilation, dilation, 1};
   if (winograd_enabled_ && rt::ops::winograd_applies(g) && layer.cin >= kWinogradMinChannels) {
-    layer.tiles = rt::ops::winograd_tiles(out_h, out_w);
+    layer.tiles = rt::ops::winograd_tiles(out_h, out_w, dilation);
     const int chunk = int(std::clamp<uint64_t>(kWinogradChunkFloats / (16 * layer.tiles), 1, uint64_t(layer.cin)));
-    layer.winograd = rt::ops::winograd_weights(program_, key, w.data, optional_bias(store, key), layer.cout, layer.cin, chunk);
+    layer.winograd =
+        rt::ops::winograd_weights(program_, key, w.data, optional_bias(store, key), layer.cout, layer.cin, chunk, dilation);
     v_elements_ = std::max(v_elements_, 16 * uint64_t(chunk) * layer.tiles);
     m_elements_ = std::max(m_elements_, 16 * uint64_t(layer.cout) * layer.tiles);
   } else {

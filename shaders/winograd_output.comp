@@ -17,7 +17,10 @@ layout(push_constant) uniform Params {
   uint cout;
   uint flags;  // bit0 bias, bit1 residual, bits 2-3 activation (0 none, 1 relu, 2 leaky)
   float slope;
+  uint dilation;  // tiles hold outputs `dilation` apart (see winograd_input.comp)
 } p;
+
+uint tile_origin(uint t, uint d) { return (t / d) * 2u * d + t % d; }
 
 void main() {
   const uint t = gl_GlobalInvocationID.x, co = gl_GlobalInvocationID.y;
@@ -33,14 +36,16 @@ void main() {
     r[0][j] = q[0][j] + q[1][j] + q[2][j];
     r[1][j] = q[1][j] - q[2][j] - q[3][j];
   }
-  const uint oy = (t / p.tiles_w) * 2u, ox = (t % p.tiles_w) * 2u;
+  const uint d = p.dilation;
+  const uint oy = tile_origin(t / p.tiles_w, d), ox = tile_origin(t % p.tiles_w, d);
   const uint act = (p.flags >> 2) & 3u;
   const float b = (p.flags & 1u) != 0u ? bias[p.off_b + co] : 0.0;
   for (uint i = 0; i < 2u; ++i) {
     const float row[2] = {r[i][0] + r[i][1] + r[i][2], r[i][1] - r[i][2] - r[i][3]};
     for (uint j = 0; j < 2u; ++j) {
-      if (oy + i >= p.OH || ox + j >= p.OW) continue;
-      const uint index = co * p.OH * p.OW + (oy + i) * p.OW + ox + j;
+      const uint yy = oy + i * d, xx = ox + j * d;
+      if (yy >= p.OH || xx >= p.OW) continue;
+      const uint index = co * p.OH * p.OW + yy * p.OW + xx;
       float v = row[j] + b;
       if ((p.flags & 2u) != 0u) v += res[p.off_r + index];
       if (act == 1u) v = v < 0.0 ? 0.0 : v;

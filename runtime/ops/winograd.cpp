@@ -34,14 +34,21 @@ uint32_t groups_for(uint64_t n, uint32_t per) { return uint32_t((n + per - 1) / 
 }  // namespace
 
 bool winograd_applies(const Conv2dGeometry& g) {
-  return g.kh == 3 && g.kw == 3 && g.stride_h == 1 && g.stride_w == 1 && g.pad_h == 1 && g.pad_w == 1 && g.dil_h == 1 &&
-         g.dil_w == 1 && g.groups == 1;
+  return g.kh == 3 && g.kw == 3 && g.stride_h == 1 && g.stride_w == 1 && g.dil_h == g.dil_w && g.pad_h == g.dil_h &&
+         g.pad_w == g.dil_w && g.groups == 1;
 }
 
-uint64_t winograd_tiles(int h, int w) { return uint64_t((h + 1) / 2) * ((w + 1) / 2); }
+namespace {
+// Tiles along one axis: per sub-lattice, pairs of its ceil(n / d) samples.
+uint32_t tiles_along(int n, int d) { return uint32_t(d) * uint32_t(((n + d - 1) / d + 1) / 2); }
+}  // namespace
+
+uint64_t winograd_tiles(int h, int w, int dilation) {
+  return uint64_t(tiles_along(h, dilation)) * tiles_along(w, dilation);
+}
 
 WinogradWeights winograd_weights(Program& program, const std::string& name, std::span<const float> weight,
-                                 std::span<const float> bias, int cout, int cin, int chunk_channels) {
+                                 std::span<const float> bias, int cout, int cin, int chunk_channels, int dilation) {
   expect_size(name + ".weight", weight.size(), size_t(cout) * cin * 9);
   if (!bias.empty()) expect_size(name + ".bias", bias.size(), size_t(cout));
   if (chunk_channels <= 0) throw RuntimeError(name + ": Winograd chunk must hold at least one channel");
@@ -51,6 +58,7 @@ WinogradWeights winograd_weights(Program& program, const std::string& name, std:
   WinogradWeights w;
   w.cout = cout;
   w.cin = cin;
+  w.dilation = dilation;
   for (int begin = 0; begin < cin; begin += chunk_channels) {
     const int n = std::min(chunk_channels, cin - begin);
     // Group k of the 1x1 convolution multiplies position k: weight[(k*cout + co)][ci].
@@ -79,8 +87,8 @@ void conv2d_winograd(Program& program, const std::string& name, const Tensor& x,
   expect_shape(name, "output", out, want);
   if (residual) expect_shape(name, "residual", *residual, want);
   if (x.n() != 1) throw RuntimeError(name + ": the Winograd convolution takes batch 1");
-  const uint64_t tiles = winograd_tiles(x.h(), x.w());
-  const uint32_t tiles_w = uint32_t((x.w() + 1) / 2);
+  const uint64_t tiles = winograd_tiles(x.h(), x.w(), w.dilation);
+  const uint32_t tiles_w = tiles_along(x.w(), w.dilation);
   const Tensor m = flat_view(scratch.m, {1, kPositions * w.cout, 1, int(tiles)}, "products");
 
   for (size_t c = 0; c < w.chunks.size(); ++c) {
@@ -91,7 +99,7 @@ void conv2d_winograd(Program& program, const std::string& name, const Tensor& x,
     in.shader = "winograd_input";
     in.local_size = {kLocal, 1, 1};
     in.bindings = {{v, true}, {x.channels(chunk.begin, chunk.channels), false, true}};
-    in.push = {uint32_t(x.h()), uint32_t(x.w()), tiles_w, uint32_t(tiles), uint32_t(chunk.channels)};
+    in.push = {uint32_t(x.h()), uint32_t(x.w()), tiles_w, uint32_t(tiles), uint32_t(chunk.channels), uint32_t(w.dilation)};
     in.groups = {groups_for(tiles, kLocal), uint32_t(chunk.channels), 1};
     program.add(std::move(in));
     // The 16 products, summed over this chunk's channels and added to the earlier chunks'.
@@ -104,7 +112,8 @@ void conv2d_winograd(Program& program, const std::string& name, const Tensor& x,
   o.local_size = {kLocal, 1, 1};
   o.bindings = {{out, true}, {m, false, true}, {w.bias ? *w.bias : m, false}, {residual ? *residual : m, false}};
   o.push = {uint32_t(out.h()), uint32_t(out.w()), tiles_w, uint32_t(tiles), uint32_t(w.cout),
-            (w.bias ? 1u : 0u) | (residual ? 2u : 0u) | (uint32_t(epilogue.act) << 2), f32_bits(epilogue.slope)};
+            (w.bias ? 1u : 0u) | (residual ? 2u : 0u) | (uint32_t(epilogue.act) << 2), f32_bits(epilogue.slope),
+            uint32_t(w.dilation)};
   o.groups = {groups_for(tiles, kLocal), uint32_t(w.cout), 1};
   program.add(std::move(o));
 }

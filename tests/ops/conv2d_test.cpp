@@ -48,7 +48,8 @@ TEST_P(Conv2dTest, MatchesPyTorch) {
 INSTANTIATE_TEST_SUITE_P(Fixtures, Conv2dTest, ::testing::ValuesIn(case_names("conv2d")),
                          [](const auto& info) { return info.param; });
 
-// The Winograd F(2x2,3x3) path on every fixture it applies to (3x3, stride 1, pad 1, batch 1),
+// The Winograd F(2x2,3x3) path on every fixture it applies to (3x3, stride 1, pad = dilation,
+// batch 1),
 // with input-channel chunks of a third of the channels so the chunk accumulation is exercised.
 // Same tolerance as the direct convolution. Non-finite inputs are excluded: Winograd spreads a
 // NaN/Inf over its 2x2 tile by design (see winograd.h).
@@ -63,8 +64,8 @@ TEST_P(Conv2dTest, WinogradMatchesPyTorch) {
   rt::Program program(context(), "winograd_test");
   const int chunk = std::max(1, (xs.c + 2) / 3);
   const auto bias = c.has("bias") ? c.floats("bias") : std::vector<float>{};
-  auto w = rt::ops::winograd_weights(program, "conv", c.floats("weight"), bias, ws.n, xs.c, chunk);
-  const uint64_t tiles = rt::ops::winograd_tiles(xs.h, xs.w);
+  auto w = rt::ops::winograd_weights(program, "conv", c.floats("weight"), bias, ws.n, xs.c, chunk, g.dil_h);
+  const uint64_t tiles = rt::ops::winograd_tiles(xs.h, xs.w, g.dil_h);
   auto scratch = rt::ops::make_winograd_scratch(program, 16 * chunk * tiles, 16 * ws.n * tiles);
   rt::Tensor x = program.persistent(xs, "x");
   rt::Tensor residual;
