@@ -20,12 +20,16 @@ rt::ops::Activation activation(const std::string& name) {
   return rt::ops::Activation::None;
 }
 
+rt::ops::Conv2dGeometry geometry_of(const nlohmann::json& p) {
+  return {p["kernel"][0], p["kernel"][1], p["stride"][0], p["stride"][1], p["pad"][0],
+          p["pad"][1],    p["dilation"][0], p["dilation"][1], p["groups"]};
+}
+
 TEST_P(Conv2dTest, MatchesPyTorch) {
   const FixtureCase c = load_case("conv2d", GetParam());
   const auto& p = c.params;
   const rt::Shape xs = c.shape("x"), ws = c.shape("weight"), ys = c.shape("expected");
-  rt::ops::Conv2dGeometry g{p["kernel"][0], p["kernel"][1], p["stride"][0], p["stride"][1], p["pad"][0],
-                            p["pad"][1],    p["dilation"][0], p["dilation"][1], p["groups"]};
+  const rt::ops::Conv2dGeometry g = geometry_of(p);
 
   rt::Program program(context(), "conv2d_test");
   const auto weight = c.floats("weight");
@@ -49,16 +53,15 @@ INSTANTIATE_TEST_SUITE_P(Fixtures, Conv2dTest, ::testing::ValuesIn(case_names("c
                          [](const auto& info) { return info.param; });
 
 // The Winograd F(2x2,3x3) path on every fixture it applies to (3x3, stride 1, pad = dilation,
-// batch 1),
-// with input-channel chunks of a third of the channels so the chunk accumulation is exercised.
+// batch 1), with input-channel chunks of a third of the channels so the chunk accumulation is
+// exercised.
 // Same tolerance as the direct convolution. Non-finite inputs are excluded: Winograd spreads a
 // NaN/Inf over its 2x2 tile by design (see winograd.h).
 TEST_P(Conv2dTest, WinogradMatchesPyTorch) {
   const FixtureCase c = load_case("conv2d", GetParam());
   const auto& p = c.params;
   const rt::Shape xs = c.shape("x"), ws = c.shape("weight"), ys = c.shape("expected");
-  rt::ops::Conv2dGeometry g{p["kernel"][0], p["kernel"][1], p["stride"][0], p["stride"][1], p["pad"][0],
-                            p["pad"][1],    p["dilation"][0], p["dilation"][1], p["groups"]};
+  const rt::ops::Conv2dGeometry g = geometry_of(p);
   if (!rt::ops::winograd_applies(g) || xs.n != 1 || GetParam() == "nan_inf_propagation")
     GTEST_SKIP() << "not a Winograd case";
   rt::Program program(context(), "winograd_test");
