@@ -14,6 +14,7 @@
 #include <random>
 
 #include "bench_util.h"
+#include "dytanvo/frames.h"
 #include "dytanvo/manifests.h"
 #include "dytanvo/odometry.h"
 #include "runtime/weights/safetensors.h"
@@ -66,11 +67,10 @@ int main(int argc, char** argv) {
 
   try {
     threads = bench::configure_lavapipe_threads(threads);
-    const auto x = size.find('x');
-    if (x == std::string::npos) throw std::runtime_error("--size expects HxW, got '" + size + "'");
+    const NetworkSize network = parse_size_option(size);
     OdometryConfig config;
-    config.height = std::stoi(size.substr(0, x));
-    config.width = std::stoi(size.substr(x + 1));
+    config.height = network.height;
+    config.width = network.width;
     config.profile = true;
     const auto tmp = std::filesystem::temp_directory_path();
     if (flow_path.empty()) flow_path = write_random_weights(manifests::pwc(), tmp / "dytanvo-bench-pwc.safetensors", 1);
