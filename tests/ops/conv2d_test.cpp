@@ -57,13 +57,27 @@ INSTANTIATE_TEST_SUITE_P(Fixtures, Conv2dTest, ::testing::ValuesIn(case_names("c
 // exercised.
 // Same tolerance as the direct convolution. Non-finite inputs are excluded: Winograd spreads a
 // NaN/Inf over its 2x2 tile by design (see winograd.h).
-TEST_P(Conv2dTest, WinogradMatchesPyTorch) {
+bool winograd_case(const std::string& name) {
+  if (name == "MISSING_FIXTURES") return true;  // keep it, so the suite fails loudly
+  if (name == "nan_inf_propagation") return false;
+  const FixtureCase c = load_case("conv2d", name);
+  return rt::ops::winograd_applies(geometry_of(c.params)) && c.shape("x").n == 1;
+}
+
+std::vector<std::string> winograd_cases() {
+  std::vector<std::string> names;
+  for (const auto& n : case_names("conv2d"))
+    if (winograd_case(n)) names.push_back(n);
+  return names;
+}
+
+class WinogradTest : public GpuTest, public ::testing::WithParamInterface<std::string> {};
+
+TEST_P(WinogradTest, MatchesPyTorch) {
   const FixtureCase c = load_case("conv2d", GetParam());
   const auto& p = c.params;
   const rt::Shape xs = c.shape("x"), ws = c.shape("weight"), ys = c.shape("expected");
   const rt::ops::Conv2dGeometry g = geometry_of(p);
-  if (!rt::ops::winograd_applies(g) || xs.n != 1 || GetParam() == "nan_inf_propagation")
-    GTEST_SKIP() << "not a Winograd case";
   rt::Program program(context(), "winograd_test");
   const int chunk = std::max(1, (xs.c + 2) / 3);
   const auto bias = c.has("bias") ? c.floats("bias") : std::vector<float>{};
@@ -83,6 +97,9 @@ TEST_P(Conv2dTest, WinogradMatchesPyTorch) {
   program.run();
   expect_close(read_checked(program, out), c.floats("expected"), kRtol, GetParam() + " (Winograd)");
 }
+
+INSTANTIATE_TEST_SUITE_P(Fixtures, WinogradTest, ::testing::ValuesIn(winograd_cases()),
+                         [](const auto& info) { return info.param; });
 
 TEST_F(GpuTest, Conv2dRejectsWrongShapes) {
   rt::Program program(context(), "conv2d_shapes");
