@@ -34,6 +34,7 @@ rt::ops::Conv2dWeights load_conv(rt::Program& program, const weights::WeightStor
 
 namespace {
 constexpr int kWinogradMinChannels = 64;
+constexpr int kWinogradMinOutputs = 16;
 // Transformed-input chunk (floats): one dedicated buffer well under lavapipe's 128 MiB
 // storage-buffer range.
 constexpr uint64_t kWinogradChunkFloats = 24u << 20;
@@ -54,7 +55,10 @@ ConvLayer ConvLoader::load(const weights::WeightStore& store, const std::string&
   layer.cout = int(w.shape[0]);
   layer.cin = int(w.shape[1]);
   const rt::ops::Conv2dGeometry g{int(w.shape[2]), int(w.shape[3]), stride, stride, pad, pad, dilation, dilation, 1};
-  if (winograd_enabled_ && rt::ops::winograd_applies(g) && layer.cin >= kWinogradMinChannels) {
+  // The input transform costs as much for 2 output channels as for 128: few outputs (the flow
+  // predictors) stay direct.
+  if (winograd_enabled_ && rt::ops::winograd_applies(g) && layer.cin >= kWinogradMinChannels &&
+      layer.cout >= kWinogradMinOutputs) {
     layer.tiles = rt::ops::winograd_tiles(out_h, out_w, dilation);
     const int chunk = int(std::clamp<uint64_t>(kWinogradChunkFloats / (16 * layer.tiles), 1, uint64_t(layer.cin)));
     layer.winograd =

@@ -22,8 +22,9 @@ rt::ops::ConvTranspose2dWeights load_deconv(rt::Program& program, const weights:
 rt::ops::LinearWeights load_linear(rt::Program& program, const weights::WeightStore& store, const std::string& key);
 
 // A convolution loaded for the faster of the two paths: Winograd F(2x2,3x3) for 3x3 stride-1
-// layers with enough input channels where the device profits from it (measured on lavapipe:
-// 1.3-1.7x from 64 input channels on, slower below), the direct kernel otherwise.
+// layers with enough input and output channels where the device profits from it (measured on
+// lavapipe: 1.3-1.7x from 64 input channels on, slower below or for the 2-channel flow
+// predictors), the direct kernel otherwise.
 struct ConvLayer {
   std::optional<rt::ops::Conv2dWeights> direct;
   std::optional<rt::ops::WinogradWeights> winograd;
