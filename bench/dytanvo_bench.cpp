@@ -123,7 +123,10 @@ int main(int argc, char** argv) {
     auto row = [&](const std::string& name, const std::vector<double>& v, double macs, const char* peer_key) {
       const auto s = bench::stats(v);
       std::printf("%-34s %10.2f %10.2f %10.2f", name.c_str(), s.median, s.min, s.max);
-      std::printf(macs > 0 ? " %9.2f" : " %9s", macs > 0 ? 2 * macs / (s.median * 1e6) : 0.0);
+      if (macs > 0)
+        std::printf(" %9.2f", 2 * macs / (s.median * 1e6));
+      else
+        std::printf(" %9s", "");
       nlohmann::json j = {{"median_ms", s.median}, {"min_ms", s.min}, {"max_ms", s.max}};
       if (macs > 0) j["gflops"] = 2 * macs / (s.median * 1e6);
       if (peers && peer_key && peer.contains(peer_key)) {
