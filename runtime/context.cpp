@@ -70,6 +70,8 @@ Context::Context(const ContextOptions& options) {
   choose_device(options.device.empty() ? env_or("DYTANVO_DEVICE", "") : options.device, options.verbose);
   create_device();
   load_pipeline_cache(options.cache_dir);
+  if (options.max_buffer_bytes > 0)
+    info_.max_storage_buffer_range = std::min<uint64_t>(info_.max_storage_buffer_range, options.max_buffer_bytes);
 }
 
 Context::~Context() {

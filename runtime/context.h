@@ -28,6 +28,9 @@ struct ContextOptions {
   // Where the pipeline cache is kept; empty: $XDG_CACHE_HOME/dytanvo or ~/.cache/dytanvo.
   // "none" disables the on-disk cache.
   std::string cache_dir;
+  // Caps the size of one buffer below the device's maxStorageBufferRange (0: no cap); tests use
+  // it to exercise the splitting of constants over several buffers.
+  uint64_t max_buffer_bytes = 0;
 };
 
 struct DeviceInfo {

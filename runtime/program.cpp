@@ -156,7 +156,7 @@ void Program::plan_memory() {
   for (size_t i = 0; i < planned.size(); ++i) planned[i]->offset = plan.offsets[i] / 4;
   arena_bytes_ = plan.total;
   const uint64_t texel_limit = ctx_.info().max_texel_buffer_elements;
-  if (uses_texel_bindings() && (arena_bytes_ / 4 > texel_limit || constant_elements_estimate() > texel_limit))
+  if (uses_texel_bindings() && arena_bytes_ / 4 > texel_limit)
     throw RuntimeError("program '" + name_ + "': " + std::to_string(arena_bytes_ / 4) +
                        " arena elements exceed the device's maxTexelBufferElements " + std::to_string(texel_limit));
   arena_ = std::make_unique<Buffer>(ctx_, std::max<uint64_t>(arena_bytes_, 4), Buffer::Kind::Device, name_ + ".arena");
@@ -170,34 +170,55 @@ void Program::plan_memory() {
                                                   name_ + "." + s.name));
   }
 
-  uint64_t offset = 0;
+  pack_constants();
+}
+
+// Constants go into as few buffers as the device's buffer-range limits allow, in order.
+void Program::pack_constants() {
+  uint64_t limit = ctx_.info().max_storage_buffer_range / 4;
+  if (uses_texel_bindings()) limit = std::min(limit, ctx_.info().max_texel_buffer_elements);
+  limit = limit / 16 * 16;
+  std::vector<uint64_t> sizes{0};
   for (TensorSlot& s : slots_) {
     if (s.storage != Storage::Constant) continue;
-    s.offset = offset;
-    offset += (s.elements + 15) / 16 * 16;
+    const uint64_t padded = (s.elements + 15) / 16 * 16;
+    if (padded > limit)
+      throw RuntimeError("program '" + name_ + "': constant '" + s.name + "' has " + std::to_string(s.elements) +
+                         " elements, more than one buffer of this device can hold (" + std::to_string(limit) + ")");
+    if (sizes.back() + padded > limit) sizes.push_back(0);
+    s.buffer = static_cast<uint32_t>(sizes.size() - 1);
+    s.offset = sizes.back();
+    sizes.back() += padded;
   }
-  constant_elements_ = offset;
-  constants_ = std::make_unique<Buffer>(ctx_, std::max<uint64_t>(offset * 4, 4), Buffer::Kind::Device, name_ + ".constants");
+  constant_elements_ = 0;
+  for (size_t i = 0; i < sizes.size(); ++i) {
+    constant_elements_ += sizes[i];
+    constants_.push_back(std::make_unique<Buffer>(ctx_, std::max<uint64_t>(sizes[i] * 4, 4), Buffer::Kind::Device,
+                                                  name_ + ".constants" + std::to_string(i)));
+  }
 }
 
 void Program::upload_constants() {
-  if (constant_elements_ == 0) return;
-  Buffer staging(ctx_, constant_elements_ * 4, Buffer::Kind::Staging, name_ + ".constants.staging");
-  auto* dst = static_cast<float*>(staging.mapped());
-  std::fill(dst, dst + constant_elements_, 0.0f);
-  for (TensorSlot& s : slots_)
-    if (s.storage == Storage::Constant) std::memcpy(dst + s.offset, constant_data_[s.index].data(), s.elements * 4);
-  ctx_.one_shot([&](VkCommandBuffer cb) {
-    VkBufferCopy region{0, 0, constant_elements_ * 4};
-    vkCmdCopyBuffer(cb, staging.handle(), constants_->handle(), 1, &region);
-  });
+  for (uint32_t i = 0; i < constants_.size(); ++i) {
+    Buffer& target = *constants_[i];
+    Buffer staging(ctx_, target.bytes(), Buffer::Kind::Staging, target.name() + ".staging");
+    auto* dst = static_cast<float*>(staging.mapped());
+    std::fill(dst, dst + target.bytes() / 4, 0.0f);
+    for (TensorSlot& s : slots_)
+      if (s.storage == Storage::Constant && s.buffer == i)
+        std::memcpy(dst + s.offset, constant_data_[s.index].data(), s.elements * 4);
+    ctx_.one_shot([&](VkCommandBuffer cb) {
+      VkBufferCopy region{0, 0, target.bytes()};
+      vkCmdCopyBuffer(cb, staging.handle(), target.handle(), 1, &region);
+    });
+  }
   constant_data_.clear();
   constant_data_.shrink_to_fit();
 }
 
 Buffer& Program::buffer_of(const Tensor& t) const {
   switch (t.slot()->storage) {
-    case Storage::Constant: return *constants_;
+    case Storage::Constant: return *constants_[t.slot()->buffer];
     case Storage::Dedicated: return *dedicated_[t.slot()->buffer];
     default: return *arena_;
   }
@@ -223,13 +244,6 @@ bool Program::uses_texel_bindings() const {
     for (const Binding& b : d.bindings)
       if (b.texel) return true;
   return false;
-}
-
-uint64_t Program::constant_elements_estimate() const {
-  uint64_t n = 0;
-  for (const TensorSlot& s : slots_)
-    if (s.storage == Storage::Constant) n += (s.elements + 15) / 16 * 16;
-  return n;
 }
 
 void Program::finalize(bool timestamps) {

@@ -110,7 +110,7 @@ class Program {
   void touch(const Tensor& t, uint32_t step);
   Buffer& buffer_of(const Tensor& t) const;
   bool uses_texel_bindings() const;
-  uint64_t constant_elements_estimate() const;
+  void pack_constants();
   void plan_memory();
   void upload_constants();
   void check_segment_crossings() const;
@@ -133,7 +133,8 @@ class Program {
   std::vector<int> dispatch_segment_;
   std::vector<const Kernel*> kernels_;
   bool finalized_ = false;
-  std::unique_ptr<Buffer> arena_, constants_;
+  std::unique_ptr<Buffer> arena_;
+  std::vector<std::unique_ptr<Buffer>> constants_;  // indexed by TensorSlot::buffer
   std::vector<std::unique_ptr<Buffer>> dedicated_;  // indexed by TensorSlot::buffer
   uint64_t arena_bytes_ = 0, constant_elements_ = 0;
   VkDescriptorPool descriptor_pool_ = VK_NULL_HANDLE;

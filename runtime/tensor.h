@@ -29,7 +29,7 @@ struct TensorSlot {
   uint32_t first_step = UINT32_MAX, last_step = 0;
   uint64_t offset = 0;  // elements from the start of its buffer, after planning
   uint32_t index = 0;   // position among the program's slots
-  uint32_t buffer = 0;  // Dedicated slots: which of the program's dedicated buffers
+  uint32_t buffer = 0;  // Dedicated and Constant slots: which of the program's buffers of that kind
 };
 
 class Tensor {

@@ -118,3 +118,49 @@ TEST_F(GpuTest, StridedViewTransfers) {
 
 }  // namespace
 }  // namespace dytanvo::test
+
+namespace dytanvo::test {
+namespace {
+
+// With one buffer capped at 6 KiB, the two layers' packed weights (2.3 KiB and 4.6 KiB) land in
+// separate constant buffers and the results are unchanged; a constant larger than the cap is
+// refused with its name.
+TEST_F(GpuTest, ConstantsSplitAcrossBuffersWhenTheyExceedOneBuffer) {
+  rt::ContextOptions options;
+  options.validation = true;
+  options.cache_dir = "none";
+  options.max_buffer_bytes = 6144;
+  rt::Context small(options);
+  rt::Program p(small, "split_constants");
+  const rt::Shape s{1, 24, 3, 3};
+  std::vector<float> w1(24 * 24, 0.0f);
+  for (int c = 0; c < 24; ++c) w1[size_t(c) * 24 + c] = 2.0f;
+  auto a = rt::ops::conv2d_weights(p, "a", w1, {}, 24, 24, rt::ops::Conv2dGeometry::square(1));
+  std::vector<float> big(48 * 24, 0.0f);
+  for (int c = 0; c < 24; ++c) big[size_t(c) * 24 + c] = 3.0f;
+  auto b = rt::ops::conv2d_weights(p, "b", big, {}, 48, 24, rt::ops::Conv2dGeometry::square(1));
+  rt::Tensor x = p.persistent(s, "x"), mid = p.persistent(s, "mid"), y = p.persistent({1, 48, 3, 3}, "y");
+  rt::ops::conv2d(p, "a", x, a, mid);
+  rt::ops::conv2d(p, "b", mid, b, y);
+  p.finalize();
+  EXPECT_NE(a.packed.slot()->buffer, b.packed.slot()->buffer);
+  const auto in = iota(s.numel());
+  p.write(x, in);
+  p.run();
+  const auto out = p.read(y);
+  for (size_t i = 0; i < in.size(); ++i) ASSERT_EQ(out[i], 6 * in[i]);
+  for (size_t i = in.size(); i < out.size(); ++i) ASSERT_EQ(out[i], 0.0f);
+
+  rt::Program too_big(small, "too_big");
+  too_big.constant({1, 1, 1, 2048}, "huge", std::vector<float>(2048, 1.0f));
+  try {
+    too_big.finalize();
+    ADD_FAILURE() << "a constant larger than one buffer was accepted";
+  } catch (const rt::RuntimeError& e) {
+    EXPECT_NE(std::string(e.what()).find("huge"), std::string::npos) << e.what();
+  }
+  EXPECT_EQ(small.validation_messages(), 0u);
+}
+
+}  // namespace
+}  // namespace dytanvo::test
