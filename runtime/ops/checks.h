@@ -1,7 +1,13 @@
-// Shape checks shared by the ops: each failure names the op, the tensor and what was expected.
+// Shape checks shared by the ops (each failure names the op, the tensor and what was expected),
+// and the optional per-output-channel bias constant the convolution ops share.
 #pragma once
 
+#include <optional>
+#include <span>
 #include <string>
+#include <vector>
+
+#include "runtime/program.h"
 
 #include "runtime/error.h"
 #include "runtime/tensor.h"
@@ -22,6 +28,12 @@ inline void expect_channels(const std::string& op, const char* role, const Tenso
 inline void expect_size(const std::string& what, size_t got, size_t want) {
   if (got != want)
     throw RuntimeError(what + ": " + std::to_string(got) + " values, expected " + std::to_string(want));
+}
+
+// `<name>.bias` as a [1, n, 1, 1] constant, or nothing when the layer has no bias.
+inline std::optional<Tensor> bias_constant(Program& program, const std::string& name, std::span<const float> bias) {
+  if (bias.empty()) return std::nullopt;
+  return program.constant({1, int(bias.size()), 1, 1}, name + ".bias", std::vector<float>(bias.begin(), bias.end()));
 }
 
 }  // namespace dytanvo::rt::ops

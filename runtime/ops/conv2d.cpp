@@ -65,7 +65,7 @@ Conv2dWeights conv2d_weights(Program& program, const std::string& name, std::spa
     }
   Conv2dWeights w;
   w.packed = program.constant({1, 1, 1, int(packed.size())}, name + ".weight", std::move(packed));
-  if (!bias.empty()) w.bias = program.constant({1, cout, 1, 1}, name + ".bias", std::vector<float>(bias.begin(), bias.end()));
+  w.bias = bias_constant(program, name, bias);
   w.cout = cout;
   w.cin = cin;
   w.geometry = g;

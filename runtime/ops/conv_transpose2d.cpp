@@ -43,7 +43,7 @@ ConvTranspose2dWeights conv_transpose2d_weights(Program& program, const std::str
         packed[((size_t(co / ob) * taps + k) * cin + ci) * ob + co % ob] = weight[(size_t(ci) * cout + co) * taps + k];
   ConvTranspose2dWeights w;
   w.packed = program.constant({1, 1, 1, int(packed.size())}, name + ".weight", std::move(packed));
-  if (!bias.empty()) w.bias = program.constant({1, cout, 1, 1}, name + ".bias", std::vector<float>(bias.begin(), bias.end()));
+  w.bias = bias_constant(program, name, bias);
   w.cout = cout;
   w.cin = cin;
   w.block = ob;

@@ -71,7 +71,7 @@ WinogradWeights winograd_weights(Program& program, const std::string& name, std:
                         conv2d_weights(program, name + ".winograd" + std::to_string(begin), gemm, {}, kPositions * cout,
                                        kPositions * n, g)});
   }
-  if (!bias.empty()) w.bias = program.constant({1, cout, 1, 1}, name + ".bias", std::vector<float>(bias.begin(), bias.end()));
+  w.bias = bias_constant(program, name, bias);
   return w;
 }
 

@@ -3,6 +3,8 @@
 #include "runtime/ops/conv2d.h"
 #include "runtime/ops/winograd.h"
 
+#include <functional>
+
 #include "runtime/error.h"
 
 #include "support/test_support.h"
@@ -25,28 +27,37 @@ rt::ops::Conv2dGeometry geometry_of(const nlohmann::json& p) {
           p["pad"][1],    p["dilation"][0], p["dilation"][1], p["groups"]};
 }
 
-TEST_P(Conv2dTest, MatchesPyTorch) {
-  const FixtureCase c = load_case("conv2d", GetParam());
-  const auto& p = c.params;
-  const rt::Shape xs = c.shape("x"), ws = c.shape("weight"), ys = c.shape("expected");
-  const rt::ops::Conv2dGeometry g = geometry_of(p);
+// Records `record(program, x, out, epilogue, residual)` for a fixture, with guarded output and
+// the fixture's inputs, runs it and compares with PyTorch: shared by the direct and Winograd paths.
+using RecordConv = std::function<void(rt::Program&, const rt::Tensor&, const rt::Tensor&, rt::ops::Epilogue,
+                                      const rt::Tensor*)>;
 
-  rt::Program program(context(), "conv2d_test");
-  const auto weight = c.floats("weight");
-  const auto bias = c.has("bias") ? c.floats("bias") : std::vector<float>{};
-  auto w = rt::ops::conv2d_weights(program, "conv", weight, bias, ws.n, xs.c, g);
+void check_conv_case(const FixtureCase& c, rt::Program& program, const RecordConv& record, const std::string& what) {
+  const auto& p = c.params;
+  const rt::Shape xs = c.shape("x"), ys = c.shape("expected");
   rt::Tensor x = program.persistent(xs, "x");
   rt::Tensor residual;
   if (c.has("residual")) residual = program.persistent(ys, "residual");
   GuardedOutput out = guarded_output(program, ys, "y", p["slice_before"], p["slice_after"]);
-  rt::ops::conv2d(program, "conv", x, w, out.view, {activation(p["act"]), p["slope"]},
-                  residual.valid() ? &residual : nullptr);
+  record(program, x, out.view, {activation(p["act"]), p["slope"]}, residual.valid() ? &residual : nullptr);
   program.finalize();
   program.write(x, c.floats("x"));
   if (residual.valid()) program.write(residual, c.floats("residual"));
   plant_sentinels(program, out);
   program.run();
-  expect_close(read_checked(program, out), c.floats("expected"), kRtol, GetParam());
+  expect_close(read_checked(program, out), c.floats("expected"), kRtol, what);
+}
+
+std::vector<float> bias_of(const FixtureCase& c) { return c.has("bias") ? c.floats("bias") : std::vector<float>{}; }
+
+TEST_P(Conv2dTest, MatchesPyTorch) {
+  const FixtureCase c = load_case("conv2d", GetParam());
+  rt::Program program(context(), "conv2d_test");
+  auto w = rt::ops::conv2d_weights(program, "conv", c.floats("weight"), bias_of(c), c.shape("weight").n,
+                                   c.shape("x").c, geometry_of(c.params));
+  check_conv_case(c, program, [&](rt::Program& p, const rt::Tensor& x, const rt::Tensor& out, rt::ops::Epilogue e,
+                                  const rt::Tensor* r) { rt::ops::conv2d(p, "conv", x, w, out, e, r); },
+                  GetParam());
 }
 
 INSTANTIATE_TEST_SUITE_P(Fixtures, Conv2dTest, ::testing::ValuesIn(case_names("conv2d")),
@@ -54,8 +65,7 @@ INSTANTIATE_TEST_SUITE_P(Fixtures, Conv2dTest, ::testing::ValuesIn(case_names("c
 
 // The Winograd F(2x2,3x3) path on every fixture it applies to (3x3, stride 1, pad = dilation,
 // batch 1), with input-channel chunks of a third of the channels so the chunk accumulation is
-// exercised.
-// Same tolerance as the direct convolution. Non-finite inputs are excluded: Winograd spreads a
+// exercised. Same tolerance as the direct convolution. Non-finite inputs are excluded: Winograd spreads a
 // NaN/Inf over its 2x2 tile by design (see winograd.h).
 bool winograd_case(const std::string& name) {
   if (name == "MISSING_FIXTURES") return true;  // keep it, so the suite fails loudly
@@ -75,27 +85,16 @@ class WinogradTest : public GpuTest, public ::testing::WithParamInterface<std::s
 
 TEST_P(WinogradTest, MatchesPyTorch) {
   const FixtureCase c = load_case("conv2d", GetParam());
-  const auto& p = c.params;
-  const rt::Shape xs = c.shape("x"), ws = c.shape("weight"), ys = c.shape("expected");
-  const rt::ops::Conv2dGeometry g = geometry_of(p);
+  const rt::Shape xs = c.shape("x"), ws = c.shape("weight");
+  const int dilation = geometry_of(c.params).dil_h;
   rt::Program program(context(), "winograd_test");
   const int chunk = std::max(1, (xs.c + 2) / 3);
-  const auto bias = c.has("bias") ? c.floats("bias") : std::vector<float>{};
-  auto w = rt::ops::winograd_weights(program, "conv", c.floats("weight"), bias, ws.n, xs.c, chunk, g.dil_h);
-  const uint64_t tiles = rt::ops::winograd_tiles(xs.h, xs.w, g.dil_h);
+  auto w = rt::ops::winograd_weights(program, "conv", c.floats("weight"), bias_of(c), ws.n, xs.c, chunk, dilation);
+  const uint64_t tiles = rt::ops::winograd_tiles(xs.h, xs.w, dilation);
   auto scratch = rt::ops::make_winograd_scratch(program, 16 * chunk * tiles, 16 * ws.n * tiles);
-  rt::Tensor x = program.persistent(xs, "x");
-  rt::Tensor residual;
-  if (c.has("residual")) residual = program.persistent(ys, "residual");
-  GuardedOutput out = guarded_output(program, ys, "y", p["slice_before"], p["slice_after"]);
-  rt::ops::conv2d_winograd(program, "conv", x, w, out.view, scratch, {activation(p["act"]), p["slope"]},
-                           residual.valid() ? &residual : nullptr);
-  program.finalize();
-  program.write(x, c.floats("x"));
-  if (residual.valid()) program.write(residual, c.floats("residual"));
-  plant_sentinels(program, out);
-  program.run();
-  expect_close(read_checked(program, out), c.floats("expected"), kRtol, GetParam() + " (Winograd)");
+  check_conv_case(c, program, [&](rt::Program& p, const rt::Tensor& x, const rt::Tensor& out, rt::ops::Epilogue e,
+                                  const rt::Tensor* r) { rt::ops::conv2d_winograd(p, "conv", x, w, out, scratch, e, r); },
+                  GetParam() + " (Winograd)");
 }
 
 INSTANTIATE_TEST_SUITE_P(Fixtures, WinogradTest, ::testing::ValuesIn(winograd_cases()),
