@@ -33,8 +33,12 @@ rt::ops::Conv2dWeights load_conv(rt::Program& program, const weights::WeightStor
 }
 
 namespace {
+// Measured with dytanvo-conv-bench on lavapipe against the unrolled direct kernel: Winograd wins
+// 1.3-2.3x from 64 input and 64 output channels on maps of 14x20 and up, and loses on 32 or
+// fewer outputs and on the 7x10 level-6 maps, where the transforms dominate.
 constexpr int kWinogradMinChannels = 64;
-constexpr int kWinogradMinOutputs = 16;
+constexpr int kWinogradMinOutputs = 64;
+constexpr int kWinogradMinPixels = 256;
 // Transformed-input chunk (floats): one dedicated buffer well under lavapipe's 128 MiB
 // storage-buffer range.
 constexpr uint64_t kWinogradChunkFloats = 24u << 20;
@@ -58,7 +62,7 @@ ConvLayer ConvLoader::load(const weights::WeightStore& store, const std::string&
   // The input transform costs as much for 2 output channels as for 128: few outputs (the flow
   // predictors) stay direct.
   if (winograd_enabled_ && rt::ops::winograd_applies(g) && layer.cin >= kWinogradMinChannels &&
-      layer.cout >= kWinogradMinOutputs) {
+      layer.cout >= kWinogradMinOutputs && out_h * out_w >= kWinogradMinPixels) {
     layer.tiles = rt::ops::winograd_tiles(out_h, out_w, dilation);
     const int chunk = int(std::clamp<uint64_t>(kWinogradChunkFloats / (16 * layer.tiles), 1, uint64_t(layer.cin)));
     layer.winograd =

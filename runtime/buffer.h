@@ -23,8 +23,9 @@ class Buffer {
   uint64_t bytes() const { return bytes_; }
   const std::string& name() const { return name_; }
   void* mapped() const { return mapped_; }  // staging buffers only
-  // An R32_SFLOAT view of the whole buffer, for uniform texel buffer bindings (made once).
-  VkBufferView texel_view();
+  // A view of the whole buffer for uniform texel buffer bindings (made once per format):
+  // R32_SFLOAT when `components` is 1, R32G32B32A32_SFLOAT (one texel per 4 floats) when 4.
+  VkBufferView texel_view(int components = 1);
 
  private:
   VkDevice device_;
@@ -32,7 +33,7 @@ class Buffer {
   VkDeviceMemory memory_ = VK_NULL_HANDLE;
   uint64_t bytes_;
   void* mapped_ = nullptr;
-  VkBufferView texel_view_ = VK_NULL_HANDLE;
+  VkBufferView texel_view_ = VK_NULL_HANDLE, texel4_view_ = VK_NULL_HANDLE;
   std::string name_;
 };
 

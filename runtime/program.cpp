@@ -297,7 +297,11 @@ void Program::record_dispatch(VkCommandBuffer cb, size_t index, HazardTracker& h
     writes[i].dstBinding = static_cast<uint32_t>(i);
     writes[i].descriptorCount = 1;
     if (d.bindings[i].texel) {
-      views[i] = buf.texel_view();
+      if (t.element_offset() % uint64_t(d.bindings[i].texel_components) != 0)
+        throw RuntimeError("dispatch '" + d.name + "': binding " + std::to_string(i) + " ('" + t.name() +
+                           "') starts at element " + std::to_string(t.element_offset()) + ", not on a whole " +
+                           std::to_string(d.bindings[i].texel_components) + "-component texel");
+      views[i] = buf.texel_view(d.bindings[i].texel_components);
       writes[i].descriptorType = VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER;
       writes[i].pTexelBufferView = &views[i];
     } else {

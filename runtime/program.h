@@ -34,6 +34,7 @@ struct Binding {
   Tensor tensor;
   bool written = false;
   bool texel = false;  // read through a uniform texel buffer (see KernelDesc::texel_bindings)
+  int texel_components = 1;  // 4: an RGBA32F view, one texel per 4 floats (offset in texels must be whole)
 };
 
 struct Dispatch {

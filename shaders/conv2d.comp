@@ -2,24 +2,29 @@
 // Direct convolution as an implicit GEMM, register-blocked: each invocation computes 8 output
 // channels (one block of the packed weights) for PIX output pixels. Output pixels run across
 // lanes, so the only per-lane loads are input pixels; the weights an invocation reads depend only
-// on the workgroup and loop counters, so every lane reads the same address (a broadcast load on
-// CPU drivers such as lavapipe, a cache broadcast on GPUs), and each input load feeds 8 FMAs.
-// Loop order: taps outside, input channels inside, so each pixel's address and padding test are
-// computed once per tap and the channel loop only steps the address by H*W.
+// on the workgroup and loop counters, so every lane reads the same texel, and each input load
+// feeds 8 FMAs.
+// Loop order: taps outside, input channels inside (kUnroll at a time), so each pixel's address
+// and padding test are computed once per tap.
+// What lavapipe (Mesa 22.3) rewards, measured with perf on its JIT code:
+//  - a variable carried around a loop lives in memory and is written back through a masked
+//    blend every iteration, so the accumulators are updated once per kUnroll channels;
+//  - a storage-buffer load inside a loop is a branchy loop over the lanes even at a uniform
+//    address, while an RGBA32F texel fetch is four plain loads and a transpose, so the weights
+//    come as RGBA32F texels;
+//  - a per-lane R32F texel fetch is one hardware gather, the cheapest per-lane read there is.
 // Epilogue: + bias, + residual, then activation (none / ReLU / LeakyReLU).
 layout(local_size_x_id = 0, local_size_y_id = 1, local_size_z_id = 2) in;
 layout(constant_id = 3) const uint PIX = 4;
 
 layout(std430, binding = 0) writeonly buffer Out { float y[]; };
-// Input reads go through a texel buffer: lavapipe turns a per-lane storage-buffer load into a
-// loop over lanes with two branches each, but a texel fetch into a branch-free gather.
 layout(binding = 1) uniform samplerBuffer x;
-layout(std430, binding = 2) readonly buffer Weights { vec4 w4[]; };  // [g][block][ky][kx][ci][8]
+layout(binding = 2) uniform samplerBuffer w4;  // RGBA32F texels: [g][block][ky][kx][ci][8]
 layout(std430, binding = 3) readonly buffer Bias { float bias[]; };
 layout(std430, binding = 4) readonly buffer Residual { float res[]; };
 
 layout(push_constant) uniform Params {
-  uint off_y, off_x, off_w, off_b, off_r;  // element offsets (off_w 16-aligned)
+  uint off_y, off_x, off_w, off_b, off_r;  // element offsets (off_w a multiple of 4)
   uint cin_g, H, W;
   uint cout_g, OH, OW;
   uint kh, kw;
@@ -33,9 +38,10 @@ layout(push_constant) uniform Params {
 } p;
 
 const uint kMaxPix = 16;  // array bound; the loops run to PIX and are unrolled after specialization
+const uint kUnroll = 8;
 
 void main() {
-  const uint block = gl_WorkGroupID.y;
+  const uint block = gl_WorkGroupID.x;  // output-channel blocks vary fastest (see conv2d.cpp)
   const uint g = gl_WorkGroupID.z % p.groups;
   const uint n = gl_WorkGroupID.z / p.groups;
   const uint npix = p.OH * p.OW;
@@ -46,7 +52,7 @@ void main() {
 
   int iy0[kMaxPix], ix0[kMaxPix];
   vec4 acc_lo[kMaxPix], acc_hi[kMaxPix];
-  const uint first = gl_WorkGroupID.x * gl_WorkGroupSize.x * PIX + gl_LocalInvocationID.x;
+  const uint first = gl_WorkGroupID.y * gl_WorkGroupSize.x * PIX + gl_LocalInvocationID.x;
   for (uint j = 0; j < PIX; ++j) {
     const uint pix = min(first + j * gl_WorkGroupSize.x, npix - 1);
     iy0[j] = int(pix / p.OW) * sh - ph;
@@ -69,28 +75,52 @@ void main() {
         inside[j] = iy >= 0 && iy < H && ix >= 0 && ix < W;
         addr[j] = xg + uint(clamp(iy, 0, H - 1) * W + clamp(ix, 0, W - 1));
       }
-      for (uint ci = 0; ci < p.cin_g; ++ci, wq += 2u) {
-        const vec4 wlo = w4[wq], whi = w4[wq + 1u];
+      // The accumulators are read once and written once per kUnroll channels (see the top).
+      uint ci = 0;
+      for (; ci + kUnroll <= p.cin_g; ci += kUnroll) {
+        vec4 wlo[kUnroll], whi[kUnroll];
+        float v[kUnroll][kMaxPix];
+        for (uint u = 0; u < kUnroll; ++u) {
+          const uint wu = wq + (ci + u) * 2u;
+          wlo[u] = texelFetch(w4, int(wu));
+          whi[u] = texelFetch(w4, int(wu + 1u));
+          for (uint j = 0; j < PIX; ++j) {
+            // Load from a clamped address, then select: zero padding must not let a NaN or Inf
+            // of the border pixel leak in.
+            const float loaded = texelFetch(x, int(addr[j] + (ci + u) * plane)).x;
+            v[u][j] = inside[j] ? loaded : 0.0;
+          }
+        }
         for (uint j = 0; j < PIX; ++j) {
-          // Load from a clamped address, then select: zero padding must not let a NaN or Inf
-          // of the border pixel leak in.
-          const float loaded = texelFetch(x, int(addr[j])).x;
+          vec4 lo = acc_lo[j], hi = acc_hi[j];
+          for (uint u = 0; u < kUnroll; ++u) {
+            lo = fma(vec4(v[u][j]), wlo[u], lo);
+            hi = fma(vec4(v[u][j]), whi[u], hi);
+          }
+          acc_lo[j] = lo;
+          acc_hi[j] = hi;
+        }
+      }
+      for (; ci < p.cin_g; ++ci) {
+        const uint wu = wq + ci * 2u;
+        const vec4 wlo = texelFetch(w4, int(wu)), whi = texelFetch(w4, int(wu + 1u));
+        for (uint j = 0; j < PIX; ++j) {
+          const float loaded = texelFetch(x, int(addr[j] + ci * plane)).x;
           const float v = inside[j] ? loaded : 0.0;
-          addr[j] += plane;
           acc_lo[j] = fma(vec4(v), wlo, acc_lo[j]);
           acc_hi[j] = fma(vec4(v), whi, acc_hi[j]);
         }
       }
+      wq += p.cin_g * 2u;
     }
   }
 
   const uint act = (p.flags >> 2) & 3u;
   for (uint j = 0; j < PIX; ++j) {
     const uint pix = first + j * gl_WorkGroupSize.x;
-    if (pix >= npix) break;
     for (uint c = 0; c < 8u; ++c) {
       const uint co = block * 8u + c;
-      if (co >= p.cout_g) break;
+      if (pix >= npix || co >= p.cout_g) continue;
       const uint oc = g * p.cout_g + co;
       float v = c < 4u ? acc_lo[j][c] : acc_hi[j][c - 4u];
       if ((p.flags & 1u) != 0u) v += bias[p.off_b + oc];

@@ -100,7 +100,7 @@ void conv2d(Program& program, const std::string& name, const Tensor& x, const Co
   const WorkShape shape = work_shape(program.context(), uint64_t(want.h) * want.w);
   d.local_size = {shape.local, 1, 1};
   d.constants = {shape.pixels};
-  d.bindings = {{out, true}, {x, false, true}, {w.packed, false}, {w.bias ? *w.bias : w.packed, false},
+  d.bindings = {{out, true}, {x, false, true}, {w.packed, false, true, 4}, {w.bias ? *w.bias : w.packed, false},
                 {residual ? *residual : x, false}};
   const uint32_t flags = (w.bias ? 1u : 0u) | (residual ? 2u : 0u) | (uint32_t(epilogue.act) << 2);
   d.push = {uint32_t(w.cin / g.groups), uint32_t(x.h()), uint32_t(x.w()),
@@ -113,8 +113,10 @@ void conv2d(Program& program, const std::string& name, const Tensor& x, const Co
   const uint64_t pixels = uint64_t(want.h) * want.w;
   const int cout_g = w.cout / g.groups;
   const uint64_t per_group = uint64_t(shape.local) * shape.pixels;
-  d.groups = {uint32_t((pixels + per_group - 1) / per_group),
-              uint32_t((cout_g + kBlock - 1) / kBlock), uint32_t(x.n() * g.groups)};
+  // Output-channel blocks are the fastest-varying workgroup index, so consecutive workgroups
+  // (which CPU drivers run back to back) read the same input pixels while they are in cache.
+  d.groups = {uint32_t((cout_g + kBlock - 1) / kBlock), uint32_t((pixels + per_group - 1) / per_group),
+              uint32_t(x.n() * g.groups)};
   program.add(std::move(d));
 }
 

@@ -162,5 +162,22 @@ TEST_F(GpuTest, ConstantsSplitAcrossBuffersWhenTheyExceedOneBuffer) {
   EXPECT_EQ(small.validation_messages(), 0u);
 }
 
+TEST_F(GpuTest, FourComponentTexelBindingMustStartOnAWholeTexel) {
+  rt::Program p(context(), "texel4");
+  auto w = scaling(p, "w", 2, 1.0f);
+  // The same weights seen one float later: the kernel reads them as RGBA32F texels.
+  w.packed = rt::Tensor(w.packed.slot(), 1, w.packed.shape(), w.packed.batch_stride());
+  rt::Tensor x = p.persistent({1, 2, 4, 4}, "x"), y = p.persistent({1, 2, 4, 4}, "y");
+  rt::ops::conv2d(p, "misaligned", x, w, y);
+  try {
+    p.finalize();
+    ADD_FAILURE() << "a misaligned RGBA texel binding was accepted";
+  } catch (const rt::RuntimeError& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("misaligned"), std::string::npos) << what;
+    EXPECT_NE(what.find("4-component texel"), std::string::npos) << what;
+  }
+}
+
 }  // namespace
 }  // namespace dytanvo::test
