@@ -59,8 +59,7 @@ ConvLayer ConvLoader::load(const weights::WeightStore& store, const std::string&
   layer.cout = int(w.shape[0]);
   layer.cin = int(w.shape[1]);
   const rt::ops::Conv2dGeometry g{int(w.shape[2]), int(w.shape[3]), stride, stride, pad, pad, dilation, dilation, 1};
-  // The input transform costs as much for 2 output channels as for 128: few outputs (the flow
-  // predictors) stay direct.
+  // The transforms cost the same however few outputs there are; the thresholds are above.
   if (winograd_enabled_ && rt::ops::winograd_applies(g) && layer.cin >= kWinogradMinChannels &&
       layer.cout >= kWinogradMinOutputs && out_h * out_w >= kWinogradMinPixels) {
     layer.tiles = rt::ops::winograd_tiles(out_h, out_w, dilation);

@@ -40,6 +40,13 @@ layout(push_constant) uniform Params {
 const uint kMaxPix = 16;  // array bound; the loops run to PIX and are unrolled after specialization
 const uint kUnroll = 8;
 
+// Input at a clamped address, zero outside the image: loading first and then selecting keeps a
+// NaN or Inf of the border pixel out of the zero padding.
+float padded_input(uint address, bool inside) {
+  const float loaded = texelFetch(x, int(address)).x;
+  return inside ? loaded : 0.0;
+}
+
 void main() {
   const uint block = gl_WorkGroupID.x;  // output-channel blocks vary fastest (see conv2d.cpp)
   const uint g = gl_WorkGroupID.z % p.groups;
@@ -84,12 +91,7 @@ void main() {
           const uint wu = wq + (ci + u) * 2u;
           wlo[u] = texelFetch(w4, int(wu));
           whi[u] = texelFetch(w4, int(wu + 1u));
-          for (uint j = 0; j < PIX; ++j) {
-            // Load from a clamped address, then select: zero padding must not let a NaN or Inf
-            // of the border pixel leak in.
-            const float loaded = texelFetch(x, int(addr[j] + (ci + u) * plane)).x;
-            v[u][j] = inside[j] ? loaded : 0.0;
-          }
+          for (uint j = 0; j < PIX; ++j) v[u][j] = padded_input(addr[j] + (ci + u) * plane, inside[j]);
         }
         for (uint j = 0; j < PIX; ++j) {
           vec4 lo = acc_lo[j], hi = acc_hi[j];
@@ -105,8 +107,7 @@ void main() {
         const uint wu = wq + ci * 2u;
         const vec4 wlo = texelFetch(w4, int(wu)), whi = texelFetch(w4, int(wu + 1u));
         for (uint j = 0; j < PIX; ++j) {
-          const float loaded = texelFetch(x, int(addr[j] + ci * plane)).x;
-          const float v = inside[j] ? loaded : 0.0;
+          const float v = padded_input(addr[j] + ci * plane, inside[j]);
           acc_lo[j] = fma(vec4(v), wlo, acc_lo[j]);
           acc_hi[j] = fma(vec4(v), whi, acc_hi[j]);
         }
