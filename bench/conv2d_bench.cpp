@@ -71,7 +71,8 @@ struct Result {
 // buffer well under lavapipe's 128 MiB storage-buffer range).
 constexpr uint64_t kWinogradChunkFloats = 24u << 20;
 
-Result time_conv(rt::Context& ctx, const ConvShape& s, int iterations, bool winograd) {
+// winograd_tile: 0 for the direct kernel, else the Winograd output tile (2 or 4).
+Result time_conv(rt::Context& ctx, const ConvShape& s, int iterations, int winograd_tile) {
   std::mt19937 rng(1);
   std::normal_distribution<float> normal(0.0f, 1.0f);
   rt::Program program(ctx, s.name);
@@ -83,11 +84,12 @@ Result time_conv(rt::Context& ctx, const ConvShape& s, int iterations, bool wino
   rt::Tensor x = program.persistent({1, s.cin, s.h, s.w}, "x");
   rt::Tensor y = program.persistent(rt::ops::conv2d_output_shape(x.shape(), w), "y");
   const rt::ops::Epilogue epilogue{s.leaky ? rt::ops::Activation::LeakyReLU : rt::ops::Activation::None, 0.1f};
-  if (winograd && rt::ops::winograd_applies(geometry)) {
-    const uint64_t tiles = rt::ops::winograd_tiles(s.h, s.w, s.dilation);
-    const int chunk = int(std::min<uint64_t>(s.cin, kWinogradChunkFloats / (16 * tiles)));
-    auto ww = rt::ops::winograd_weights(program, s.name, weight, bias, s.cout, s.cin, chunk, s.dilation);
-    auto scratch = rt::ops::make_winograd_scratch(program, 16 * chunk * tiles, 16 * s.cout * tiles);
+  if (winograd_tile && rt::ops::winograd_applies(geometry)) {
+    const uint64_t tiles = rt::ops::winograd_tiles(s.h, s.w, s.dilation, winograd_tile);
+    const uint64_t positions = rt::ops::winograd_positions(winograd_tile);
+    const int chunk = int(std::min<uint64_t>(s.cin, kWinogradChunkFloats / (positions * tiles)));
+    auto ww = rt::ops::winograd_weights(program, s.name, weight, bias, s.cout, s.cin, chunk, s.dilation, winograd_tile);
+    auto scratch = rt::ops::make_winograd_scratch(program, positions * chunk * tiles, positions * s.cout * tiles);
     rt::ops::conv2d_winograd(program, s.name, x, ww, y, scratch, epilogue);
   } else {
     rt::ops::conv2d(program, s.name, x, w, y, epilogue);
@@ -115,13 +117,17 @@ Result time_conv(rt::Context& ctx, const ConvShape& s, int iterations, bool wino
 int main(int argc, char** argv) {
   CLI::App app{"conv2d throughput on the PWC-Net layer shapes at 448x640"};
   int threads = 0, iterations = 3;
-  bool peers = false, winograd = false;
+  bool peers = false;
+  int winograd_tile = 0;
   std::string json_path, only, peer_script = DYTANVO_BENCH_DIR "/peers/torch_conv2d.py",
                                   python = DYTANVO_PYTHON_PATH;
   app.add_option("--threads", threads, "CPU threads for lavapipe (LP_NUM_THREADS) and PyTorch; default: all cores");
   app.add_option("--iterations", iterations, "timed runs per shape")->check(CLI::PositiveNumber);
   app.add_flag("--peers", peers, "also time PyTorch CPU on the same shapes, same thread count");
-  app.add_flag("--winograd", winograd, "use Winograd F(2x2,3x3) for the 3x3 stride-1 layers (MACs stay the direct count)");
+  app.add_option("--winograd", winograd_tile,
+                 "Winograd for the 3x3 stride-1 layers with this output tile: 2 for F(2x2,3x3), 4 for F(4x4,3x3) "
+                 "(MACs stay the direct count)")
+      ->check(CLI::IsMember({2, 4}));
   app.add_option("--only", only, "run only shapes whose name contains this");
   app.add_option("--json", json_path, "write the results as JSON");
   app.add_option("--python", python, "Python interpreter with torch, for --peers");
@@ -157,7 +163,7 @@ int main(int argc, char** argv) {
                           {"commit", bench::git_commit()}, {"layers", nlohmann::json::array()}};
     double total_ms = 0, total_macs = 0, total_peer = 0;
     for (const auto& s : shapes) {
-      const Result r = time_conv(ctx, s, iterations, winograd);
+      const Result r = time_conv(ctx, s, iterations, winograd_tile);
       const double gflops = 2 * r.macs / (r.device_ms.median * 1e6);
       char hw[32];
       std::snprintf(hw, sizeof hw, "%dx%d", s.h, s.w);

@@ -33,12 +33,6 @@ rt::ops::Conv2dWeights load_conv(rt::Program& program, const weights::WeightStor
 }
 
 namespace {
-// Measured with dytanvo-conv-bench on lavapipe against the unrolled direct kernel: Winograd wins
-// 1.3-2.3x from 64 input and 64 output channels on maps of 14x20 and up, and loses on 32 or
-// fewer outputs and on the 7x10 level-6 maps, where the transforms dominate.
-constexpr int kWinogradMinChannels = 64;
-constexpr int kWinogradMinOutputs = 64;
-constexpr int kWinogradMinPixels = 256;
 // Transformed-input chunk (floats): one dedicated buffer well under lavapipe's 128 MiB
 // storage-buffer range.
 constexpr uint64_t kWinogradChunkFloats = 24u << 20;
@@ -48,9 +42,32 @@ bool winograd_wanted(const rt::Context& ctx) {
   if (env && *env) return std::string(env) != "0";
   return ctx.info().is_cpu();  // measured there; GPUs keep the direct kernel until measured
 }
+
+// DYTANVO_WINOGRAD_TILE=2 or 4 forces that tile wherever Winograd is chosen; 0: per layer.
+int forced_winograd_tile() {
+  const char* env = std::getenv("DYTANVO_WINOGRAD_TILE");
+  if (!env || !*env) return 0;
+  const std::string v(env);
+  if (v == "2" || v == "4") return std::stoi(v);
+  throw rt::RuntimeError("DYTANVO_WINOGRAD_TILE must be 2 or 4, not '" + v + "'");
+}
+
+// The Winograd output tile for a 3x3 stride-1 layer, or 0 for the direct kernel. Measured per
+// PWC-Net layer with dytanvo-conv-bench on lavapipe (2 threads) against the unrolled direct
+// kernel: F(4x4,3x3) wins 1.1-2.8x on maps of 28x40 and up from 64 input and 64 output channels,
+// and with 32 outputs once there are 256 inputs or more; on the 14x20 maps its 20 tiles leave
+// the GEMM's lanes idle, and F(2x2,3x3) wins there from 64 outputs; both lose on the 7x10 maps,
+// with fewer outputs and for the 2-channel flow predictors, where the transforms dominate.
+int winograd_tile_for(int cin, int cout, int out_pixels) {
+  if (cin < 64) return 0;
+  if (out_pixels >= 1024 && (cout >= 64 || (cout >= 32 && cin >= 256))) return 4;
+  if (out_pixels >= 256 && cout >= 64) return 2;
+  return 0;
+}
 }  // namespace
 
-ConvLoader::ConvLoader(rt::Program& program) : program_(program), winograd_enabled_(winograd_wanted(program.context())) {}
+ConvLoader::ConvLoader(rt::Program& program)
+    : program_(program), winograd_enabled_(winograd_wanted(program.context())), forced_tile_(forced_winograd_tile()) {}
 
 ConvLayer ConvLoader::load(const weights::WeightStore& store, const std::string& key, int out_h, int out_w, int stride,
                            int pad, int dilation) {
@@ -59,15 +76,16 @@ ConvLayer ConvLoader::load(const weights::WeightStore& store, const std::string&
   layer.cout = int(w.shape[0]);
   layer.cin = int(w.shape[1]);
   const rt::ops::Conv2dGeometry g{int(w.shape[2]), int(w.shape[3]), stride, stride, pad, pad, dilation, dilation, 1};
-  // The transforms cost the same however few outputs there are; the thresholds are above.
-  if (winograd_enabled_ && rt::ops::winograd_applies(g) && layer.cin >= kWinogradMinChannels &&
-      layer.cout >= kWinogradMinOutputs && out_h * out_w >= kWinogradMinPixels) {
-    layer.tiles = rt::ops::winograd_tiles(out_h, out_w, dilation);
-    const int chunk = int(std::clamp<uint64_t>(kWinogradChunkFloats / (16 * layer.tiles), 1, uint64_t(layer.cin)));
-    layer.winograd =
-        rt::ops::winograd_weights(program_, key, w.data, optional_bias(store, key), layer.cout, layer.cin, chunk, dilation);
-    v_elements_ = std::max(v_elements_, 16 * uint64_t(chunk) * layer.tiles);
-    m_elements_ = std::max(m_elements_, 16 * uint64_t(layer.cout) * layer.tiles);
+  int tile = winograd_enabled_ && rt::ops::winograd_applies(g) ? winograd_tile_for(layer.cin, layer.cout, out_h * out_w) : 0;
+  if (tile && forced_tile_) tile = forced_tile_;
+  if (tile) {
+    layer.tiles = rt::ops::winograd_tiles(out_h, out_w, dilation, tile);
+    const uint64_t positions = rt::ops::winograd_positions(tile);
+    const int chunk = int(std::clamp<uint64_t>(kWinogradChunkFloats / (positions * layer.tiles), 1, uint64_t(layer.cin)));
+    layer.winograd = rt::ops::winograd_weights(program_, key, w.data, optional_bias(store, key), layer.cout, layer.cin,
+                                               chunk, dilation, tile);
+    v_elements_ = std::max(v_elements_, positions * chunk * layer.tiles);
+    m_elements_ = std::max(m_elements_, positions * layer.cout * layer.tiles);
   } else {
     layer.direct = rt::ops::conv2d_weights(program_, key, w.data, optional_bias(store, key), layer.cout, layer.cin, g);
   }

@@ -21,10 +21,9 @@ rt::ops::ConvTranspose2dWeights load_deconv(rt::Program& program, const weights:
 // `<key>.weight` [out, in] and `<key>.bias`.
 rt::ops::LinearWeights load_linear(rt::Program& program, const weights::WeightStore& store, const std::string& key);
 
-// A convolution loaded for the faster of the two paths: Winograd F(2x2,3x3) for 3x3 stride-1
-// layers with enough input and output channels where the device profits from it (measured on
-// lavapipe: 1.3-1.7x from 64 input channels on, slower below or for the 2-channel flow
-// predictors), the direct kernel otherwise.
+// A convolution loaded for the fastest path: Winograd F(4x4,3x3) or F(2x2,3x3) for 3x3 stride-1
+// layers with enough channels and pixels where the device profits from it (the thresholds,
+// measured on lavapipe, are in layers.cpp), the direct kernel otherwise.
 struct ConvLayer {
   std::optional<rt::ops::Conv2dWeights> direct;
   std::optional<rt::ops::WinogradWeights> winograd;
@@ -47,6 +46,7 @@ class ConvLoader {
  private:
   rt::Program& program_;
   bool winograd_enabled_;
+  int forced_tile_;  // DYTANVO_WINOGRAD_TILE, 0 if unset
   uint64_t v_elements_ = 0, m_elements_ = 0;
   std::optional<rt::ops::WinogradScratch> scratch_;
 };

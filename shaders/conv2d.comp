@@ -82,7 +82,9 @@ void main() {
         inside[j] = iy >= 0 && iy < H && ix >= 0 && ix < W;
         addr[j] = xg + uint(clamp(iy, 0, H - 1) * W + clamp(ix, 0, W - 1));
       }
-      // The accumulators are read once and written once per kUnroll channels (see the top).
+      // The accumulators are read once and written once per kUnroll channels (see the top). The
+      // kUnroll products are summed on their own first: that halves the rounding error of long
+      // sums (565 channels for dc_conv1), which Winograd F(4x4,3x3) needs to stay within 1e-5.
       uint ci = 0;
       for (; ci + kUnroll <= p.cin_g; ci += kUnroll) {
         vec4 wlo[kUnroll], whi[kUnroll];
@@ -94,13 +96,13 @@ void main() {
           for (uint j = 0; j < PIX; ++j) v[u][j] = padded_input(addr[j] + (ci + u) * plane, inside[j]);
         }
         for (uint j = 0; j < PIX; ++j) {
-          vec4 lo = acc_lo[j], hi = acc_hi[j];
-          for (uint u = 0; u < kUnroll; ++u) {
+          vec4 lo = vec4(v[0][j]) * wlo[0], hi = vec4(v[0][j]) * whi[0];
+          for (uint u = 1; u < kUnroll; ++u) {
             lo = fma(vec4(v[u][j]), wlo[u], lo);
             hi = fma(vec4(v[u][j]), whi[u], hi);
           }
-          acc_lo[j] = lo;
-          acc_hi[j] = hi;
+          acc_lo[j] += lo;
+          acc_hi[j] += hi;
         }
       }
       for (; ci < p.cin_g; ++ci) {

@@ -1,12 +1,15 @@
 #version 450
-// Winograd F(2x2, 3x3) input transform: V = Bᵀ d B for every 4x4 input tile d (stride 2, zero
-// padding 1) of a chunk of channels, stored as V[k][c][t] (k = 0..15 the transform position, c
-// the channel in the chunk, t the output tile) so that the 16 products U[k]·V[k] are one grouped
-// 1x1 convolution. One invocation per (tile, channel).
+// Winograd F(MxM, 3x3) input transform (M = 2 or 4): V = Bᵀ d B for every NxN input tile d
+// (N = M + 2, tiles M apart, zero padding 1) of a chunk of channels, stored as V[k][c][t]
+// (k = 0..N²-1 the transform position, c the channel in the chunk, t the output tile) so that the
+// N² products U[k]·V[k] are one grouped 1x1 convolution. One invocation per (tile, channel).
 // A dilated convolution (pad = dilation = d) is a plain 3x3 convolution on each of the d x d
 // sub-lattices of the image, so a tile holds outputs d apart: tile row ty covers output rows
-// (ty / d) * 2d + ty % d and d below it (likewise for columns).
+// (ty / d) * M * d + ty % d and the M - 1 rows d, 2d, ... below it (likewise for columns).
 layout(local_size_x_id = 0, local_size_y_id = 1, local_size_z_id = 2) in;
+layout(constant_id = 3) const uint M = 2;  // output tile size
+const uint N = M + 2u;                     // input tile size
+const uint kMaxN = 6;
 
 layout(std430, binding = 0) writeonly buffer V { float v[]; };
 layout(binding = 1) uniform samplerBuffer x;  // texel reads: branch-free gathers on CPU drivers
@@ -19,7 +22,30 @@ layout(push_constant) uniform Params {
   uint dilation;
 } p;
 
-int tile_origin(uint t, int d) { return int(t / uint(d)) * 2 * d + int(t % uint(d)); }
+int tile_origin(uint t, int d) { return int(t / uint(d)) * int(M) * d + int(t % uint(d)); }
+
+// Bᵀ d for one column of the tile. F(2x2,3x3): Bᵀ = [1 0 -1 0; 0 1 1 0; 0 -1 1 0; 0 1 0 -1].
+// F(4x4,3x3) (interpolation points 0, ±1, ±2, ∞):
+//   Bᵀ = [4 0 -5 0 1 0; 0 -4 -4 1 1 0; 0 4 -4 -1 1 0; 0 -2 -1 2 1 0; 0 2 -1 -2 1 0; 0 4 0 -5 0 1].
+float[kMaxN] transform(const float d[kMaxN]) {
+  float r[kMaxN];
+  if (M == 2u) {
+    r[0] = d[0] - d[2];
+    r[1] = d[1] + d[2];
+    r[2] = d[2] - d[1];
+    r[3] = d[1] - d[3];
+    r[4] = 0.0;
+    r[5] = 0.0;
+  } else {
+    r[0] = 4.0 * d[0] - 5.0 * d[2] + d[4];
+    r[1] = d[3] + d[4] - 4.0 * (d[1] + d[2]);
+    r[2] = d[4] - d[3] + 4.0 * (d[1] - d[2]);
+    r[3] = d[4] - d[2] + 2.0 * (d[3] - d[1]);
+    r[4] = d[4] - d[2] + 2.0 * (d[1] - d[3]);
+    r[5] = 4.0 * d[1] - 5.0 * d[3] + d[5];
+  }
+  return r;
+}
 
 void main() {
   const uint t = gl_GlobalInvocationID.x, c = gl_GlobalInvocationID.y;
@@ -28,29 +54,24 @@ void main() {
   const int y0 = tile_origin(t / p.tiles_w, d) - d, x0 = tile_origin(t % p.tiles_w, d) - d;
   const int H = int(p.H), W = int(p.W);
   const uint plane = p.off_x + c * uint(H * W);
-  float tile[4][4];
-  for (int i = 0; i < 4; ++i)
-    for (int j = 0; j < 4; ++j) {
-      const int yy = y0 + i * d, xx = x0 + j * d;
+  float cols[kMaxN][kMaxN];  // cols[j] = Bᵀ applied to column j of the tile
+  for (uint j = 0; j < N; ++j) {
+    float column[kMaxN];
+    for (uint i = 0; i < kMaxN; ++i) column[i] = 0.0;
+    for (uint i = 0; i < N; ++i) {
+      const int yy = y0 + int(i) * d, xx = x0 + int(j) * d;
       const bool inside = yy >= 0 && yy < H && xx >= 0 && xx < W;
       const float loaded = texelFetch(x, int(plane + uint(clamp(yy, 0, H - 1) * W + clamp(xx, 0, W - 1)))).x;
-      tile[i][j] = inside ? loaded : 0.0;
+      column[i] = inside ? loaded : 0.0;
     }
-  // Rows: Bᵀ tile, with Bᵀ = [1 0 -1 0; 0 1 1 0; 0 -1 1 0; 0 1 0 -1].
-  float r[4][4];
-  for (int j = 0; j < 4; ++j) {
-    r[0][j] = tile[0][j] - tile[2][j];
-    r[1][j] = tile[1][j] + tile[2][j];
-    r[2][j] = tile[2][j] - tile[1][j];
-    r[3][j] = tile[1][j] - tile[3][j];
+    cols[j] = transform(column);
   }
   const uint stride = p.channels * p.tiles;  // between transform positions
   uint at = p.off_v + c * p.tiles + t;
-  for (int i = 0; i < 4; ++i) {
-    v[at] = r[i][0] - r[i][2];
-    v[at + stride] = r[i][1] + r[i][2];
-    v[at + 2u * stride] = r[i][2] - r[i][1];
-    v[at + 3u * stride] = r[i][1] - r[i][3];
-    at += 4u * stride;
+  for (uint i = 0; i < N; ++i) {
+    float row[kMaxN];
+    for (uint j = 0; j < kMaxN; ++j) row[j] = j < N ? cols[j][i] : 0.0;
+    const float r[kMaxN] = transform(row);  // (Bᵀ d B) row i
+    for (uint j = 0; j < N; ++j, at += stride) v[at] = r[j];
   }
 }

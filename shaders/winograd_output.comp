@@ -1,9 +1,12 @@
 #version 450
-// Winograd F(2x2, 3x3) output transform: Y = Aᵀ M A for every tile, from M[k][co][t] (the
-// grouped 1x1 products summed over input channels), then + bias, + residual, activation, written
-// into the output view (partial tiles at odd borders are clipped). One invocation per
-// (tile, output channel).
+// Winograd F(MxM, 3x3) output transform (M = 2 or 4): Y = Aᵀ Q A for every tile, from
+// Q = M[k][co][t] (the grouped 1x1 products summed over input channels, k over the N x N
+// positions, N = M + 2), then + bias, + residual, activation, written into the output view
+// (partial tiles at the borders are clipped). One invocation per (tile, output channel).
 layout(local_size_x_id = 0, local_size_y_id = 1, local_size_z_id = 2) in;
+layout(constant_id = 3) const uint M = 2;  // output tile size
+const uint N = M + 2u;
+const uint kMaxN = 6, kMaxM = 4;
 
 layout(std430, binding = 0) writeonly buffer Out { float y[]; };
 layout(binding = 1) uniform samplerBuffer m;
@@ -20,33 +23,51 @@ layout(push_constant) uniform Params {
   uint dilation;  // tiles hold outputs `dilation` apart (see winograd_input.comp)
 } p;
 
-uint tile_origin(uint t, uint d) { return (t / d) * 2u * d + t % d; }
+uint tile_origin(uint t, uint d) { return (t / d) * M * d + t % d; }
+
+// Aᵀ q for one column. F(2x2,3x3): Aᵀ = [1 1 1 0; 0 1 -1 -1].
+// F(4x4,3x3): Aᵀ = [1 1 1 1 1 0; 0 1 -1 2 -2 0; 0 1 1 4 4 0; 0 1 -1 8 -8 1].
+float[kMaxM] transform(const float q[kMaxN]) {
+  float r[kMaxM];
+  if (M == 2u) {
+    r[0] = q[0] + q[1] + q[2];
+    r[1] = q[1] - q[2] - q[3];
+    r[2] = 0.0;
+    r[3] = 0.0;
+  } else {
+    const float s1 = q[1] + q[2], d1 = q[1] - q[2], s2 = q[3] + q[4], d2 = q[3] - q[4];
+    r[0] = q[0] + s1 + s2;
+    r[1] = d1 + 2.0 * d2;
+    r[2] = s1 + 4.0 * s2;
+    r[3] = d1 + 8.0 * d2 + q[5];
+  }
+  return r;
+}
 
 void main() {
   const uint t = gl_GlobalInvocationID.x, co = gl_GlobalInvocationID.y;
   if (t >= p.tiles || co >= p.cout) return;
   const uint stride = p.cout * p.tiles;
-  float q[4][4];
-  uint at = p.off_m + co * p.tiles + t;
-  for (int i = 0; i < 4; ++i)
-    for (int j = 0; j < 4; ++j, at += stride) q[i][j] = texelFetch(m, int(at)).x;
-  // Aᵀ = [1 1 1 0; 0 1 -1 -1], applied on both sides.
-  float r[2][4];
-  for (int j = 0; j < 4; ++j) {
-    r[0][j] = q[0][j] + q[1][j] + q[2][j];
-    r[1][j] = q[1][j] - q[2][j] - q[3][j];
+  float cols[kMaxN][kMaxM];  // cols[j] = Aᵀ applied to column j of Q
+  for (uint j = 0; j < N; ++j) {
+    float column[kMaxN];
+    for (uint i = 0; i < kMaxN; ++i) column[i] = 0.0;
+    for (uint i = 0; i < N; ++i) column[i] = texelFetch(m, int(p.off_m + (i * N + j) * stride + co * p.tiles + t)).x;
+    cols[j] = transform(column);
   }
   const uint d = p.dilation;
   const uint oy = tile_origin(t / p.tiles_w, d), ox = tile_origin(t % p.tiles_w, d);
   const uint act = (p.flags >> 2) & 3u;
   const float b = (p.flags & 1u) != 0u ? bias[p.off_b + co] : 0.0;
-  for (uint i = 0; i < 2u; ++i) {
-    const float row[2] = {r[i][0] + r[i][1] + r[i][2], r[i][1] - r[i][2] - r[i][3]};
-    for (uint j = 0; j < 2u; ++j) {
+  for (uint i = 0; i < M; ++i) {
+    float row[kMaxN];
+    for (uint j = 0; j < kMaxN; ++j) row[j] = j < N ? cols[j][i] : 0.0;
+    const float tile_row[kMaxM] = transform(row);  // (Aᵀ Q A) row i
+    for (uint j = 0; j < M; ++j) {
       const uint yy = oy + i * d, xx = ox + j * d;
       if (yy >= p.OH || xx >= p.OW) continue;
       const uint index = co * p.OH * p.OW + yy * p.OW + xx;
-      float v = row[j] + b;
+      float v = tile_row[j] + b;
       if ((p.flags & 2u) != 0u) v += res[p.off_r + index];
       if (act == 1u) v = v < 0.0 ? 0.0 : v;
       else if (act == 2u) v = v < 0.0 ? v * p.slope : v;

@@ -8,19 +8,34 @@
 namespace dytanvo::rt::ops {
 namespace {
 
-constexpr int kPositions = 16;  // 4x4 transform positions
 constexpr uint32_t kLocal = 64;
 
-// G = [1 0 0; 1/2 1/2 1/2; 1/2 -1/2 1/2; 0 0 1]; U = G g Gᵀ in double, rounded once.
-std::array<float, 16> transform_kernel(const float* g) {
-  const double G[4][3] = {{1, 0, 0}, {0.5, 0.5, 0.5}, {0.5, -0.5, 0.5}, {0, 0, 1}};
-  double t[4][3];
-  for (int i = 0; i < 4; ++i)
+// The kernel transform G (N x 3, N = tile + 2) of F(2x2,3x3) and of F(4x4,3x3) (points 0, ±1,
+// ±2, ∞); the data transforms Bᵀ and Aᵀ are in winograd_input.comp and winograd_output.comp.
+constexpr double kG2[4][3] = {{1, 0, 0}, {0.5, 0.5, 0.5}, {0.5, -0.5, 0.5}, {0, 0, 1}};
+constexpr double kG4[6][3] = {{1.0 / 4, 0, 0},
+                              {-1.0 / 6, -1.0 / 6, -1.0 / 6},
+                              {-1.0 / 6, 1.0 / 6, -1.0 / 6},
+                              {1.0 / 24, 1.0 / 12, 1.0 / 6},
+                              {1.0 / 24, -1.0 / 12, 1.0 / 6},
+                              {0, 0, 1}};
+
+// U = G g Gᵀ in double, rounded once; U[i * N + k].
+std::vector<float> transform_kernel(const float* g, int tile) {
+  const int n = tile + 2;
+  const double(*G)[3] = tile == 2 ? kG2 : kG4;
+  double t[6][3];
+  for (int i = 0; i < n; ++i)
     for (int j = 0; j < 3; ++j) t[i][j] = G[i][0] * g[j] + G[i][1] * g[3 + j] + G[i][2] * g[6 + j];
-  std::array<float, 16> u{};
-  for (int i = 0; i < 4; ++i)
-    for (int k = 0; k < 4; ++k) u[i * 4 + k] = float(t[i][0] * G[k][0] + t[i][1] * G[k][1] + t[i][2] * G[k][2]);
+  std::vector<float> u(size_t(n) * n);
+  for (int i = 0; i < n; ++i)
+    for (int k = 0; k < n; ++k) u[i * n + k] = float(t[i][0] * G[k][0] + t[i][1] * G[k][1] + t[i][2] * G[k][2]);
   return u;
+}
+
+void check_tile(const std::string& name, int tile) {
+  if (tile != 2 && tile != 4)
+    throw RuntimeError(name + ": Winograd output tile must be 2 (F(2x2,3x3)) or 4 (F(4x4,3x3)), not " + std::to_string(tile));
 }
 
 Tensor flat_view(const Tensor& flat, Shape shape, const char* what) {
@@ -38,38 +53,44 @@ bool winograd_applies(const Conv2dGeometry& g) {
          g.pad_w == g.dil_w && g.groups == 1;
 }
 
+int winograd_positions(int tile) { return (tile + 2) * (tile + 2); }
+
 namespace {
-// Tiles along one axis: per sub-lattice, pairs of its ceil(n / d) samples.
-uint32_t tiles_along(int n, int d) { return uint32_t(d) * uint32_t(((n + d - 1) / d + 1) / 2); }
+// Tiles along one axis: per sub-lattice, groups of `tile` of its ceil(n / d) samples.
+uint32_t tiles_along(int n, int d, int tile) { return uint32_t(d) * uint32_t(((n + d - 1) / d + tile - 1) / tile); }
 }  // namespace
 
-uint64_t winograd_tiles(int h, int w, int dilation) {
-  return uint64_t(tiles_along(h, dilation)) * tiles_along(w, dilation);
+uint64_t winograd_tiles(int h, int w, int dilation, int tile) {
+  return uint64_t(tiles_along(h, dilation, tile)) * tiles_along(w, dilation, tile);
 }
 
 WinogradWeights winograd_weights(Program& program, const std::string& name, std::span<const float> weight,
-                                 std::span<const float> bias, int cout, int cin, int chunk_channels, int dilation) {
+                                 std::span<const float> bias, int cout, int cin, int chunk_channels, int dilation,
+                                 int tile) {
   expect_size(name + ".weight", weight.size(), size_t(cout) * cin * 9);
   if (!bias.empty()) expect_size(name + ".bias", bias.size(), size_t(cout));
   if (chunk_channels <= 0) throw RuntimeError(name + ": Winograd chunk must hold at least one channel");
-  std::vector<std::array<float, 16>> u(size_t(cout) * cin);
-  for (size_t i = 0; i < u.size(); ++i) u[i] = transform_kernel(weight.data() + i * 9);
+  check_tile(name, tile);
+  const int positions = winograd_positions(tile);
+  std::vector<std::vector<float>> u(size_t(cout) * cin);
+  for (size_t i = 0; i < u.size(); ++i) u[i] = transform_kernel(weight.data() + i * 9, tile);
 
   WinogradWeights w;
   w.cout = cout;
   w.cin = cin;
   w.dilation = dilation;
+  w.tile = tile;
   for (int begin = 0; begin < cin; begin += chunk_channels) {
     const int n = std::min(chunk_channels, cin - begin);
     // Group k of the 1x1 convolution multiplies position k: weight[(k*cout + co)][ci].
-    std::vector<float> gemm(size_t(kPositions) * cout * n);
-    for (int k = 0; k < kPositions; ++k)
+    std::vector<float> gemm(size_t(positions) * cout * n);
+    for (int k = 0; k < positions; ++k)
       for (int co = 0; co < cout; ++co)
         for (int ci = 0; ci < n; ++ci) gemm[(size_t(k) * cout + co) * n + ci] = u[size_t(co) * cin + begin + ci][k];
-    auto g = Conv2dGeometry::square(1, 1, 0, 1, kPositions);
+    auto g = Conv2dGeometry::square(1, 1, 0, 1, positions);
     w.chunks.push_back({begin, n,
-                        conv2d_weights(program, name + ".winograd" + std::to_string(begin), gemm, {}, kPositions * cout,
-                                       kPositions * n, g)});
+                        conv2d_weights(program, name + ".winograd" + std::to_string(begin), gemm, {}, positions * cout,
+                                       positions * n, g)});
   }
   w.bias = bias_constant(program, name, bias);
   return w;
@@ -87,22 +108,24 @@ void conv2d_winograd(Program& program, const std::string& name, const Tensor& x,
   expect_shape(name, "output", out, want);
   if (residual) expect_shape(name, "residual", *residual, want);
   if (x.n() != 1) throw RuntimeError(name + ": the Winograd convolution takes batch 1");
-  const uint64_t tiles = winograd_tiles(x.h(), x.w(), w.dilation);
-  const uint32_t tiles_w = tiles_along(x.w(), w.dilation);
-  const Tensor m = flat_view(scratch.m, {1, kPositions * w.cout, 1, int(tiles)}, "products");
+  const uint64_t tiles = winograd_tiles(x.h(), x.w(), w.dilation, w.tile);
+  const uint32_t tiles_w = tiles_along(x.w(), w.dilation, w.tile);
+  const int positions = winograd_positions(w.tile);
+  const Tensor m = flat_view(scratch.m, {1, positions * w.cout, 1, int(tiles)}, "products");
 
   for (size_t c = 0; c < w.chunks.size(); ++c) {
     const auto& chunk = w.chunks[c];
-    const Tensor v = flat_view(scratch.v, {1, kPositions * chunk.channels, 1, int(tiles)}, "transformed input");
+    const Tensor v = flat_view(scratch.v, {1, positions * chunk.channels, 1, int(tiles)}, "transformed input");
     Dispatch in;
     in.name = name + ".winograd_in" + std::to_string(c);
     in.shader = "winograd_input";
     in.local_size = {kLocal, 1, 1};
+    in.constants = {uint32_t(w.tile)};
     in.bindings = {{v, true}, {x.channels(chunk.begin, chunk.channels), false, true}};
     in.push = {uint32_t(x.h()), uint32_t(x.w()), tiles_w, uint32_t(tiles), uint32_t(chunk.channels), uint32_t(w.dilation)};
     in.groups = {groups_for(tiles, kLocal), uint32_t(chunk.channels), 1};
     program.add(std::move(in));
-    // The 16 products, summed over this chunk's channels and added to the earlier chunks'.
+    // The N² products, summed over this chunk's channels and added to the earlier chunks'.
     conv2d(program, name + ".winograd_gemm" + std::to_string(c), v, chunk.gemm, m, {}, c > 0 ? &m : nullptr);
   }
 
@@ -110,6 +133,7 @@ void conv2d_winograd(Program& program, const std::string& name, const Tensor& x,
   o.name = name + ".winograd_out";
   o.shader = "winograd_output";
   o.local_size = {kLocal, 1, 1};
+  o.constants = {uint32_t(w.tile)};
   o.bindings = {{out, true}, {m, false, true}, {w.bias ? *w.bias : m, false}, {residual ? *residual : m, false}};
   o.push = {uint32_t(out.h()), uint32_t(out.w()), tiles_w, uint32_t(tiles), uint32_t(w.cout),
             (w.bias ? 1u : 0u) | (residual ? 2u : 0u) | (uint32_t(epilogue.act) << 2), f32_bits(epilogue.slope),

@@ -4,6 +4,7 @@
 #include "runtime/ops/winograd.h"
 
 #include <functional>
+#include <tuple>
 
 #include "runtime/error.h"
 
@@ -63,10 +64,10 @@ TEST_P(Conv2dTest, MatchesPyTorch) {
 INSTANTIATE_TEST_SUITE_P(Fixtures, Conv2dTest, ::testing::ValuesIn(case_names("conv2d")),
                          [](const auto& info) { return info.param; });
 
-// The Winograd F(2x2,3x3) path on every fixture it applies to (3x3, stride 1, pad = dilation,
-// batch 1), with input-channel chunks of a third of the channels so the chunk accumulation is
-// exercised. Same tolerance as the direct convolution. Non-finite inputs are excluded: Winograd spreads a
-// NaN/Inf over its 2x2 tile by design (see winograd.h).
+// The Winograd F(2x2,3x3) and F(4x4,3x3) paths on every fixture they apply to (3x3, stride 1,
+// pad = dilation, batch 1), with input-channel chunks of a third of the channels so the chunk
+// accumulation is exercised. Same tolerance as the direct convolution. Non-finite inputs are
+// excluded: Winograd spreads a NaN/Inf over its output tile by design (see winograd.h).
 bool winograd_case(const std::string& name) {
   if (name == "MISSING_FIXTURES") return true;  // keep it, so the suite fails loudly
   if (name == "nan_inf_propagation") return false;
@@ -81,24 +82,35 @@ std::vector<std::string> winograd_cases() {
   return names;
 }
 
-class WinogradTest : public GpuTest, public ::testing::WithParamInterface<std::string> {};
+class WinogradTest : public GpuTest, public ::testing::WithParamInterface<std::tuple<std::string, int>> {};
 
 TEST_P(WinogradTest, MatchesPyTorch) {
-  const FixtureCase c = load_case("conv2d", GetParam());
+  const auto& [name, tile] = GetParam();
+  const FixtureCase c = load_case("conv2d", name);
   const rt::Shape xs = c.shape("x"), ws = c.shape("weight");
   const int dilation = geometry_of(c.params).dil_h;
   rt::Program program(context(), "winograd_test");
   const int chunk = std::max(1, (xs.c + 2) / 3);
-  auto w = rt::ops::winograd_weights(program, "conv", c.floats("weight"), bias_of(c), ws.n, xs.c, chunk, dilation);
-  const uint64_t tiles = rt::ops::winograd_tiles(xs.h, xs.w, dilation);
-  auto scratch = rt::ops::make_winograd_scratch(program, 16 * chunk * tiles, 16 * ws.n * tiles);
+  auto w = rt::ops::winograd_weights(program, "conv", c.floats("weight"), bias_of(c), ws.n, xs.c, chunk, dilation, tile);
+  const uint64_t tiles = rt::ops::winograd_tiles(xs.h, xs.w, dilation, tile);
+  const uint64_t positions = rt::ops::winograd_positions(tile);
+  auto scratch = rt::ops::make_winograd_scratch(program, positions * chunk * tiles, positions * ws.n * tiles);
   check_conv_case(c, program, [&](rt::Program& p, const rt::Tensor& x, const rt::Tensor& out, rt::ops::Epilogue e,
                                   const rt::Tensor* r) { rt::ops::conv2d_winograd(p, "conv", x, w, out, scratch, e, r); },
-                  GetParam() + " (Winograd)");
+                  name + " (Winograd F(" + std::to_string(tile) + "x" + std::to_string(tile) + ",3x3))");
 }
 
-INSTANTIATE_TEST_SUITE_P(Fixtures, WinogradTest, ::testing::ValuesIn(winograd_cases()),
-                         [](const auto& info) { return info.param; });
+INSTANTIATE_TEST_SUITE_P(Fixtures, WinogradTest,
+                         ::testing::Combine(::testing::ValuesIn(winograd_cases()), ::testing::Values(2, 4)),
+                         [](const auto& info) {
+                           return std::get<0>(info.param) + "_F" + std::to_string(std::get<1>(info.param));
+                         });
+
+TEST_F(GpuTest, WinogradRejectsUnknownTile) {
+  rt::Program program(context(), "winograd_tile");
+  std::vector<float> weight(4 * 3 * 9, 0.0f);
+  EXPECT_THROW(rt::ops::winograd_weights(program, "conv", weight, {}, 4, 3, 3, 1, 3), rt::RuntimeError);
+}
 
 TEST_F(GpuTest, Conv2dRejectsWrongShapes) {
   rt::Program program(context(), "conv2d_shapes");
