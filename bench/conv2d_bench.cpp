@@ -67,10 +67,6 @@ struct Result {
   bench::Stats device_ms;
 };
 
-// Largest transformed-input chunk the Winograd path may use, in floats (keeps one dedicated
-// buffer well under lavapipe's 128 MiB storage-buffer range).
-constexpr uint64_t kWinogradChunkFloats = 24u << 20;
-
 // winograd_tile: 0 for the direct kernel, else the Winograd output tile (2 or 4).
 Result time_conv(rt::Context& ctx, const ConvShape& s, int iterations, int winograd_tile) {
   std::mt19937 rng(1);
@@ -85,11 +81,9 @@ Result time_conv(rt::Context& ctx, const ConvShape& s, int iterations, int winog
   rt::Tensor y = program.persistent(rt::ops::conv2d_output_shape(x.shape(), w), "y");
   const rt::ops::Epilogue epilogue{s.leaky ? rt::ops::Activation::LeakyReLU : rt::ops::Activation::None, 0.1f};
   if (winograd_tile && rt::ops::winograd_applies(geometry)) {
-    const uint64_t tiles = rt::ops::winograd_tiles(s.h, s.w, s.dilation, winograd_tile);
-    const uint64_t positions = rt::ops::winograd_positions(winograd_tile);
-    const int chunk = int(std::min<uint64_t>(s.cin, kWinogradChunkFloats / (positions * tiles)));
+    const int chunk = rt::ops::winograd_chunk_channels(s.h, s.w, s.cin, s.dilation, winograd_tile);
     auto ww = rt::ops::winograd_weights(program, s.name, weight, bias, s.cout, s.cin, chunk, s.dilation, winograd_tile);
-    auto scratch = rt::ops::make_winograd_scratch(program, positions * chunk * tiles, positions * s.cout * tiles);
+    auto scratch = rt::ops::make_winograd_scratch(program, rt::ops::winograd_scratch_size(ww, s.h, s.w));
     rt::ops::conv2d_winograd(program, s.name, x, ww, y, scratch, epilogue);
   } else {
     rt::ops::conv2d(program, s.name, x, w, y, epilogue);

@@ -33,10 +33,6 @@ rt::ops::Conv2dWeights load_conv(rt::Program& program, const weights::WeightStor
 }
 
 namespace {
-// Transformed-input chunk (floats): one dedicated buffer well under lavapipe's 128 MiB
-// storage-buffer range.
-constexpr uint64_t kWinogradChunkFloats = 24u << 20;
-
 bool winograd_wanted(const rt::Context& ctx) {
   const char* env = std::getenv("DYTANVO_WINOGRAD");
   if (env && *env) return std::string(env) != "0";
@@ -79,13 +75,10 @@ ConvLayer ConvLoader::load(const weights::WeightStore& store, const std::string&
   int tile = winograd_enabled_ && rt::ops::winograd_applies(g) ? winograd_tile_for(layer.cin, layer.cout, out_h * out_w) : 0;
   if (tile && forced_tile_) tile = forced_tile_;
   if (tile) {
-    layer.tiles = rt::ops::winograd_tiles(out_h, out_w, dilation, tile);
-    const uint64_t positions = rt::ops::winograd_positions(tile);
-    const int chunk = int(std::clamp<uint64_t>(kWinogradChunkFloats / (positions * layer.tiles), 1, uint64_t(layer.cin)));
+    const int chunk = rt::ops::winograd_chunk_channels(out_h, out_w, layer.cin, dilation, tile);
     layer.winograd = rt::ops::winograd_weights(program_, key, w.data, optional_bias(store, key), layer.cout, layer.cin,
                                                chunk, dilation, tile);
-    v_elements_ = std::max(v_elements_, positions * chunk * layer.tiles);
-    m_elements_ = std::max(m_elements_, positions * layer.cout * layer.tiles);
+    scratch_size_.cover(rt::ops::winograd_scratch_size(*layer.winograd, out_h, out_w));
   } else {
     layer.direct = rt::ops::conv2d_weights(program_, key, w.data, optional_bias(store, key), layer.cout, layer.cin, g);
   }
@@ -95,7 +88,7 @@ ConvLayer ConvLoader::load(const weights::WeightStore& store, const std::string&
 void ConvLoader::record(const std::string& name, const rt::Tensor& x, const ConvLayer& layer, const rt::Tensor& out,
                         rt::ops::Epilogue epilogue, const rt::Tensor* residual) {
   if (layer.direct) return rt::ops::conv2d(program_, name, x, *layer.direct, out, epilogue, residual);
-  if (!scratch_) scratch_ = rt::ops::make_winograd_scratch(program_, v_elements_, m_elements_);
+  if (!scratch_) scratch_ = rt::ops::make_winograd_scratch(program_, scratch_size_);
   rt::ops::conv2d_winograd(program_, name, x, *layer.winograd, out, *scratch_, epilogue, residual);
 }
 

@@ -28,7 +28,6 @@ struct ConvLayer {
   std::optional<rt::ops::Conv2dWeights> direct;
   std::optional<rt::ops::WinogradWeights> winograd;
   int cin = 0, cout = 0;
-  uint64_t tiles = 0;  // Winograd tiles of the output
 };
 
 // Decides the path per layer and sizes the Winograd scratch that all of them share.
@@ -47,7 +46,7 @@ class ConvLoader {
   rt::Program& program_;
   bool winograd_enabled_;
   int forced_tile_;  // DYTANVO_WINOGRAD_TILE, 0 if unset
-  uint64_t v_elements_ = 0, m_elements_ = 0;
+  rt::ops::WinogradScratchSize scratch_size_;
   std::optional<rt::ops::WinogradScratch> scratch_;
 };
 

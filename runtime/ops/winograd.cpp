@@ -1,6 +1,7 @@
 #include "runtime/ops/winograd.h"
 
 #include <algorithm>
+#include <array>
 
 #include "runtime/error.h"
 #include "runtime/ops/checks.h"
@@ -20,14 +21,16 @@ constexpr double kG4[6][3] = {{1.0 / 4, 0, 0},
                               {1.0 / 24, -1.0 / 12, 1.0 / 6},
                               {0, 0, 1}};
 
+constexpr int kMaxPositions = 36;
+
 // U = G g Gᵀ in double, rounded once; U[i * N + k].
-std::vector<float> transform_kernel(const float* g, int tile) {
+std::array<float, kMaxPositions> transform_kernel(const float* g, int tile) {
   const int n = tile + 2;
   const double(*G)[3] = tile == 2 ? kG2 : kG4;
   double t[6][3];
   for (int i = 0; i < n; ++i)
     for (int j = 0; j < 3; ++j) t[i][j] = G[i][0] * g[j] + G[i][1] * g[3 + j] + G[i][2] * g[6 + j];
-  std::vector<float> u(size_t(n) * n);
+  std::array<float, kMaxPositions> u{};
   for (int i = 0; i < n; ++i)
     for (int k = 0; k < n; ++k) u[i * n + k] = float(t[i][0] * G[k][0] + t[i][1] * G[k][1] + t[i][2] * G[k][2]);
   return u;
@@ -53,15 +56,33 @@ bool winograd_applies(const Conv2dGeometry& g) {
          g.pad_w == g.dil_w && g.groups == 1;
 }
 
-int winograd_positions(int tile) { return (tile + 2) * (tile + 2); }
-
 namespace {
+// Transform positions of a tile size, (tile + 2)²: the groups of the GEMM.
+int positions_of(int tile) { return (tile + 2) * (tile + 2); }
+
 // Tiles along one axis: per sub-lattice, groups of `tile` of its ceil(n / d) samples.
 uint32_t tiles_along(int n, int d, int tile) { return uint32_t(d) * uint32_t(((n + d - 1) / d + tile - 1) / tile); }
+
+uint64_t tiles_of(int h, int w, int dilation, int tile) {
+  return uint64_t(tiles_along(h, dilation, tile)) * tiles_along(w, dilation, tile);
+}
 }  // namespace
 
-uint64_t winograd_tiles(int h, int w, int dilation, int tile) {
-  return uint64_t(tiles_along(h, dilation, tile)) * tiles_along(w, dilation, tile);
+int winograd_chunk_channels(int h, int w, int cin, int dilation, int tile, uint64_t max_chunk_floats) {
+  const uint64_t per_channel = positions_of(tile) * tiles_of(h, w, dilation, tile);
+  return int(std::clamp<uint64_t>(max_chunk_floats / per_channel, 1, uint64_t(std::max(cin, 1))));
+}
+
+void WinogradScratchSize::cover(const WinogradScratchSize& other) {
+  v = std::max(v, other.v);
+  m = std::max(m, other.m);
+}
+
+WinogradScratchSize winograd_scratch_size(const WinogradWeights& w, int h, int w_out) {
+  const uint64_t per_channel = positions_of(w.tile) * tiles_of(h, w_out, w.dilation, w.tile);
+  int widest = 0;
+  for (const auto& chunk : w.chunks) widest = std::max(widest, chunk.channels);
+  return {per_channel * widest, per_channel * w.cout};
 }
 
 WinogradWeights winograd_weights(Program& program, const std::string& name, std::span<const float> weight,
@@ -71,8 +92,8 @@ WinogradWeights winograd_weights(Program& program, const std::string& name, std:
   if (!bias.empty()) expect_size(name + ".bias", bias.size(), size_t(cout));
   if (chunk_channels <= 0) throw RuntimeError(name + ": Winograd chunk must hold at least one channel");
   check_tile(name, tile);
-  const int positions = winograd_positions(tile);
-  std::vector<std::vector<float>> u(size_t(cout) * cin);
+  const int positions = positions_of(tile);
+  std::vector<std::array<float, kMaxPositions>> u(size_t(cout) * cin);
   for (size_t i = 0; i < u.size(); ++i) u[i] = transform_kernel(weight.data() + i * 9, tile);
 
   WinogradWeights w;
@@ -96,9 +117,8 @@ WinogradWeights winograd_weights(Program& program, const std::string& name, std:
   return w;
 }
 
-WinogradScratch make_winograd_scratch(Program& program, uint64_t v_elements, uint64_t m_elements) {
-  return {program.dedicated({1, 1, 1, int(v_elements)}, "winograd.V"),
-          program.dedicated({1, 1, 1, int(m_elements)}, "winograd.M")};
+WinogradScratch make_winograd_scratch(Program& program, const WinogradScratchSize& size) {
+  return {program.dedicated({1, 1, 1, int(size.v)}, "winograd.V"), program.dedicated({1, 1, 1, int(size.m)}, "winograd.M")};
 }
 
 void conv2d_winograd(Program& program, const std::string& name, const Tensor& x, const WinogradWeights& w,
@@ -108,9 +128,9 @@ void conv2d_winograd(Program& program, const std::string& name, const Tensor& x,
   expect_shape(name, "output", out, want);
   if (residual) expect_shape(name, "residual", *residual, want);
   if (x.n() != 1) throw RuntimeError(name + ": the Winograd convolution takes batch 1");
-  const uint64_t tiles = winograd_tiles(x.h(), x.w(), w.dilation, w.tile);
+  const uint64_t tiles = tiles_of(x.h(), x.w(), w.dilation, w.tile);
   const uint32_t tiles_w = tiles_along(x.w(), w.dilation, w.tile);
-  const int positions = winograd_positions(w.tile);
+  const int positions = positions_of(w.tile);
   const Tensor m = flat_view(scratch.m, {1, positions * w.cout, 1, int(tiles)}, "products");
 
   for (size_t c = 0; c < w.chunks.size(); ++c) {

@@ -3,8 +3,8 @@
 // conv2d epilogue. They need 2.25x and 4x fewer multiply-adds than the direct convolution.
 // Finite inputs give the direct result to float32 rounding (F(4x4) with larger transform
 // coefficients, so a few times the rounding error of F(2x2)); a NaN or Inf spreads to its whole
-// output tile (and an Inf can become NaN), unlike the direct convolution. Dilated convolutions (pad = dilation) are run on
-// their sub-lattices, with tiles of outputs `dilation` apart.
+// output tile (and an Inf can become NaN), unlike the direct convolution. Dilated convolutions
+// (pad = dilation) are run on their sub-lattices, with tiles of outputs `dilation` apart.
 #pragma once
 
 #include <optional>
@@ -30,22 +30,34 @@ struct WinogradWeights {
   int tile = 2;  // output tile: 2 for F(2x2,3x3), 4 for F(4x4,3x3)
 };
 
-// Transform positions of a tile size, (tile + 2)²: the groups of the GEMM.
-int winograd_positions(int tile);
+// Default cap on one chunk's transformed input, in floats: one dedicated buffer well under
+// lavapipe's 128 MiB storage-buffer range.
+constexpr uint64_t kWinogradMaxChunkFloats = 24u << 20;
 
-// Transformed weights U = G g Gᵀ, split into input-channel chunks of at most `chunk_channels`.
+// The most input channels per chunk whose transformed input fits `max_chunk_floats` (at least 1,
+// at most cin) for an h x w output.
+int winograd_chunk_channels(int h, int w, int cin, int dilation, int tile,
+                            uint64_t max_chunk_floats = kWinogradMaxChunkFloats);
+
+// Transformed weights U = G g Gᵀ, split into input-channel chunks of at most `chunk_channels`;
+// `tile` is 2 for F(2x2,3x3) or 4 for F(4x4,3x3).
 WinogradWeights winograd_weights(Program& program, const std::string& name, std::span<const float> weight,
-                                 std::span<const float> bias, int cout, int cin, int chunk_channels, int dilation = 1,
-                                 int tile = 2);
+                                 std::span<const float> bias, int cout, int cin, int chunk_channels, int dilation,
+                                 int tile);
+
+// Scratch elements: V for the largest chunk, M for all outputs. `cover` grows it to fit another
+// layer too, so one scratch serves every Winograd convolution of a program.
+struct WinogradScratchSize {
+  uint64_t v = 0, m = 0;
+  void cover(const WinogradScratchSize& other);
+};
+WinogradScratchSize winograd_scratch_size(const WinogradWeights& w, int h, int w_out);
 
 // Scratch shared by every Winograd convolution of a program (each is used in turn).
 struct WinogradScratch {
   Tensor v, m;  // flat dedicated tensors
 };
-WinogradScratch make_winograd_scratch(Program& program, uint64_t v_elements, uint64_t m_elements);
-// Output tiles of one layer; its scratch needs positions * tiles * channels elements for V (per
-// chunk) and positions * tiles * cout for M.
-uint64_t winograd_tiles(int h, int w, int dilation = 1, int tile = 2);
+WinogradScratch make_winograd_scratch(Program& program, const WinogradScratchSize& size);
 
 // out = act(conv3x3(x) + bias + residual); batch 1.
 void conv2d_winograd(Program& program, const std::string& name, const Tensor& x, const WinogradWeights& w,

@@ -92,9 +92,7 @@ TEST_P(WinogradTest, MatchesPyTorch) {
   rt::Program program(context(), "winograd_test");
   const int chunk = std::max(1, (xs.c + 2) / 3);
   auto w = rt::ops::winograd_weights(program, "conv", c.floats("weight"), bias_of(c), ws.n, xs.c, chunk, dilation, tile);
-  const uint64_t tiles = rt::ops::winograd_tiles(xs.h, xs.w, dilation, tile);
-  const uint64_t positions = rt::ops::winograd_positions(tile);
-  auto scratch = rt::ops::make_winograd_scratch(program, positions * chunk * tiles, positions * ws.n * tiles);
+  auto scratch = rt::ops::make_winograd_scratch(program, rt::ops::winograd_scratch_size(w, xs.h, xs.w));
   check_conv_case(c, program, [&](rt::Program& p, const rt::Tensor& x, const rt::Tensor& out, rt::ops::Epilogue e,
                                   const rt::Tensor* r) { rt::ops::conv2d_winograd(p, "conv", x, w, out, scratch, e, r); },
                   name + " (Winograd F(" + std::to_string(tile) + "x" + std::to_string(tile) + ",3x3))");
