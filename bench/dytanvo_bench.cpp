@@ -4,6 +4,8 @@
 // wall time per pair, the arena and weight sizes; as a table and as JSON. With --peers, the same
 // networks and sizes in PyTorch on the CPU with the same thread count, in the same run.
 // Random weights by default (latency does not depend on the values), or the real files.
+// With --fp16 the program stores its tensors as fp16, and the outputs of fp16 and fp32 programs
+// fed the same frames are compared (the accuracy of the fp16 mode).
 #include <CLI/CLI.hpp>
 
 #include <chrono>
@@ -46,6 +48,69 @@ std::filesystem::path write_random_weights(const std::vector<weights::ExpectedTe
   return path;
 }
 
+// Random frames at the network size: a fresh image, then a few pixels changed per pair; and the
+// constant mask and intrinsics layer fed with them.
+struct SyntheticInput {
+  SyntheticInput(int H, int W, uint32_t seed)
+      : rng(seed), frame(size_t(3) * H * W), mask(size_t(H / 4) * (W / 4), 0.0f), intrinsics(size_t(2) * (H / 4) * (W / 4), 0.1f) {
+    for (float& v : frame) v = pixel(rng);
+  }
+  const std::vector<float>& next() {
+    for (size_t k = 0; k < frame.size(); k += 97) frame[k] = pixel(rng);
+    return frame;
+  }
+  std::mt19937 rng;
+  std::uniform_real_distribution<float> pixel{0.0f, 1.0f};
+  std::vector<float> frame, mask, intrinsics;
+};
+
+// Largest and RMS difference of `got` from `want`, and want's largest magnitude.
+struct Difference {
+  double max_abs = 0, rms = 0, max_ref = 0;
+};
+Difference difference(const std::vector<float>& got, const std::vector<float>& want) {
+  Difference d;
+  for (size_t i = 0; i < want.size(); ++i) {
+    const double e = std::fabs(double(got[i]) - want[i]);
+    d.max_abs = std::max(d.max_abs, e);
+    d.rms += e * e;
+    d.max_ref = std::max(d.max_ref, std::fabs(double(want[i])));
+  }
+  d.rms = want.empty() ? 0 : std::sqrt(d.rms / want.size());
+  return d;
+}
+
+// Runs an fp32 and an fp16 program on the same `pairs` frame pairs and reports how far the fp16
+// flow (in pixels at 1/4 resolution) and motion are from the fp32 ones.
+nlohmann::json fp16_accuracy(rt::Context& ctx, const weights::WeightStore& flow, const weights::WeightStore& pose,
+                             OdometryConfig config, int pairs) {
+  config.profile = false;
+  config.keep_flow = true;
+  config.fp16 = false;
+  Odometry fp32(ctx, flow, pose, config);
+  config.fp16 = true;
+  Odometry fp16(ctx, flow, pose, config);
+  SyntheticInput in(config.height, config.width, 5);
+  for (Odometry* vo : {&fp32, &fp16}) {
+    vo->set_intrinsics(in.intrinsics);
+    vo->begin(in.frame);
+  }
+  Difference flow_worst, motion_worst;
+  for (int i = 0; i < pairs; ++i) {
+    const auto& frame = in.next();
+    const PairResult want = fp32.step(frame, in.mask), got = fp16.step(frame, in.mask);
+    const Difference f = difference(got.flow, want.flow), m = difference(got.motion, want.motion);
+    flow_worst = {std::max(flow_worst.max_abs, f.max_abs), std::max(flow_worst.rms, f.rms),
+                  std::max(flow_worst.max_ref, f.max_ref)};
+    motion_worst = {std::max(motion_worst.max_abs, m.max_abs), std::max(motion_worst.rms, m.rms),
+                    std::max(motion_worst.max_ref, m.max_ref)};
+  }
+  // The flow is read back in px/20 at 1/4 resolution; x20 gives pixels there.
+  return {{"pairs", pairs},
+          {"flow_max_abs_px", flow_worst.max_abs * 20}, {"flow_rms_px", flow_worst.rms * 20},
+          {"flow_max_px", flow_worst.max_ref * 20},
+          {"motion_max_abs", motion_worst.max_abs}, {"motion_max", motion_worst.max_ref}};
+}
 
 }  // namespace
 
@@ -53,7 +118,7 @@ int main(int argc, char** argv) {
   CLI::App app{"DytanVO frame-pair latency on a Vulkan device, with PyTorch CPU side by side"};
   std::string size = "448x640", flow_path, pose_path, json_path, python = DYTANVO_PYTHON_PATH;
   int threads = 0, pairs = 5, warmup = 1;
-  bool peers = false;
+  bool peers = false, fp16 = false;
   app.add_option("--size", size, "network input HxW")->capture_default_str();
   app.add_option("--pairs", pairs, "timed frame pairs")->capture_default_str()->check(CLI::PositiveNumber);
   app.add_option("--warmup", warmup, "untimed frame pairs first")->capture_default_str()->check(CLI::NonNegativeNumber);
@@ -61,6 +126,7 @@ int main(int argc, char** argv) {
   app.add_option("--flow-weights", flow_path, "real matching-network weights (default: random)");
   app.add_option("--pose-weights", pose_path, "real pose-network weights (default: random)");
   app.add_flag("--peers", peers, "also time the same networks in PyTorch on the CPU");
+  app.add_flag("--fp16", fp16, "fp16 storage of every tensor; also reports its accuracy against fp32");
   app.add_option("--json", json_path, "write the results as JSON");
   app.add_option("--python", python, "Python with torch, for --peers");
   CLI11_PARSE(app, argc, argv);
@@ -72,6 +138,7 @@ int main(int argc, char** argv) {
     config.height = network.height;
     config.width = network.width;
     config.profile = true;
+    config.fp16 = fp16;
     const auto tmp = std::filesystem::temp_directory_path();
     if (flow_path.empty()) flow_path = write_random_weights(manifests::pwc(), tmp / "dytanvo-bench-pwc.safetensors", 1);
     if (pose_path.empty()) pose_path = write_random_weights(manifests::pose(), tmp / "dytanvo-bench-pose.safetensors", 2);
@@ -79,20 +146,17 @@ int main(int argc, char** argv) {
 
     rt::Context ctx;
     Odometry vo(ctx, flow, pose, config);
-    const int H = config.height, W = config.width, h = H / 4, w = W / 4;
-    std::mt19937 rng(3);
-    std::uniform_real_distribution<float> pixel(0.0f, 1.0f);
-    std::vector<float> frame(size_t(3) * H * W), mask(size_t(h) * w, 0.0f), intr(size_t(2) * h * w, 0.1f);
-    for (float& v : frame) v = pixel(rng);
-    vo.set_intrinsics(intr);
-    vo.begin(frame);
+    const int H = config.height, W = config.width;
+    SyntheticInput in(H, W, 3);
+    vo.set_intrinsics(in.intrinsics);
+    vo.begin(in.frame);
 
     std::map<std::string, std::vector<double>> stage_ms;
     std::vector<double> wall_ms;
     for (int i = 0; i < warmup + pairs; ++i) {
-      for (size_t k = 0; k < frame.size(); k += 97) frame[k] = pixel(rng);  // a new frame each pair
+      const auto& frame = in.next();  // a new frame each pair
       const auto t0 = Clock::now();
-      vo.step(frame, mask);
+      vo.step(frame, in.mask);
       const double ms = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
       if (i < warmup) continue;
       wall_ms.push_back(ms);
@@ -101,9 +165,10 @@ int main(int argc, char** argv) {
       stage_ms["host upload + readback + submit"].push_back(ms - device);
     }
 
-    std::printf("device: %s (%s)\ndriver: %s\nthreads: %d   commit: %s   size: %dx%d   pairs: %d (+%d warm-up)\n",
+    std::printf("device: %s (%s)\ndriver: %s\nthreads: %d   commit: %s   size: %dx%d   pairs: %d (+%d warm-up)   "
+                "storage: %s\n",
                 ctx.info().name.c_str(), ctx.info().type.c_str(), ctx.info().driver.c_str(), threads,
-                bench::git_commit().c_str(), H, W, pairs, warmup);
+                bench::git_commit().c_str(), H, W, pairs, warmup, fp16 ? "fp16" : "fp32");
     const uint64_t device_bytes = vo.arena_bytes() + vo.scratch_bytes() + vo.weight_bytes();
     std::printf("arena %.1f MiB, scratch %.1f MiB, weights %.1f MiB: %.1f MiB of device memory\n\n",
                 vo.arena_bytes() / 1048576.0, vo.scratch_bytes() / 1048576.0, vo.weight_bytes() / 1048576.0,
@@ -117,7 +182,8 @@ int main(int argc, char** argv) {
     if (peers) std::printf(" %10s %8s", "torch ms", "speedup");
     std::printf("\n");
     nlohmann::json out = {{"device", ctx.info().name}, {"driver", ctx.info().driver}, {"threads", threads},
-                          {"commit", bench::git_commit()}, {"size", size}, {"arena_bytes", vo.arena_bytes()},
+                          {"commit", bench::git_commit()}, {"size", size}, {"storage", fp16 ? "fp16" : "fp32"},
+                          {"arena_bytes", vo.arena_bytes()},
                           {"weight_bytes", vo.weight_bytes()}, {"scratch_bytes", vo.scratch_bytes()},
                           {"device_bytes", device_bytes}, {"stages", nlohmann::json::object()}};
     auto row = [&](const std::string& name, const std::vector<double>& v, double macs, const char* peer_key) {
@@ -144,6 +210,14 @@ int main(int argc, char** argv) {
     }
     row("end to end, 1 iteration (wall)", wall_ms, vo.matcher_macs() + vo.pose_macs(), "pair_ms");
     std::printf("end to end, 2 and 3 iterations: n/a (the segmentation network is not implemented yet)\n");
+    if (fp16) {
+      const nlohmann::json a = fp16_accuracy(ctx, flow, pose, config, 3);
+      std::printf("\nfp16 against fp32, same frames (%d pairs): flow max |error| %.4f px (RMS %.4f px; flow up to %.2f px), "
+                  "motion max |error| %.3g (values up to %.3g)\n",
+                  a["pairs"].get<int>(), a["flow_max_abs_px"].get<double>(), a["flow_rms_px"].get<double>(),
+                  a["flow_max_px"].get<double>(), a["motion_max_abs"].get<double>(), a["motion_max"].get<double>());
+      out["fp16_accuracy"] = a;
+    }
     if (!json_path.empty()) std::ofstream(json_path) << out.dump(2) << "\n";
   } catch (const std::exception& e) {
     std::fprintf(stderr, "dytanvo-bench: %s\n", e.what());

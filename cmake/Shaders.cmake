@@ -1,7 +1,8 @@
 # Compiles each GLSL compute shader to SPIR-V, validates it with spirv-val, and embeds the
 # words in the binary, so nothing is read from the source tree at run time.
 #   dytanvo_add_shaders(TARGET name SOURCES a.comp b.comp ... INCLUDES common.glsl ...)
-# produces a static library `name`; `dytanvo::shaders::find("a")` returns the words of a.comp.
+# produces a static library `name`; `dytanvo::shaders::find("a")` returns the words of a.comp, and
+# `find("a_fp16")` those of a.comp compiled with DYTANVO_FP16 (fp16 storage, see shaders/storage.glsl).
 function(dytanvo_add_shaders)
   cmake_parse_arguments(ARG "" "TARGET" "SOURCES;INCLUDES" ${ARGN})
   set(gen_dir ${CMAKE_CURRENT_BINARY_DIR}/spirv)
@@ -11,24 +12,32 @@ function(dytanvo_add_shaders)
   set(decls "")
   set(rows "")
   foreach(src ${ARG_SOURCES})
-    get_filename_component(name ${src} NAME_WE)
-    set(spv ${gen_dir}/${name}.spv)
-    set(words ${gen_dir}/${name}.spv.inc)
-    add_custom_command(
-      OUTPUT ${words}
-      COMMAND ${GLSLANG_VALIDATOR} ${glslang_flags} -o ${spv} ${CMAKE_CURRENT_SOURCE_DIR}/${src}
-      COMMAND ${SPIRV_VAL} --target-env vulkan1.1 ${spv}
-      COMMAND ${GLSLANG_VALIDATOR} ${glslang_flags} --vn spv_${name} -o ${words} ${CMAKE_CURRENT_SOURCE_DIR}/${src}
-      DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${src} ${ARG_INCLUDES}
-      COMMENT "SPIR-V ${name}"
-      VERBATIM)
-    set(cpp ${gen_dir}/${name}.spv.cpp)
-    file(CONFIGURE OUTPUT ${cpp} CONTENT
+    get_filename_component(base ${src} NAME_WE)
+    # Two variants per shader: fp32 storage (`name`) and fp16 storage (`name_fp16`).
+    foreach(variant "" "_fp16")
+      set(name ${base}${variant})
+      set(defines)
+      if(variant STREQUAL "_fp16")
+        set(defines -DDYTANVO_FP16)
+      endif()
+      set(spv ${gen_dir}/${name}.spv)
+      set(words ${gen_dir}/${name}.spv.inc)
+      add_custom_command(
+        OUTPUT ${words}
+        COMMAND ${GLSLANG_VALIDATOR} ${glslang_flags} ${defines} -o ${spv} ${CMAKE_CURRENT_SOURCE_DIR}/${src}
+        COMMAND ${SPIRV_VAL} --target-env vulkan1.1 ${spv}
+        COMMAND ${GLSLANG_VALIDATOR} ${glslang_flags} ${defines} --vn spv_${name} -o ${words} ${CMAKE_CURRENT_SOURCE_DIR}/${src}
+        DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${src} ${ARG_INCLUDES}
+        COMMENT "SPIR-V ${name}"
+        VERBATIM)
+      set(cpp ${gen_dir}/${name}.spv.cpp)
+      file(CONFIGURE OUTPUT ${cpp} CONTENT
 "#include <cstddef>\n#include <cstdint>\nnamespace dytanvo::shaders {\n#include \"${name}.spv.inc\"\nextern const uint32_t* const spv_${name}_ptr = spv_${name};\nextern const size_t spv_${name}_words = sizeof(spv_${name}) / sizeof(uint32_t);\n}  // namespace dytanvo::shaders\n")
-    set_source_files_properties(${cpp} PROPERTIES OBJECT_DEPENDS ${words})
-    list(APPEND sources ${cpp})
-    string(APPEND decls "extern const uint32_t* const spv_${name}_ptr;\nextern const size_t spv_${name}_words;\n")
-    string(APPEND rows "      {\"${name}\", {spv_${name}_ptr, spv_${name}_words}},\n")
+      set_source_files_properties(${cpp} PROPERTIES OBJECT_DEPENDS ${words})
+      list(APPEND sources ${cpp})
+      string(APPEND decls "extern const uint32_t* const spv_${name}_ptr;\nextern const size_t spv_${name}_words;\n")
+      string(APPEND rows "      {\"${name}\", {spv_${name}_ptr, spv_${name}_words}},\n")
+    endforeach()
   endforeach()
   set(registry ${gen_dir}/registry.cpp)
   file(CONFIGURE OUTPUT ${registry} CONTENT

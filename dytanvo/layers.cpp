@@ -54,9 +54,11 @@ int forced_winograd_tile() {
 // and with 32 outputs once there are 256 inputs or more; on the 14x20 maps its 20 tiles leave
 // the GEMM's lanes idle, and F(2x2,3x3) wins there from 64 outputs; both lose on the 7x10 maps,
 // with fewer outputs and for the 2-channel flow predictors, where the transforms dominate.
-int winograd_tile_for(int cin, int cout, int out_pixels) {
+// fp16 programs get F(2x2,3x3) where F(4x4,3x3) would be chosen: F(4x4)'s transformed values
+// lose too much in fp16 (see winograd_weights).
+int winograd_tile_for(int cin, int cout, int out_pixels, bool fp16) {
   if (cin < 64) return 0;
-  if (out_pixels >= 1024 && (cout >= 64 || (cout >= 32 && cin >= 256))) return 4;
+  if (out_pixels >= 1024 && (cout >= 64 || (cout >= 32 && cin >= 256))) return fp16 ? 2 : 4;
   if (out_pixels >= 256 && cout >= 64) return 2;
   return 0;
 }
@@ -72,7 +74,8 @@ ConvLayer ConvLoader::load(const weights::WeightStore& store, const std::string&
   layer.cout = int(w.shape[0]);
   layer.cin = int(w.shape[1]);
   const rt::ops::Conv2dGeometry g{int(w.shape[2]), int(w.shape[3]), stride, stride, pad, pad, dilation, dilation, 1};
-  int tile = winograd_enabled_ && rt::ops::winograd_applies(g) ? winograd_tile_for(layer.cin, layer.cout, out_h * out_w) : 0;
+  int tile = winograd_enabled_ && rt::ops::winograd_applies(g) ? winograd_tile_for(layer.cin, layer.cout, out_h * out_w, program_.storage() == rt::Element::F16)
+                                                                     : 0;
   if (tile && forced_tile_) tile = forced_tile_;
   if (tile) {
     const int chunk = rt::ops::winograd_chunk_channels(out_h, out_w, layer.cin, dilation, tile);

@@ -18,7 +18,7 @@ std::vector<float> threshold_schedule(float seg_thresh, int iterations) {
 Odometry::Odometry(rt::Context& ctx, const weights::WeightStore& flow_weights, const weights::WeightStore& pose_weights,
                    const OdometryConfig& config, std::unique_ptr<SegmentationStage> segmentation)
     : config_(config),
-      program_(ctx, "dytanvo"),
+      program_(ctx, "dytanvo", config.fp16 ? rt::Element::F16 : rt::Element::F32),
       pwc_(program_, flow_weights, config.height, config.width),
       pose_(program_, pose_weights, config.height / 4, config.width / 4),
       segmentation_(std::move(segmentation)) {

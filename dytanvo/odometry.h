@@ -35,6 +35,7 @@ struct OdometryConfig {
   float seg_thresh = 0.7f;        // final threshold of the schedule (§8.1)
   bool profile = false;           // per-dispatch device timestamps
   bool keep_flow = false;         // read back the flow of every pair
+  bool fp16 = false;              // fp16 storage of every tensor (arithmetic stays fp32; see rt::Program)
 };
 
 struct PairResult {

@@ -15,3 +15,5 @@ add_library(dytanvo_runtime STATIC
 )
 target_include_directories(dytanvo_runtime PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(dytanvo_runtime PUBLIC Vulkan::Vulkan dytanvo_shaders Threads::Threads)
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+target_link_libraries(dytanvo_runtime PRIVATE Eigen3::Eigen)  # Eigen::half: fp32 <-> fp16 on upload and download

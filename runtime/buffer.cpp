@@ -36,24 +36,29 @@ Buffer::Buffer(const Context& ctx, uint64_t bytes, Kind kind, std::string name)
   if (kind == Kind::Staging) vk_check(vkMapMemory(device_, memory_, 0, VK_WHOLE_SIZE, 0, &mapped_), "vkMapMemory" + what);
 }
 
-VkBufferView Buffer::texel_view(int components) {
+VkBufferView Buffer::texel_view(int components, Element element) {
   if (components != 1 && components != 4)
     throw RuntimeError("texel view of buffer '" + name_ + "': components must be 1 or 4, not " + std::to_string(components));
-  VkBufferView& view = components == 1 ? texel_view_ : texel4_view_;
+  const bool half = element == Element::F16, quad = components == 4;
+  VkBufferView& view = views_[half][quad];
   if (!view) {
+    static constexpr VkFormat kFormats[2][2] = {{VK_FORMAT_R32_SFLOAT, VK_FORMAT_R32G32B32A32_SFLOAT},
+                                                {VK_FORMAT_R16_SFLOAT, VK_FORMAT_R16G16B16A16_SFLOAT}};
+    const uint64_t texel_bytes = uint64_t(element_bytes(element)) * components;
     VkBufferViewCreateInfo vi{VK_STRUCTURE_TYPE_BUFFER_VIEW_CREATE_INFO};
     vi.buffer = buffer_;
-    vi.format = components == 1 ? VK_FORMAT_R32_SFLOAT : VK_FORMAT_R32G32B32A32_SFLOAT;
+    vi.format = kFormats[half][quad];
     vi.offset = 0;
-    vi.range = (bytes_ / (4u * components)) * 4u * components;  // whole texels only
+    vi.range = (bytes_ / texel_bytes) * texel_bytes;  // whole texels only
     vk_check(vkCreateBufferView(device_, &vi, nullptr, &view), "vkCreateBufferView for buffer '" + name_ + "'");
   }
   return view;
 }
 
 Buffer::~Buffer() {
-  if (texel_view_) vkDestroyBufferView(device_, texel_view_, nullptr);
-  if (texel4_view_) vkDestroyBufferView(device_, texel4_view_, nullptr);
+  for (auto& per_element : views_)
+    for (VkBufferView view : per_element)
+      if (view) vkDestroyBufferView(device_, view, nullptr);
   if (mapped_) vkUnmapMemory(device_, memory_);
   if (buffer_) vkDestroyBuffer(device_, buffer_, nullptr);
   if (memory_) vkFreeMemory(device_, memory_, nullptr);

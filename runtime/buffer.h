@@ -7,6 +7,8 @@
 #include <cstdint>
 #include <string>
 
+#include "runtime/tensor.h"
+
 namespace dytanvo::rt {
 
 class Context;
@@ -23,9 +25,10 @@ class Buffer {
   uint64_t bytes() const { return bytes_; }
   const std::string& name() const { return name_; }
   void* mapped() const { return mapped_; }  // staging buffers only
-  // A view of the whole buffer for uniform texel buffer bindings (made once per format):
-  // R32_SFLOAT when `components` is 1, R32G32B32A32_SFLOAT (one texel per 4 floats) when 4.
-  VkBufferView texel_view(int components = 1);
+  // A view of the whole buffer for uniform texel buffer bindings (made once per format): one
+  // texel per element (R32_SFLOAT / R16_SFLOAT) when `components` is 1, one per 4 elements
+  // (R32G32B32A32_SFLOAT / R16G16B16A16_SFLOAT) when 4.
+  VkBufferView texel_view(int components, Element element);
 
  private:
   VkDevice device_;
@@ -33,7 +36,7 @@ class Buffer {
   VkDeviceMemory memory_ = VK_NULL_HANDLE;
   uint64_t bytes_;
   void* mapped_ = nullptr;
-  VkBufferView texel_view_ = VK_NULL_HANDLE, texel4_view_ = VK_NULL_HANDLE;
+  VkBufferView views_[2][2] = {};  // [fp16][4 components]
   std::string name_;
 };
 

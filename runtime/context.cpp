@@ -14,6 +14,22 @@
 namespace dytanvo::rt {
 namespace {
 
+bool supports_fp16_storage(VkPhysicalDevice device) {
+  VkPhysicalDeviceProperties p{};
+  vkGetPhysicalDeviceProperties(device, &p);
+  if (p.apiVersion < VK_API_VERSION_1_1) return false;
+  VkPhysicalDevice16BitStorageFeatures storage16{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_16BIT_STORAGE_FEATURES};
+  VkPhysicalDeviceFeatures2 f2{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_FEATURES_2};
+  f2.pNext = &storage16;
+  vkGetPhysicalDeviceFeatures2(device, &f2);
+  for (VkFormat format : {VK_FORMAT_R16_SFLOAT, VK_FORMAT_R16G16B16A16_SFLOAT}) {
+    VkFormatProperties fp{};
+    vkGetPhysicalDeviceFormatProperties(device, format, &fp);
+    if (!(fp.bufferFeatures & VK_FORMAT_FEATURE_UNIFORM_TEXEL_BUFFER_BIT)) return false;
+  }
+  return storage16.storageBuffer16BitAccess == VK_TRUE;
+}
+
 constexpr const char* kValidationLayer = "VK_LAYER_KHRONOS_validation";
 
 std::string env_or(const char* name, const std::string& fallback) {
@@ -198,6 +214,7 @@ void Context::choose_device(const std::string& wanted, bool verbose) {
   info_.max_storage_buffer_range = p.limits.maxStorageBufferRange;
   info_.max_texel_buffer_elements = p.limits.maxTexelBufferElements;
   info_.timestamp_period_ns = p.limits.timestampPeriod;
+  info_.fp16_storage = supports_fp16_storage(physical_);
   vkGetPhysicalDeviceMemoryProperties(physical_, &memory_);
   if (verbose)
     std::fprintf(stderr, "dytanvo: device %d of %u: %s (%s, %s), subgroup %u\n", chosen, n, info_.name.c_str(),
@@ -226,6 +243,9 @@ void Context::create_device() {
   qi.queueCount = 1;
   qi.pQueuePriorities = &priority;
   VkDeviceCreateInfo di{VK_STRUCTURE_TYPE_DEVICE_CREATE_INFO};
+  VkPhysicalDevice16BitStorageFeatures storage16{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_16BIT_STORAGE_FEATURES};
+  storage16.storageBuffer16BitAccess = VK_TRUE;
+  if (info_.fp16_storage) di.pNext = &storage16;
   di.queueCreateInfoCount = 1;
   di.pQueueCreateInfos = &qi;
   vk_check(vkCreateDevice(physical_, &di, nullptr, &device_), "vkCreateDevice(" + info_.name + ")");

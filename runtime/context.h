@@ -44,6 +44,8 @@ struct DeviceInfo {
   uint64_t max_texel_buffer_elements = 0;
   float timestamp_period_ns = 0;
   bool timestamps = false;
+  // fp16 storage programs: 16-bit storage-buffer access plus R16F and RGBA16F uniform texel buffers.
+  bool fp16_storage = false;
   bool is_cpu() const { return type == "CPU"; }
 };
 

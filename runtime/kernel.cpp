@@ -7,7 +7,7 @@
 namespace dytanvo::rt {
 
 std::string KernelDesc::key() const {
-  std::string k = shader + "/b" + std::to_string(bindings) + "/t" + std::to_string(texel_bindings) + "/p" +
+  std::string k = shader + (fp16 ? "_fp16" : "") + "/b" + std::to_string(bindings) + "/t" + std::to_string(texel_bindings) + "/p" +
                   std::to_string(push_bytes) + "/l";
   for (uint32_t v : local_size) k += std::to_string(v) + ",";
   k += "/c";
@@ -16,9 +16,10 @@ std::string KernelDesc::key() const {
 }
 
 Kernel::Kernel(Context& ctx, const KernelDesc& desc) : device_(ctx.device()), desc_(desc) {
-  auto words = shaders::find(desc.shader);
-  if (words.empty()) throw RuntimeError("no embedded shader named '" + desc.shader + "' (shaders/" + desc.shader + ".comp)");
-  const std::string what = " (shader " + desc.shader + ")";
+  const std::string variant = desc.shader + (desc.fp16 ? "_fp16" : "");
+  auto words = shaders::find(variant);
+  if (words.empty()) throw RuntimeError("no embedded shader named '" + variant + "' (shaders/" + desc.shader + ".comp)");
+  const std::string what = " (shader " + variant + ")";
 
   VkShaderModuleCreateInfo mi{VK_STRUCTURE_TYPE_SHADER_MODULE_CREATE_INFO};
   mi.codeSize = words.size() * sizeof(uint32_t);

@@ -25,6 +25,7 @@ struct KernelDesc {
   uint32_t push_bytes = 0;              // size of the push-constant block
   std::array<uint32_t, 3> local_size{64, 1, 1};
   std::vector<uint32_t> constants;      // specialization constants 3, 4, ...
+  bool fp16 = false;                    // the variant compiled for fp16 storage (<shader>_fp16)
   std::string key() const;
 };
 

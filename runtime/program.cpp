@@ -4,6 +4,8 @@
 #include <bit>
 #include <cstring>
 
+#include <Eigen/Core>
+
 #include "runtime/arena.h"
 #include "runtime/context.h"
 #include "runtime/error.h"
@@ -25,16 +27,37 @@ void global_barrier(VkCommandBuffer cb, VkPipelineStageFlags src, VkAccessFlags 
 
 constexpr VkAccessFlags kShaderRW = VK_ACCESS_SHADER_READ_BIT | VK_ACCESS_SHADER_WRITE_BIT;
 
+uint64_t round_up(uint64_t v, uint64_t to) { return (v + to - 1) / to * to; }
+
 // One copy region per batch item, so strided views transfer correctly.
 std::vector<VkBufferCopy> view_regions(const Tensor& t, bool to_device) {
   std::vector<VkBufferCopy> regions;
-  const uint64_t item = uint64_t(t.c()) * t.shape().plane() * 4;
+  const uint64_t eb = element_bytes(t.element());
+  const uint64_t item = uint64_t(t.c()) * t.shape().plane() * eb;
   for (int b = 0; b < t.n(); ++b) {
-    const uint64_t device = (t.element_offset() + uint64_t(b) * t.batch_stride()) * 4;
+    const uint64_t device = (t.element_offset() + uint64_t(b) * t.batch_stride()) * eb;
     const uint64_t host = uint64_t(b) * item;
     regions.push_back(to_device ? VkBufferCopy{host, device, item} : VkBufferCopy{device, host, item});
   }
   return regions;
+}
+
+// Host floats to a staging area holding `element`s, and back.
+void encode(std::span<const float> from, Element element, void* to) {
+  if (element == Element::F32) {
+    std::memcpy(to, from.data(), from.size() * 4);
+    return;
+  }
+  auto* half = static_cast<Eigen::half*>(to);
+  for (size_t i = 0; i < from.size(); ++i) half[i] = Eigen::half(from[i]);  // round to nearest even
+}
+void decode(const void* from, Element element, std::span<float> to) {
+  if (element == Element::F32) {
+    std::memcpy(to.data(), from, to.size() * 4);
+    return;
+  }
+  const auto* half = static_cast<const Eigen::half*>(from);
+  for (size_t i = 0; i < to.size(); ++i) to[i] = float(half[i]);
 }
 
 }  // namespace
@@ -45,7 +68,13 @@ uint32_t Program::query_of_dispatch(size_t index) const {
   return static_cast<uint32_t>(index + dispatch_segment_[index] + 1);
 }
 
-Program::Program(Context& ctx, std::string name) : ctx_(ctx), name_(std::move(name)) { segments_.push_back({"main"}); }
+Program::Program(Context& ctx, std::string name, Element storage)
+    : ctx_(ctx), name_(std::move(name)), storage_(storage) {
+  if (storage == Element::F16 && !ctx.info().fp16_storage)
+    throw RuntimeError("program '" + name_ + "': fp16 storage needs storageBuffer16BitAccess and R16F/RGBA16F uniform "
+                       "texel buffers, which device " + ctx.info().name + " does not support; use fp32");
+  segments_.push_back({"main"});
+}
 
 Program::~Program() {
   VkDevice dev = ctx_.device();
@@ -60,6 +89,7 @@ TensorSlot* Program::new_slot(Storage storage, uint64_t elements, std::string na
   TensorSlot& s = slots_.emplace_back();
   s.storage = storage;
   s.elements = elements;
+  s.element = storage_;
   s.name = std::move(name);
   s.index = static_cast<uint32_t>(slots_.size() - 1);
   return &s;
@@ -83,10 +113,15 @@ uint64_t Program::dedicated_bytes() const {
 }
 
 Tensor Program::constant(Shape shape, std::string name, std::vector<float> data) {
+  return constant(shape, std::move(name), std::move(data), storage_);
+}
+
+Tensor Program::constant(Shape shape, std::string name, std::vector<float> data, Element element) {
   if (data.size() < uint64_t(shape.numel()))
     throw RuntimeError("constant '" + name + "' " + shape.str() + " given only " + std::to_string(data.size()) + " values");
   Tensor t = make_tensor(Storage::Constant, shape, std::move(name));
   t.slot()->elements = data.size();
+  t.slot()->element = element;
   constant_data_.resize(slots_.size());
   constant_data_[t.slot()->index] = std::move(data);
   return t;
@@ -123,6 +158,10 @@ void Program::add(Dispatch d) {
                        std::to_string(kMaxPushBytes));
   for (const Binding& b : d.bindings) {
     if (!b.tensor.valid()) throw RuntimeError("dispatch '" + d.name + "': a binding has no tensor");
+    const Element declared = b.always_f32 ? Element::F32 : storage_;
+    if (!b.texel && b.tensor.element() != declared)
+      throw RuntimeError("dispatch '" + d.name + "': '" + b.tensor.name() + "' is " + element_name(b.tensor.element()) +
+                         " but the shader reads it as " + element_name(declared));
     if (b.written && b.tensor.slot()->storage == Storage::Constant)
       throw RuntimeError("dispatch '" + d.name + "' writes constant '" + b.tensor.name() + "'");
     if (b.tensor.offset_in_slot() + b.tensor.extent() > b.tensor.slot()->elements)
@@ -135,7 +174,8 @@ void Program::add(Dispatch d) {
       if (d.bindings[i].written) throw RuntimeError("dispatch '" + d.name + "': a texel-buffer binding cannot be written");
       texel |= 1u << i;
     }
-  KernelDesc kd{d.shader, static_cast<uint32_t>(d.bindings.size()), texel, push_bytes, d.local_size, d.constants};
+  KernelDesc kd{d.shader, static_cast<uint32_t>(d.bindings.size()), texel, push_bytes, d.local_size, d.constants,
+                storage_ == Element::F16};
   kernels_.push_back(&ctx_.kernel(kd));
   dispatches_.push_back(std::move(d));
   dispatch_segment_.push_back(segment_count() - 1);
@@ -147,53 +187,57 @@ void Program::plan_memory() {
   std::vector<TensorSlot*> planned;
   for (TensorSlot& s : slots_) {
     if (s.storage == Storage::Constant || s.storage == Storage::Dedicated) continue;
-    ArenaRequest r{s.elements * 4, s.first_step, s.last_step};
-    if (s.storage == Storage::Persistent || s.first_step == UINT32_MAX) r = {s.elements * 4, 0, last};
+    const uint64_t bytes = s.elements * element_bytes(s.element);
+    ArenaRequest r{bytes, s.first_step, s.last_step};
+    if (s.storage == Storage::Persistent || s.first_step == UINT32_MAX) r = {bytes, 0, last};
     requests.push_back(r);
     planned.push_back(&s);
   }
   ArenaPlan plan = plan_arena(requests, kSlotAlignment);
-  for (size_t i = 0; i < planned.size(); ++i) planned[i]->offset = plan.offsets[i] / 4;
-  arena_bytes_ = plan.total;
+  for (size_t i = 0; i < planned.size(); ++i) planned[i]->offset = plan.offsets[i] / element_bytes(planned[i]->element);
+  arena_bytes_ = round_up(std::max<uint64_t>(plan.total, 4), 4);
   const uint64_t texel_limit = ctx_.info().max_texel_buffer_elements;
-  if (uses_texel_bindings() && arena_bytes_ / 4 > texel_limit)
-    throw RuntimeError("program '" + name_ + "': " + std::to_string(arena_bytes_ / 4) +
+  const uint64_t arena_elements = arena_bytes_ / element_bytes(storage_);
+  if (uses_texel_bindings() && arena_elements > texel_limit)
+    throw RuntimeError("program '" + name_ + "': " + std::to_string(arena_elements) +
                        " arena elements exceed the device's maxTexelBufferElements " + std::to_string(texel_limit));
-  arena_ = std::make_unique<Buffer>(ctx_, std::max<uint64_t>(arena_bytes_, 4), Buffer::Kind::Device, name_ + ".arena");
+  arena_ = std::make_unique<Buffer>(ctx_, arena_bytes_, Buffer::Kind::Device, name_ + ".arena");
   for (TensorSlot& s : slots_) {
     if (s.storage != Storage::Dedicated) continue;
     if (uses_texel_bindings() && s.elements > texel_limit)
       throw RuntimeError("program '" + name_ + "': dedicated tensor '" + s.name + "' exceeds maxTexelBufferElements");
     s.offset = 0;
     s.buffer = static_cast<uint32_t>(dedicated_.size());
-    dedicated_.push_back(std::make_unique<Buffer>(ctx_, std::max<uint64_t>(s.elements * 4, 4), Buffer::Kind::Device,
+    const uint64_t bytes = round_up(std::max<uint64_t>(s.elements * element_bytes(s.element), 4), 4);
+    dedicated_.push_back(std::make_unique<Buffer>(ctx_, bytes, Buffer::Kind::Device,
                                                   name_ + "." + s.name));
   }
 
   pack_constants();
 }
 
-// Constants go into as few buffers as the device's buffer-range limits allow, in order.
+// Constants go into as few buffers as the device's buffer-range limits allow, in order, each
+// at a 64-byte boundary (a whole number of elements of either type).
 void Program::pack_constants() {
-  uint64_t limit = ctx_.info().max_storage_buffer_range / 4;
-  if (uses_texel_bindings()) limit = std::min(limit, ctx_.info().max_texel_buffer_elements);
-  limit = limit / 16 * 16;
-  std::vector<uint64_t> sizes{0};
+  uint64_t limit = ctx_.info().max_storage_buffer_range;
+  if (uses_texel_bindings()) limit = std::min(limit, ctx_.info().max_texel_buffer_elements * element_bytes(storage_));
+  limit = limit / kSlotAlignment * kSlotAlignment;
+  std::vector<uint64_t> sizes{0};  // bytes
   for (TensorSlot& s : slots_) {
     if (s.storage != Storage::Constant) continue;
-    const uint64_t padded = (s.elements + 15) / 16 * 16;
+    const uint64_t padded = round_up(s.elements * element_bytes(s.element), kSlotAlignment);
     if (padded > limit)
       throw RuntimeError("program '" + name_ + "': constant '" + s.name + "' has " + std::to_string(s.elements) +
-                         " elements, more than one buffer of this device can hold (" + std::to_string(limit) + ")");
+                         " elements, more than one buffer of this device can hold (" + std::to_string(limit) + " bytes)");
     if (sizes.back() + padded > limit) sizes.push_back(0);
     s.buffer = static_cast<uint32_t>(sizes.size() - 1);
-    s.offset = sizes.back();
+    s.offset = sizes.back() / element_bytes(s.element);
     sizes.back() += padded;
   }
-  constant_elements_ = 0;
+  constant_bytes_ = 0;
   for (size_t i = 0; i < sizes.size(); ++i) {
-    constant_elements_ += sizes[i];
-    constants_.push_back(std::make_unique<Buffer>(ctx_, std::max<uint64_t>(sizes[i] * 4, 4), Buffer::Kind::Device,
+    constant_bytes_ += sizes[i];
+    constants_.push_back(std::make_unique<Buffer>(ctx_, std::max<uint64_t>(sizes[i], 4), Buffer::Kind::Device,
                                                   name_ + ".constants" + std::to_string(i)));
   }
 }
@@ -202,11 +246,11 @@ void Program::upload_constants() {
   for (uint32_t i = 0; i < constants_.size(); ++i) {
     Buffer& target = *constants_[i];
     Buffer staging(ctx_, target.bytes(), Buffer::Kind::Staging, target.name() + ".staging");
-    auto* dst = static_cast<float*>(staging.mapped());
-    std::fill(dst, dst + target.bytes() / 4, 0.0f);
+    auto* dst = static_cast<char*>(staging.mapped());
+    std::memset(dst, 0, target.bytes());
     for (TensorSlot& s : slots_)
       if (s.storage == Storage::Constant && s.buffer == i)
-        std::memcpy(dst + s.offset, constant_data_[s.index].data(), s.elements * 4);
+        encode(constant_data_[s.index], s.element, dst + s.offset * element_bytes(s.element));
     ctx_.one_shot([&](VkCommandBuffer cb) {
       VkBufferCopy region{0, 0, target.bytes()};
       vkCmdCopyBuffer(cb, staging.handle(), target.handle(), 1, &region);
@@ -301,7 +345,7 @@ void Program::record_dispatch(VkCommandBuffer cb, size_t index, HazardTracker& h
         throw RuntimeError("dispatch '" + d.name + "': binding " + std::to_string(i) + " ('" + t.name() +
                            "') starts at element " + std::to_string(t.element_offset()) + ", not on a whole " +
                            std::to_string(d.bindings[i].texel_components) + "-component texel");
-      views[i] = buf.texel_view(d.bindings[i].texel_components);
+      views[i] = buf.texel_view(d.bindings[i].texel_components, t.element());
       writes[i].descriptorType = VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER;
       writes[i].pTexelBufferView = &views[i];
     } else {
@@ -310,7 +354,8 @@ void Program::record_dispatch(VkCommandBuffer cb, size_t index, HazardTracker& h
       writes[i].pBufferInfo = &infos[i];
     }
     push.push_back(static_cast<uint32_t>(t.element_offset()));
-    ByteRange range{&buf, t.element_offset() * 4, (t.element_offset() + t.extent()) * 4};
+    const uint64_t eb = element_bytes(t.element());
+    ByteRange range{&buf, t.element_offset() * eb, (t.element_offset() + t.extent()) * eb};
     (d.bindings[i].written ? written : reads).push_back(range);
   }
   vkUpdateDescriptorSets(dev, static_cast<uint32_t>(writes.size()), writes.data(), 0, nullptr);
@@ -390,8 +435,8 @@ void Program::write(const Tensor& t, std::span<const float> data) {
     throw RuntimeError("write to '" + t.name() + "' " + t.shape().str() + ": expected " + std::to_string(t.shape().numel()) +
                        " values, got " + std::to_string(data.size()));
   if (data.empty()) return;
-  Buffer staging(ctx_, data.size() * 4, Buffer::Kind::Staging, t.name() + ".upload");
-  std::memcpy(staging.mapped(), data.data(), data.size() * 4);
+  Buffer staging(ctx_, data.size() * element_bytes(t.element()), Buffer::Kind::Staging, t.name() + ".upload");
+  encode(data, t.element(), staging.mapped());
   auto regions = view_regions(t, true);
   ctx_.one_shot([&](VkCommandBuffer cb) {
     global_barrier(cb, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, kShaderRW, VK_PIPELINE_STAGE_TRANSFER_BIT,
@@ -404,7 +449,7 @@ std::vector<float> Program::read(const Tensor& t) const {
   require_finalized("read()");
   std::vector<float> out(t.shape().numel());
   if (out.empty()) return out;
-  Buffer staging(ctx_, out.size() * 4, Buffer::Kind::Staging, t.name() + ".download");
+  Buffer staging(ctx_, out.size() * element_bytes(t.element()), Buffer::Kind::Staging, t.name() + ".download");
   auto regions = view_regions(t, false);
   const Buffer& src = buffer_of(t);
   ctx_.one_shot([&](VkCommandBuffer cb) {
@@ -412,7 +457,7 @@ std::vector<float> Program::read(const Tensor& t) const {
     global_barrier(cb, VK_PIPELINE_STAGE_TRANSFER_BIT, VK_ACCESS_TRANSFER_WRITE_BIT, VK_PIPELINE_STAGE_HOST_BIT,
                    VK_ACCESS_HOST_READ_BIT);
   });
-  std::memcpy(out.data(), staging.mapped(), out.size() * 4);
+  decode(staging.mapped(), t.element(), out);
   return out;
 }
 
@@ -423,7 +468,15 @@ void Program::fill_slot(const Tensor& t, float value) {
   ctx_.one_shot([&](VkCommandBuffer cb) {
     global_barrier(cb, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, kShaderRW, VK_PIPELINE_STAGE_TRANSFER_BIT,
                    VK_ACCESS_TRANSFER_WRITE_BIT);
-    vkCmdFillBuffer(cb, buffer_of(t).handle(), s.offset * 4, std::max<uint64_t>(s.elements, 1) * 4, std::bit_cast<uint32_t>(value));
+    const uint64_t eb = element_bytes(s.element);
+    // vkCmdFillBuffer writes 32-bit words: two halves per word in fp16 (slots start on 64-byte
+    // boundaries, so rounding the size up to a word stays inside the slot's padding).
+    uint32_t word = std::bit_cast<uint32_t>(value);
+    if (s.element == Element::F16) {
+      const uint16_t half = std::bit_cast<uint16_t>(Eigen::half(value));
+      word = uint32_t(half) | uint32_t(half) << 16;
+    }
+    vkCmdFillBuffer(cb, buffer_of(t).handle(), s.offset * eb, round_up(std::max<uint64_t>(s.elements, 1) * eb, 4), word);
   });
 }
 

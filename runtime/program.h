@@ -7,6 +7,11 @@
 // repeated or timed separately. Data crossing segments lives in persistent tensors; an
 // intermediate used by two segments is an error caught at finalize().
 //
+// Storage precision: a program stores all its tensors as fp32 (the default) or as fp16 (halves
+// the memory and bandwidth; for GPUs with fast half loads), except constants made with
+// Element::F32. Shaders compute in fp32 either way; in an fp16 program every dispatch runs the
+// shader's fp16-storage variant. Host transfers convert, so callers always see floats.
+//
 // Push-constant convention shared by every shader: the block starts with one uint per
 // binding, the element offset of that binding's tensor in its buffer, followed by the op's
 // own words.
@@ -34,7 +39,10 @@ struct Binding {
   Tensor tensor;
   bool written = false;
   bool texel = false;  // read through a uniform texel buffer (see KernelDesc::texel_bindings)
-  int texel_components = 1;  // 4: an RGBA32F view, one texel per 4 floats (offset in texels must be whole)
+  int texel_components = 1;  // 4: an RGBA view, one texel per 4 elements (offset in texels must be whole)
+  // Declared `float` in both shader variants (not store_t), so the tensor must be fp32 even in
+  // an fp16 program (resize's index table).
+  bool always_f32 = false;
 };
 
 struct Dispatch {
@@ -57,12 +65,13 @@ struct DispatchTiming {
 
 class Program {
  public:
-  Program(Context& ctx, std::string name);
+  Program(Context& ctx, std::string name, Element storage = Element::F32);
   ~Program();
   Program(const Program&) = delete;
   Program& operator=(const Program&) = delete;
 
   Context& context() const { return ctx_; }
+  Element storage() const { return storage_; }
 
   // An intermediate: shares arena bytes with tensors whose lifetimes do not overlap.
   Tensor intermediate(Shape shape, std::string name);
@@ -71,7 +80,9 @@ class Program {
   // A buffer of its own, alive for the whole program (big scratch shared by many dispatches).
   Tensor dedicated(Shape shape, std::string name);
   // Read-only data uploaded once at finalize(); `data` may be longer than the shape (padding).
+  // Stored in the program's precision, or as `element` when given.
   Tensor constant(Shape shape, std::string name, std::vector<float> data);
+  Tensor constant(Shape shape, std::string name, std::vector<float> data, Element element);
 
   // Later dispatches go to a new segment; returns its index. Segment 0 ("main") always exists.
   int begin_segment(std::string name);
@@ -99,7 +110,7 @@ class Program {
 
   uint64_t arena_bytes() const { return arena_bytes_; }
   uint64_t dedicated_bytes() const;
-  uint64_t constant_bytes() const { return constant_elements_ * 4; }
+  uint64_t constant_bytes() const { return constant_bytes_; }
   size_t dispatch_count() const { return dispatches_.size(); }
   size_t barrier_count() const { return barriers_; }
   const std::vector<Dispatch>& dispatches() const { return dispatches_; }
@@ -121,6 +132,7 @@ class Program {
 
   Context& ctx_;
   std::string name_;
+  Element storage_;
   std::deque<TensorSlot> slots_;  // stable addresses
   std::vector<std::vector<float>> constant_data_;
   struct Segment {
@@ -137,7 +149,7 @@ class Program {
   std::unique_ptr<Buffer> arena_;
   std::vector<std::unique_ptr<Buffer>> constants_;  // indexed by TensorSlot::buffer
   std::vector<std::unique_ptr<Buffer>> dedicated_;  // indexed by TensorSlot::buffer
-  uint64_t arena_bytes_ = 0, constant_elements_ = 0;
+  uint64_t arena_bytes_ = 0, constant_bytes_ = 0;
   VkDescriptorPool descriptor_pool_ = VK_NULL_HANDLE;
   VkQueryPool query_pool_ = VK_NULL_HANDLE;
   size_t barriers_ = 0;

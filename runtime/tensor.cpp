@@ -4,8 +4,12 @@
 
 namespace dytanvo::rt {
 
+const char* element_name(Element e) { return e == Element::F16 ? "fp16" : "fp32"; }
+
 std::string Shape::str() const {
-  return "[" + std::to_string(n) + "," + std::to_string(c) + "," + std::to_string(h) + "," + std::to_string(w) + "]";
+  std::string s = "[";  // appended piecewise: GCC 12 warns (-Wrestrict) about "[" + std::string
+  s += std::to_string(n) + "," + std::to_string(c) + "," + std::to_string(h) + "," + std::to_string(w) + "]";
+  return s;
 }
 
 const std::string& Tensor::name() const {

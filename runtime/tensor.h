@@ -1,4 +1,4 @@
-// NCHW float32 tensors. A Tensor is a view: a storage slot (arena, constant or persistent),
+// NCHW tensors of fp32 or fp16 elements (arithmetic is fp32 either way). A Tensor is a view: a storage slot (arena, constant or persistent),
 // an element offset into it, a shape and a batch stride. A channel slice is a view too, so a
 // concatenation is producers writing into slices of one tensor.
 #pragma once
@@ -21,13 +21,21 @@ struct Shape {
 // that would push the one arena past the device's storage-buffer range).
 enum class Storage { Arena, Persistent, Constant, Dedicated };
 
+// How a tensor's elements are stored: IEEE single or half precision. A program stores its
+// tensors in one of the two (its storage precision); a few constants that hold exact indices
+// stay fp32 in every program.
+enum class Element : uint8_t { F32, F16 };
+constexpr uint32_t element_bytes(Element e) { return e == Element::F16 ? 2 : 4; }
+const char* element_name(Element e);
+
 // Owned by a Program; offsets are known once the program is finalized.
 struct TensorSlot {
   Storage storage = Storage::Arena;
   uint64_t elements = 0;
+  Element element = Element::F32;
   std::string name;
   uint32_t first_step = UINT32_MAX, last_step = 0;
-  uint64_t offset = 0;  // elements from the start of its buffer, after planning
+  uint64_t offset = 0;  // elements (of its own type) from the start of its buffer, after planning
   uint32_t index = 0;   // position among the program's slots
   uint32_t buffer = 0;  // Dedicated and Constant slots: which of the program's buffers of that kind
 };
@@ -45,6 +53,7 @@ class Tensor {
   int w() const { return shape_.w; }
   uint64_t batch_stride() const { return batch_stride_; }
   TensorSlot* slot() const { return slot_; }
+  Element element() const { return slot_->element; }
   const std::string& name() const;
   bool valid() const { return slot_ != nullptr; }
   // True when the elements are one dense block (every tensor with n == 1 is).

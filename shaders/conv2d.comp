@@ -1,4 +1,6 @@
 #version 450
+#extension GL_GOOGLE_include_directive : require
+#include "storage.glsl"
 // Direct convolution as an implicit GEMM, register-blocked: each invocation computes 8 output
 // channels (one block of the packed weights) for PIX output pixels. Output pixels run across
 // lanes, so the only per-lane loads are input pixels; the weights an invocation reads depend only
@@ -17,11 +19,11 @@
 layout(local_size_x_id = 0, local_size_y_id = 1, local_size_z_id = 2) in;
 layout(constant_id = 3) const uint PIX = 4;
 
-layout(std430, binding = 0) writeonly buffer Out { float y[]; };
+layout(std430, binding = 0) writeonly buffer Out { store_t y[]; };
 layout(binding = 1) uniform samplerBuffer x;
 layout(binding = 2) uniform samplerBuffer w4;  // RGBA32F texels: [g][block][ky][kx][ci][8]
-layout(std430, binding = 3) readonly buffer Bias { float bias[]; };
-layout(std430, binding = 4) readonly buffer Residual { float res[]; };
+layout(std430, binding = 3) readonly buffer Bias { store_t bias[]; };
+layout(std430, binding = 4) readonly buffer Residual { store_t res[]; };
 
 layout(push_constant) uniform Params {
   uint off_y, off_x, off_w, off_b, off_r;  // element offsets (off_w a multiple of 4)
@@ -126,12 +128,12 @@ void main() {
       if (pix >= npix || co >= p.cout_g) continue;
       const uint oc = g * p.cout_g + co;
       float v = c < 4u ? acc_lo[j][c] : acc_hi[j][c - 4u];
-      if ((p.flags & 1u) != 0u) v += bias[p.off_b + oc];
+      if ((p.flags & 1u) != 0u) v += float(bias[p.off_b + oc]);
       const uint plane_index = oc * npix + pix;
-      if ((p.flags & 2u) != 0u) v += res[p.off_r + n * p.bstride_r + plane_index];
+      if ((p.flags & 2u) != 0u) v += float(res[p.off_r + n * p.bstride_r + plane_index]);
       if (act == 1u) v = v < 0.0 ? 0.0 : v;
       else if (act == 2u) v = v < 0.0 ? v * p.slope : v;
-      y[p.off_y + n * p.bstride_y + plane_index] = v;
+      y[p.off_y + n * p.bstride_y + plane_index] = store_t(v);
     }
   }
 }

@@ -1,4 +1,6 @@
 #version 450
+#extension GL_GOOGLE_include_directive : require
+#include "storage.glsl"
 // Transposed convolution (PyTorch ConvTranspose2d, dilation 1, groups 1) as a gather: each
 // invocation computes OB output channels of TX output pixels of one phase row, summing only the
 // taps that land on them. The dispatch's z axis runs over (batch, phase), phase = (Y mod sh,
@@ -13,11 +15,11 @@ layout(constant_id = 4) const int TX = 4;    // phase pixels per invocation alon
 layout(constant_id = 5) const int NTX = 2;   // ceil(kw / sw): taps per kernel row in a phase
 const int WIN = TX + NTX - 1;
 
-layout(std430, binding = 0) writeonly buffer Out { float y[]; };
+layout(std430, binding = 0) writeonly buffer Out { store_t y[]; };
 // Per-lane reads through texel buffers: branch-free gathers on CPU drivers (see conv2d.comp).
 layout(binding = 1) uniform samplerBuffer x;
-layout(std430, binding = 2) readonly buffer Weights { float w[]; };  // [block][ky][kx][ci][OB]
-layout(std430, binding = 3) readonly buffer Bias { float bias[]; };
+layout(std430, binding = 2) readonly buffer Weights { store_t w[]; };  // [block][ky][kx][ci][OB]
+layout(std430, binding = 3) readonly buffer Bias { store_t bias[]; };
 
 layout(push_constant) uniform Params {
   uint off_y, off_x, off_w, off_b;  // element offsets
@@ -80,7 +82,7 @@ void main() {
         if (kx >= p.kw) break;
         const uint wi = wrow + (kx * p.cin + ci) * OB;
         for (uint o = 0; o < OB; ++o) {
-          const float wv = w[wi + o];
+          const float wv = float(w[wi + o]);
           for (int j = 0; j < TX; ++j) acc[j * int(OB) + int(o)] = fma(win[j + NTX - 1 - b], wv, acc[j * int(OB) + int(o)]);
         }
       }
@@ -98,10 +100,10 @@ void main() {
       const uint oc = block * OB + o;
       if (oc >= p.cout) break;
       float v = acc[j * int(OB) + int(o)];
-      if ((p.flags & 1u) != 0u) v += bias[p.off_b + oc];
+      if ((p.flags & 1u) != 0u) v += float(bias[p.off_b + oc]);
       if (act == 1u) v = v < 0.0 ? 0.0 : v;
       else if (act == 2u) v = v < 0.0 ? v * p.slope : v;
-      y[yb + oc * out_plane] = v;
+      y[yb + oc * out_plane] = store_t(v);
     }
   }
 }

@@ -1,4 +1,6 @@
 #version 450
+#extension GL_GOOGLE_include_directive : require
+#include "storage.glsl"
 // PWC-Net cost volume (matching-pwc.md §4), kernel 1, stride 1, max displacement D:
 //   out[n, (dy+D)*K + (dx+D), y, x] = (1/C) * sum_k a[n,k,y,x] * b[n,k,y+dy,x+dx],  K = 2D+1,
 // b taken as zero outside the map (the product is still formed, so Inf*0 gives NaN as in
@@ -11,7 +13,7 @@ layout(constant_id = 4) const int PX = 4;
 const int K = 2 * D + 1;
 const int WIN = PX + 2 * D;
 
-layout(std430, binding = 0) writeonly buffer Out { float y[]; };
+layout(std430, binding = 0) writeonly buffer Out { store_t y[]; };
 // Per-lane reads through texel buffers: branch-free gathers on CPU drivers (see conv2d.comp).
 layout(binding = 1) uniform samplerBuffer a;
 layout(binding = 2) uniform samplerBuffer b;
@@ -72,7 +74,7 @@ void main() {
       float v = acc[j * K + i] / cf;
       if (act == 1u) v = v < 0.0 ? 0.0 : v;
       else if (act == 2u) v = v < 0.0 ? v * p.slope : v;
-      y[yb + uint(i) * plane + uint(x0 + j)] = v;
+      y[yb + uint(i) * plane + uint(x0 + j)] = store_t(v);
     }
   }
 }

@@ -1,4 +1,6 @@
 #version 450
+#extension GL_GOOGLE_include_directive : require
+#include "storage.glsl"
 // eltwise: one element per invocation; channel and pixel of a batch item flattened over x and
 // y of the grid, batch item along z. The op is a specialization constant (see EltwiseOp in
 // runtime/ops/eltwise.h). Operand b is either the output's layout or 1 channel broadcast over
@@ -10,9 +12,9 @@
 layout(local_size_x_id = 0, local_size_y_id = 1, local_size_z_id = 2) in;
 layout(constant_id = 3) const uint OP = 0;
 
-layout(std430, binding = 0) writeonly buffer Out { float y[]; };
-layout(std430, binding = 1) readonly buffer A { float a[]; };
-layout(std430, binding = 2) readonly buffer B { float b[]; };
+layout(std430, binding = 0) writeonly buffer Out { store_t y[]; };
+layout(std430, binding = 1) readonly buffer A { store_t a[]; };
+layout(std430, binding = 2) readonly buffer B { store_t b[]; };
 
 layout(push_constant) uniform Params {
   uint off_y, off_a, off_b;
@@ -84,10 +86,10 @@ void main() {
                    gl_LocalInvocationID.x;
   if (idx >= p.total) return;
   const uint n = gl_WorkGroupID.z;
-  const float v = a[p.off_a + n * p.bstride_a + idx];
+  const float v = float(a[p.off_a + n * p.bstride_a + idx]);
   float bv = 0.0;
   if (OP == 1u || OP == 2u || OP == 8u)
-    bv = b[p.off_b + n * p.bstride_b + (p.bcast_c != 0u ? idx % p.plane : idx)];
+    bv = float(b[p.off_b + n * p.bstride_b + (p.bcast_c != 0u ? idx % p.plane : idx)]);
   float r;
   if (OP == 0u) r = v;
   else if (OP == 1u) r = v + bv;
@@ -102,5 +104,5 @@ void main() {
   else if (OP == 8u) r = bv > 0.0 ? 0.0 : v;
   else if (OP == 9u) r = v > p.p0 ? 1.0 : 0.0;
   else r = 1.0 / (1.0 + exp_f32(-v));
-  y[p.off_y + n * p.bstride_y + idx] = r;
+  y[p.off_y + n * p.bstride_y + idx] = store_t(r);
 }

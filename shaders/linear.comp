@@ -1,4 +1,6 @@
 #version 450
+#extension GL_GOOGLE_include_directive : require
+#include "storage.glsl"
 // linear: y[n, o] = act(sum_k x[n, k] * W[o, k] + b[o]). A workgroup owns OPG consecutive
 // outputs of one batch item; its OPG x KS lanes are (output o_local = lane % OPG, K split
 // ks = lane / OPG). Lane (o, ks) sums the k-quads kq = ks, ks + KS, ... with one vec4 weight
@@ -9,10 +11,10 @@ layout(local_size_x_id = 0, local_size_y_id = 1, local_size_z_id = 2) in;
 layout(constant_id = 3) const uint KS = 8;
 layout(constant_id = 4) const uint OPG = 8;  // outputs per workgroup
 
-layout(std430, binding = 0) writeonly buffer Out { float y[]; };
-layout(std430, binding = 1) readonly buffer In { float x[]; };
-layout(std430, binding = 2) readonly buffer Weights { vec4 wt4[]; };  // [IN/4][OUTP][4]
-layout(std430, binding = 3) readonly buffer Bias { float bias[]; };
+layout(std430, binding = 0) writeonly buffer Out { store_t y[]; };
+layout(std430, binding = 1) readonly buffer In { store_t x[]; };
+layout(std430, binding = 2) readonly buffer Weights { store_t4 wt4[]; };  // [IN/4][OUTP][4]
+layout(std430, binding = 3) readonly buffer Bias { store_t bias[]; };
 
 layout(push_constant) uniform Params {
   uint off_y, off_x, off_w, off_b;
@@ -34,14 +36,14 @@ void main() {
   const uint kq_count = (p.IN + 3u) / 4u;
   float acc0 = 0.0, acc1 = 0.0;
   for (uint kq = ks; kq < kq_count; kq += KS) {
-    const vec4 wv = wt4[(p.off_w >> 2) + kq * p.OUTP + oc];
+    const vec4 wv = vec4(wt4[(p.off_w >> 2) + kq * p.OUTP + oc]);
     const uint k = kq * 4u;
     // Past IN the weights are zero padding; x is read at a clamped index and replaced by 0
     // so that an Inf/NaN in the last element does not leak in through 0 * Inf.
-    const float x0 = x[xb + k];
-    const float x1 = k + 1u < p.IN ? x[xb + min(k + 1u, p.IN - 1u)] : 0.0;
-    const float x2 = k + 2u < p.IN ? x[xb + min(k + 2u, p.IN - 1u)] : 0.0;
-    const float x3 = k + 3u < p.IN ? x[xb + min(k + 3u, p.IN - 1u)] : 0.0;
+    const float x0 = float(x[xb + k]);
+    const float x1 = k + 1u < p.IN ? float(x[xb + min(k + 1u, p.IN - 1u)]) : 0.0;
+    const float x2 = k + 2u < p.IN ? float(x[xb + min(k + 2u, p.IN - 1u)]) : 0.0;
+    const float x3 = k + 3u < p.IN ? float(x[xb + min(k + 3u, p.IN - 1u)]) : 0.0;
     acc0 = fma(x0, wv.x, acc0);
     acc1 = fma(x1, wv.y, acc1);
     acc0 = fma(x2, wv.z, acc0);
@@ -56,8 +58,8 @@ void main() {
     for (uint j = 0; j < KS; ++j) s += partial[j * OPG + ol];
   }
   if (o >= p.OUT) return;
-  float v = s + bias[p.off_b + o];
+  float v = s + float(bias[p.off_b + o]);
   if (p.act == 1u) v = v < 0.0 ? 0.0 : v;
   else if (p.act == 2u) v = v < 0.0 ? v * p.slope : v;
-  y[p.off_y + n * p.bstride_y + o] = v;
+  y[p.off_y + n * p.bstride_y + o] = store_t(v);
 }

@@ -1,4 +1,6 @@
 #version 450
+#extension GL_GOOGLE_include_directive : require
+#include "storage.glsl"
 // pool: max / average pooling of NCHW views. One invocation per output pixel and block of CB
 // channels (grid: pixels along x, channel blocks along y, batch items along z), so the window
 // bounds are computed once for the block. Window rules follow
@@ -8,8 +10,8 @@
 layout(local_size_x_id = 0, local_size_y_id = 1, local_size_z_id = 2) in;
 layout(constant_id = 3) const uint MODE = 0;  // 0 max, 1 avg
 
-layout(std430, binding = 0) writeonly buffer Out { float y[]; };
-layout(std430, binding = 1) readonly buffer In { float x[]; };
+layout(std430, binding = 0) writeonly buffer Out { store_t y[]; };
+layout(std430, binding = 1) readonly buffer In { store_t x[]; };
 
 layout(push_constant) uniform Params {
   uint off_y, off_x;
@@ -47,10 +49,10 @@ void main() {
       float v = uintBitsToFloat(0xff800000u);  // -inf
       for (int ih = ih0; ih < ih1; ih += dh)
         for (int iw = iw0; iw < iw1; iw += dw) {
-          const float t = x[xi + uint(ih * W + iw)];
+          const float t = float(x[xi + uint(ih * W + iw)]);
           if (t > v || isnan(t)) v = t;
         }
-      y[yi] = v;
+      y[yi] = store_t(v);
     }
   } else {
     int ih1 = min(ih0 + kh, H + ph), iw1 = min(iw0 + kw, W + pw);
@@ -64,8 +66,8 @@ void main() {
     for (uint c = c0; c < c1; ++c, xi += HW, yi += plane) {
       float sum = 0.0;
       for (int ih = ih0; ih < ih1; ++ih)
-        for (int iw = iw0; iw < iw1; ++iw) sum += x[xi + uint(ih * W + iw)];
-      y[yi] = empty ? 0.0 : sum / count;
+        for (int iw = iw0; iw < iw1; ++iw) sum += float(x[xi + uint(ih * W + iw)]);
+      y[yi] = store_t(empty ? 0.0 : sum / count);
     }
   }
 }

@@ -1,4 +1,6 @@
 #version 450
+#extension GL_GOOGLE_include_directive : require
+#include "storage.glsl"
 // resize: bilinear or nearest interpolation of NCHW views. One invocation per output pixel
 // and block of CB channels (grid: pixels along x, channel blocks along y, batch items along
 // z), so the table lookups and index arithmetic are shared by the block's channels. The per-axis
@@ -9,10 +11,10 @@
 layout(local_size_x_id = 0, local_size_y_id = 1, local_size_z_id = 2) in;
 layout(constant_id = 3) const uint MODE = 1;  // 0 nearest, 1 bilinear
 
-layout(std430, binding = 0) writeonly buffer Out { float y[]; };
-layout(std430, binding = 1) readonly buffer In { float x[]; };
-layout(std430, binding = 2) readonly buffer Table { vec4 tab[]; };  // [OW] x entries, then [OH] y entries
-layout(std430, binding = 3) readonly buffer Add { float r[]; };
+layout(std430, binding = 0) writeonly buffer Out { store_t y[]; };
+layout(std430, binding = 1) readonly buffer In { store_t x[]; };
+layout(std430, binding = 2) readonly buffer Table { vec4 tab[]; };  // always fp32 (exact indices); [OW] x entries, then [OH] y entries
+layout(std430, binding = 3) readonly buffer Add { store_t r[]; };
 
 layout(push_constant) uniform Params {
   uint off_y, off_x, off_t, off_r;
@@ -43,14 +45,14 @@ void main() {
   for (uint c = c0; c < c1; ++c, xi += HW, yi += plane, ri += plane) {
     float v;
     if (MODE == 0u) {
-      v = x[xi + r0 + x0];
+      v = float(x[xi + r0 + x0]);
     } else {
-      const float a = tx.z * x[xi + r0 + x0] + tx.w * x[xi + r0 + x1];
-      const float b = tx.z * x[xi + r1 + x0] + tx.w * x[xi + r1 + x1];
+      const float a = tx.z * float(x[xi + r0 + x0]) + tx.w * float(x[xi + r0 + x1]);
+      const float b = tx.z * float(x[xi + r1 + x0]) + tx.w * float(x[xi + r1 + x1]);
       v = ty.z * a + ty.w * b;
     }
     v *= p.mul;
-    if ((p.flags & 1u) != 0u) v += r[ri];
-    y[yi] = v;
+    if ((p.flags & 1u) != 0u) v += float(r[ri]);
+    y[yi] = store_t(v);
   }
 }

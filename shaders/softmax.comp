@@ -1,4 +1,6 @@
 #version 450
+#extension GL_GOOGLE_include_directive : require
+#include "storage.glsl"
 // softmax over channels: one invocation per (group g, pixel) of a batch item, three passes
 // over the K channels k * G + g: the maximum (NaN propagates, as PyTorch's vectorised max
 // does), e = exp(x - max) stored to the output with their sum, then e / sum. Inputs with
@@ -6,8 +8,8 @@
 // exp as eltwise.comp (about 1 ulp, IEEE special cases handled explicitly).
 layout(local_size_x_id = 0, local_size_y_id = 1, local_size_z_id = 2) in;
 
-layout(std430, binding = 0) buffer Out { float y[]; };
-layout(std430, binding = 1) readonly buffer In { float x[]; };
+layout(std430, binding = 0) buffer Out { store_t y[]; };
+layout(std430, binding = 1) readonly buffer In { store_t x[]; };
 
 layout(push_constant) uniform Params {
   uint off_y, off_x;
@@ -51,14 +53,14 @@ void main() {
   const uint yb = p.off_y + n * p.bstride_y + g * p.plane + pix;
   float m = -kInf;
   for (uint k = 0; k < p.K; ++k) {
-    const float v = x[xb + k * step];
+    const float v = float(x[xb + k * step]);
     if (v > m || isnan(v)) m = v;
   }
   float sum = 0.0;
   for (uint k = 0; k < p.K; ++k) {
-    const float e = exp_f32(x[xb + k * step] - m);
-    y[yb + k * step] = e;
+    const float e = exp_f32(float(x[xb + k * step]) - m);
+    y[yb + k * step] = store_t(e);
     sum += e;
   }
-  for (uint k = 0; k < p.K; ++k) y[yb + k * step] = y[yb + k * step] / sum;
+  for (uint k = 0; k < p.K; ++k) y[yb + k * step] = store_t(float(y[yb + k * step]) / sum);
 }

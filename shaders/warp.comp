@@ -1,4 +1,6 @@
 #version 450
+#extension GL_GOOGLE_include_directive : require
+#include "storage.glsl"
 // Backward bilinear warp of features x [N,C,H,W] by a flow field f [N,2,H,W] (channel 0 = u,
 // the x displacement; 1 = v), reproducing PyTorch's
 //   grid = base + f*s; g = 2*grid/max(size-1,1) - 1;
@@ -15,10 +17,10 @@
 // Each invocation handles one pixel and a chunk of channels (workgroup y).
 layout(local_size_x_id = 0, local_size_y_id = 1, local_size_z_id = 2) in;
 
-layout(std430, binding = 0) writeonly buffer Out { float y[]; };
-layout(std430, binding = 1) readonly buffer In { float x[]; };
-layout(std430, binding = 2) readonly buffer Flow { float f[]; };
-layout(std430, binding = 3) writeonly buffer Mask { float mask[]; };
+layout(std430, binding = 0) writeonly buffer Out { store_t y[]; };
+layout(std430, binding = 1) readonly buffer In { store_t x[]; };
+layout(std430, binding = 2) readonly buffer Flow { store_t f[]; };
+layout(std430, binding = 3) writeonly buffer Mask { store_t mask[]; };
 
 layout(push_constant) uniform Params {
   uint off_y, off_x, off_f, off_m;  // element offsets
@@ -37,7 +39,7 @@ void main() {
   const uint row = pix / p.W, col = pix % p.W;
 
   const uint fi = p.off_f + n * p.bstride_f + pix;
-  const float u = f[fi], v = f[fi + plane];
+  const float u = float(f[fi]), v = float(f[fi + plane]);
   const float wm1 = float(max(p.W, 2u) - 1u), hm1 = float(max(p.H, 2u) - 1u);  // max(size-1, 1)
   const float wsize = float(p.W) - 1.0, hsize = float(p.H) - 1.0;              // un-normalise
   precise float px = float(col) + u * p.scale;
@@ -78,17 +80,17 @@ void main() {
 
   const uint c0 = gl_WorkGroupID.y * p.chunk;
   const uint c1 = min(c0 + p.chunk, p.C);
-  if ((p.flags & 2u) != 0u && c0 == 0u) mask[p.off_m + n * p.bstride_m + pix] = m;
+  if ((p.flags & 2u) != 0u && c0 == 0u) mask[p.off_m + n * p.bstride_m + pix] = store_t(m);
   uint xi = p.off_x + n * p.bstride_x + c0 * plane;
   uint yi = p.off_y + n * p.bstride_y + c0 * plane + pix;
   for (uint c = c0; c < c1; ++c, xi += plane, yi += plane) {
-    const float a = vnw ? x[xi + onw] : 0.0;
-    const float b = vne ? x[xi + one] : 0.0;
-    const float d = vsw ? x[xi + osw] : 0.0;
-    const float e = vse ? x[xi + ose] : 0.0;
+    const float a = vnw ? float(x[xi + onw]) : 0.0;
+    const float b = vne ? float(x[xi + one]) : 0.0;
+    const float d = vsw ? float(x[xi + osw]) : 0.0;
+    const float e = vse ? float(x[xi + ose]) : 0.0;
     precise float r = a * nw + b * ne;
     r = r + d * sw;
     r = r + e * se;
-    y[yi] = r * m;
+    y[yi] = store_t(r * m);
   }
 }

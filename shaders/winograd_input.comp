@@ -1,4 +1,6 @@
 #version 450
+#extension GL_GOOGLE_include_directive : require
+#include "storage.glsl"
 // Winograd F(MxM, 3x3) input transform (M = 2 or 4): V = Bᵀ d B for every NxN input tile d
 // (N = M + 2, tiles M apart, zero padding 1) of a chunk of channels, stored as V[k][c][t]
 // (k = 0..N²-1 the transform position, c the channel in the chunk, t the output tile) so that the
@@ -11,7 +13,7 @@ layout(constant_id = 3) const uint M = 2;  // output tile size
 const uint N = M + 2u;                     // input tile size
 const uint kMaxN = 6;
 
-layout(std430, binding = 0) writeonly buffer V { float v[]; };
+layout(std430, binding = 0) writeonly buffer V { store_t v[]; };
 layout(binding = 1) uniform samplerBuffer x;  // texel reads: branch-free gathers on CPU drivers
 
 layout(push_constant) uniform Params {
@@ -72,6 +74,6 @@ void main() {
     float row[kMaxN];
     for (uint j = 0; j < kMaxN; ++j) row[j] = j < N ? cols[j][i] : 0.0;
     const float r[kMaxN] = transform(row);  // (Bᵀ d B) row i
-    for (uint j = 0; j < N; ++j, at += stride) v[at] = r[j];
+    for (uint j = 0; j < N; ++j, at += stride) v[at] = store_t(r[j]);
   }
 }

@@ -1,4 +1,6 @@
 #version 450
+#extension GL_GOOGLE_include_directive : require
+#include "storage.glsl"
 // Winograd F(MxM, 3x3) output transform (M = 2 or 4): Y = Aᵀ Q A for every tile, from
 // Q = M[k][co][t] (the grouped 1x1 products summed over input channels, k over the N x N
 // positions, N = M + 2), then + bias, + residual, activation, written into the output view
@@ -8,10 +10,10 @@ layout(constant_id = 3) const uint M = 2;  // output tile size
 const uint N = M + 2u;
 const uint kMaxN = 6, kMaxM = 4;
 
-layout(std430, binding = 0) writeonly buffer Out { float y[]; };
+layout(std430, binding = 0) writeonly buffer Out { store_t y[]; };
 layout(binding = 1) uniform samplerBuffer m;
-layout(std430, binding = 2) readonly buffer Bias { float bias[]; };
-layout(std430, binding = 3) readonly buffer Residual { float res[]; };
+layout(std430, binding = 2) readonly buffer Bias { store_t bias[]; };
+layout(std430, binding = 3) readonly buffer Residual { store_t res[]; };
 
 layout(push_constant) uniform Params {
   uint off_y, off_m, off_b, off_r;
@@ -58,7 +60,7 @@ void main() {
   const uint d = p.dilation;
   const uint oy = tile_origin(t / p.tiles_w, d), ox = tile_origin(t % p.tiles_w, d);
   const uint act = (p.flags >> 2) & 3u;
-  const float b = (p.flags & 1u) != 0u ? bias[p.off_b + co] : 0.0;
+  const float b = (p.flags & 1u) != 0u ? float(bias[p.off_b + co]) : 0.0;
   for (uint i = 0; i < M; ++i) {
     float row[kMaxN];
     for (uint j = 0; j < kMaxN; ++j) row[j] = j < N ? cols[j][i] : 0.0;
@@ -68,10 +70,10 @@ void main() {
       if (yy >= p.OH || xx >= p.OW) continue;
       const uint index = co * p.OH * p.OW + yy * p.OW + xx;
       float v = tile_row[j] + b;
-      if ((p.flags & 2u) != 0u) v += res[p.off_r + index];
+      if ((p.flags & 2u) != 0u) v += float(res[p.off_r + index]);
       if (act == 1u) v = v < 0.0 ? 0.0 : v;
       else if (act == 2u) v = v < 0.0 ? v * p.slope : v;
-      y[p.off_y + index] = v;
+      y[p.off_y + index] = store_t(v);
     }
   }
 }

@@ -216,6 +216,7 @@ int run_sequence(const RunOptions& o) {
   config.seg_thresh = o.seg_thresh;
   config.profile = o.profile;
   config.keep_flow = o.save_flow;
+  config.fp16 = o.fp16;
   Odometry vo(ctx, w.flow, w.pose, config);
   if (o.verbose)
     std::fprintf(stderr,

@@ -19,6 +19,7 @@ struct RunOptions {
   bool save_flow = false, save_mask = false;
   std::string gt, gt_format = "tartanair";
   bool profile = false, verbose = false, quiet = false;
+  bool fp16 = false;  // fp16 storage of every tensor
   std::string device;
   int max_frames = 0;  // 0: all
 };

@@ -78,7 +78,8 @@ void resize(Program& program, const std::string& name, const Tensor& x, const Te
   table.reserve(size_t(want.w + want.h) * 4);
   axis_table(table, o.mode, o.align_corners, x.w(), want.w, o.scale_w);
   axis_table(table, o.mode, o.align_corners, x.h(), want.h, o.scale_h);
-  const Tensor t = program.constant({1, 1, 1, int(table.size())}, name + ".table", std::move(table));
+  // fp32 in every program: it holds source indices, exact only in fp32.
+  const Tensor t = program.constant({1, 1, 1, int(table.size())}, name + ".table", std::move(table), Element::F32);
 
   const uint64_t plane = uint64_t(want.h) * want.w;
   const uint64_t pixel_groups = (plane + kLocalSize - 1) / kLocalSize;
@@ -90,7 +91,7 @@ void resize(Program& program, const std::string& name, const Tensor& x, const Te
   d.shader = "resize";
   d.local_size = {kLocalSize, 1, 1};
   d.constants = {uint32_t(o.mode)};
-  d.bindings = {{out, true}, {x, false}, {t, false}, {add ? *add : x, false}};
+  d.bindings = {{out, true}, {x, false}, {.tensor = t, .always_f32 = true}, {add ? *add : x, false}};
   d.push = {uint32_t(want.c), kChannelsPerInvocation, uint32_t(x.h()), uint32_t(x.w()), uint32_t(want.h), uint32_t(want.w),
             uint32_t(x.batch_stride()), uint32_t(out.batch_stride()), uint32_t(add ? add->batch_stride() : 0),
             add ? 1u : 0u, f32_bits(o.multiply)};

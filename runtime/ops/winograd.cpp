@@ -92,6 +92,12 @@ WinogradWeights winograd_weights(Program& program, const std::string& name, std:
   if (!bias.empty()) expect_size(name + ".bias", bias.size(), size_t(cout));
   if (chunk_channels <= 0) throw RuntimeError(name + ": Winograd chunk must hold at least one channel");
   check_tile(name, tile);
+  // F(4x4,3x3)'s transformed input and products are sums with coefficients up to 100; rounded
+  // to fp16 they cost 1-2 % of the output's magnitude on the PWC-Net layers (F(2x2,3x3) and
+  // the direct kernel: at most 0.11 %), so fp16 programs do not get it.
+  if (tile == 4 && program.storage() == Element::F16)
+    throw RuntimeError(name + ": Winograd F(4x4,3x3) is too inaccurate with fp16 storage (errors of 1-2 % of the "
+                       "output); use F(2x2,3x3) or the direct kernel");
   const int positions = positions_of(tile);
   std::vector<std::array<float, kMaxPositions>> u(size_t(cout) * cin);
   for (size_t i = 0; i < u.size(); ++i) u[i] = transform_kernel(weight.data() + i * 9, tile);

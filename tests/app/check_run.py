@@ -1,6 +1,7 @@
 """End-to-end check of `dytanvo run` against the PyTorch reference (tests/reference) on the
 network fixtures: the legacy-format bare-key flownet.pkl and the zip-format `module.` posenet.pkl
 must reproduce the reference motion and flow; the combined vonet file must give the same result;
+--fp16 must stay within fp16's accuracy;
 bad input must fail with a clear message and a non-zero exit.
 
 Usage: check_run.py DYTANVO_BINARY FIXTURE_DIR WORK_DIR"""
@@ -67,6 +68,18 @@ def main():
     if code == 0:
         same = np.loadtxt(os.path.join(combined, "motions.txt"), ndmin=2)
         check(np.array_equal(same, motion), "combined weights give the identical motion")
+
+    # fp16 storage: the same run, within fp16's accuracy of the reference (the network parity
+    # tests measured 0.065-0.14 % on the raw pose; the bound leaves margin).
+    half = os.path.join(work, "run_fp16")
+    code, log = run(binary, ["--images", frames, "--intrinsics", intr, "--vo-weights",
+                             os.path.join(fixture, "vonet.safetensors"), "--init-mask", "none", "--fp16",
+                             "--out", half])
+    check(code == 0, "dytanvo run --fp16 exits 0\n" + log)
+    if code == 0:
+        m16 = np.loadtxt(os.path.join(half, "motions.txt"), ndmin=2)
+        rel16 = np.abs(m16[0] - want_motion) / np.abs(want_motion).max()
+        check(rel16.max() < 1e-2, "--fp16 motion within %.2e of max|motion| of the reference (bound 1e-2)" % rel16.max())
 
     bad = os.path.join(work, "bad")
     cases = [

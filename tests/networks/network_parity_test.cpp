@@ -1,5 +1,6 @@
 // PWC-DC and VOFlowRes on the device against the PyTorch reference (tests/reference), same random
-// weights, comparing every named intermediate, not just the outputs.
+// weights, comparing every named intermediate, not just the outputs; and in fp16 storage, the
+// outputs (see kFp16FlowRtol).
 //
 // Tolerances (relative to each tensor's largest magnitude): 1e-5 for the pyramid and the pose
 // layers, whose sums differ from PyTorch's only by float32 reordering; 1e-4 for the decoder, where
@@ -11,6 +12,7 @@
 
 #include <cmath>
 #include <fstream>
+#include <tuple>
 
 #include "dytanvo/pose_net.h"
 #include "dytanvo/pwc_net.h"
@@ -40,18 +42,34 @@ double tolerance_for(const std::string& name) {
   return pyramid ? 1e-5 : 1e-4;
 }
 
-class PwcParity : public GpuTest, public ::testing::WithParamInterface<std::string> {};
+// fp16 storage (every tensor, the weights and the Winograd scratch rounded to fp16, fp32
+// arithmetic) against the same float32 reference: only the outputs are compared, with
+// tolerances from fp16's 2^-11 relative rounding carried through each network, with margin
+// over the measured worst (flow: 2.2e-3 of its largest magnitude at 448x640, 1.6e-3 at
+// 384x512; raw pose: 6.5e-4 and 1.4e-3).
+constexpr double kFp16FlowRtol = 1e-2, kFp16PoseRtol = 1e-2;
+
+// (fixture set, storage precision)
+using ParityParam = std::tuple<std::string, rt::Element>;
+const auto kParityParams = ::testing::Combine(::testing::Values("n448", "n384"),
+                                              ::testing::Values(rt::Element::F32, rt::Element::F16));
+std::string parity_name(const ::testing::TestParamInfo<ParityParam>& info) {
+  return std::get<0>(info.param) + "_" + rt::element_name(std::get<1>(info.param));
+}
+
+class PwcParity : public GpuTest, public ::testing::WithParamInterface<ParityParam> {};
 
 TEST_P(PwcParity, IntermediatesMatchReference) {
-  const std::string set = GetParam();
+  const auto& [set, storage] = GetParam();
+  const bool fp16 = storage == rt::Element::F16;
   Reference ref{weights::SafetensorsFile::open(fixture(set, "intermediates_pwc.safetensors"))};
   const auto input_shape = ref.file.find("input")->shape;  // [1, 6, H, W]
   const int H = int(input_shape[2]), W = int(input_shape[3]);
   // The legacy-format, bare-key checkpoint, read directly.
   const auto store = weights::WeightStore::open(fixture(set, "flownet.pkl"));
 
-  rt::Program program(context(), "pwc_parity");
-  PwcNet net(program, store, H, W, /*keep_intermediates=*/true);
+  rt::Program program(context(), "pwc_parity", storage);
+  PwcNet net(program, store, H, W, /*keep_intermediates=*/!fp16);
   rt::Tensor image1 = program.persistent({1, 3, H, W}, "image1"), image2 = program.persistent({1, 3, H, W}, "image2");
   auto c1 = net.make_pyramid("c1"), c2 = net.make_pyramid("c2");
   rt::Tensor flow = program.persistent({1, 2, H / 4, W / 4}, "flow");
@@ -65,6 +83,10 @@ TEST_P(PwcParity, IntermediatesMatchReference) {
   program.write(image1, std::span<const float>(input).subspan(0, plane3));
   program.write(image2, std::span<const float>(input).subspan(plane3, plane3));
   program.run();
+  if (fp16) {
+    expect_close(program.read(flow), ref.floats("flow"), kFp16FlowRtol, set + "/flow (fp16)");
+    return;
+  }
 
   size_t compared = 0;
   for (const auto& [name, tensor] : net.intermediates()) {
@@ -81,20 +103,21 @@ TEST_P(PwcParity, IntermediatesMatchReference) {
   RecordProperty("flow_max_abs_error_px", std::to_string(worst * 20));
 }
 
-INSTANTIATE_TEST_SUITE_P(Fixtures, PwcParity, ::testing::Values("n448", "n384"));
+INSTANTIATE_TEST_SUITE_P(Fixtures, PwcParity, kParityParams, parity_name);
 
-class PoseParity : public GpuTest, public ::testing::WithParamInterface<std::string> {};
+class PoseParity : public GpuTest, public ::testing::WithParamInterface<ParityParam> {};
 
 TEST_P(PoseParity, IntermediatesMatchReference) {
-  const std::string set = GetParam();
+  const auto& [set, storage] = GetParam();
+  const bool fp16 = storage == rt::Element::F16;
   Reference ref{weights::SafetensorsFile::open(fixture(set, "intermediates_pose.safetensors"))};
   const auto flow_shape = ref.file.find("flow_in")->shape;
   const int h = int(flow_shape[2]), w = int(flow_shape[3]);
   // The zip-format checkpoint with `module.` keys.
   const auto store = weights::WeightStore::open(fixture(set, "posenet.pkl"));
 
-  rt::Program program(context(), "pose_parity");
-  PoseNet net(program, store, h, w, /*keep_intermediates=*/true);
+  rt::Program program(context(), "pose_parity", storage);
+  PoseNet net(program, store, h, w, /*keep_intermediates=*/!fp16);
   rt::Tensor flow = program.persistent({1, 2, h, w}, "flow"), mask = program.persistent({1, 1, h, w}, "mask");
   rt::Tensor raw = program.persistent({1, 6, 1, 1}, "raw");
   net.record(flow, mask, raw, "pose");
@@ -103,6 +126,10 @@ TEST_P(PoseParity, IntermediatesMatchReference) {
   program.write(mask, ref.floats("segmask"));
   program.write(net.intrinsics_slot(), ref.floats("intrinsic"));
   program.run();
+  if (fp16) {
+    expect_close(program.read(raw), ref.floats("raw"), kFp16PoseRtol, set + "/raw (fp16)");
+    return;
+  }
 
   for (const auto& [name, tensor] : net.intermediates())
     if (ref.has(name)) expect_close(program.read(tensor), ref.floats(name), 1e-5, set + "/" + name);
@@ -112,7 +139,7 @@ TEST_P(PoseParity, IntermediatesMatchReference) {
   expect_close(PoseNet::scale_motion(raw_out), ref.floats("motion"), 1e-5, set + "/motion");
 }
 
-INSTANTIATE_TEST_SUITE_P(Fixtures, PoseParity, ::testing::Values("n448", "n384"));
+INSTANTIATE_TEST_SUITE_P(Fixtures, PoseParity, kParityParams, parity_name);
 
 TEST_F(GpuTest, NetworksRejectInvalidSizesAndWeights) {
   const auto pwc = weights::WeightStore::open(fixture("n448", "flownet.safetensors"));

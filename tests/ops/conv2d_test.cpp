@@ -33,7 +33,8 @@ rt::ops::Conv2dGeometry geometry_of(const nlohmann::json& p) {
 using RecordConv = std::function<void(rt::Program&, const rt::Tensor&, const rt::Tensor&, rt::ops::Epilogue,
                                       const rt::Tensor*)>;
 
-void check_conv_case(const FixtureCase& c, rt::Program& program, const RecordConv& record, const std::string& what) {
+void check_conv_case(const FixtureCase& c, rt::Program& program, const RecordConv& record, const std::string& what,
+                     double rtol = kRtol) {
   const auto& p = c.params;
   const rt::Shape xs = c.shape("x"), ys = c.shape("expected");
   rt::Tensor x = program.persistent(xs, "x");
@@ -46,7 +47,7 @@ void check_conv_case(const FixtureCase& c, rt::Program& program, const RecordCon
   if (residual.valid()) program.write(residual, c.floats("residual"));
   plant_sentinels(program, out);
   program.run();
-  expect_close(read_checked(program, out), c.floats("expected"), kRtol, what);
+  expect_close(read_checked(program, out), c.floats("expected"), rtol, what);
 }
 
 std::vector<float> bias_of(const FixtureCase& c) { return c.has("bias") ? c.floats("bias") : std::vector<float>{}; }
@@ -103,6 +104,60 @@ INSTANTIATE_TEST_SUITE_P(Fixtures, WinogradTest,
                          [](const auto& info) {
                            return std::get<0>(info.param) + "_F" + std::to_string(std::get<1>(info.param));
                          });
+
+// fp16 storage: input, weights, bias, residual, Winograd scratch and output are rounded to fp16
+// (relative error up to 2^-11 each), sums stay fp32. Tolerance: kFp16Rtol of the output's
+// largest magnitude; measured worst: 0.93e-3 direct, 1.14e-3 with F(2x2,3x3). The fixture with
+// Inf/NaN inputs is left out (its huge finite values do not exist in fp16). F(4x4,3x3) is
+// refused in fp16 programs (it measured 1.2-1.7e-2 here).
+constexpr double kFp16Rtol = 4e-3;
+
+// (fixture, tile): every fixture with the direct kernel (tile 0), and with F(2x2,3x3) where
+// Winograd applies.
+std::vector<std::tuple<std::string, int>> fp16_cases() {
+  std::vector<std::tuple<std::string, int>> cases;
+  for (const auto& n : case_names("conv2d"))
+    if (n != "nan_inf_propagation") cases.emplace_back(n, 0);
+  for (const auto& n : winograd_cases()) cases.emplace_back(n, 2);
+  return cases;
+}
+
+class Conv2dFp16Test : public GpuTest, public ::testing::WithParamInterface<std::tuple<std::string, int>> {};
+
+// tile 0: the direct kernel; 2 or 4: Winograd (where it applies).
+TEST_P(Conv2dFp16Test, MatchesPyTorch) {
+  const auto& [name, tile] = GetParam();
+  const FixtureCase c = load_case("conv2d", name);
+  const rt::Shape xs = c.shape("x"), ws = c.shape("weight");
+  rt::Program program(context(), "conv2d_fp16", rt::Element::F16);
+  RecordConv record;
+  if (tile == 0) {
+    auto w = rt::ops::conv2d_weights(program, "conv", c.floats("weight"), bias_of(c), ws.n, xs.c, geometry_of(c.params));
+    record = [w](rt::Program& p, const rt::Tensor& x, const rt::Tensor& out, rt::ops::Epilogue e, const rt::Tensor* r) {
+      rt::ops::conv2d(p, "conv", x, w, out, e, r);
+    };
+  } else {
+    auto w = rt::ops::winograd_weights(program, "conv", c.floats("weight"), bias_of(c), ws.n, xs.c,
+                                       std::max(1, (xs.c + 2) / 3), geometry_of(c.params).dil_h, tile);
+    auto scratch = rt::ops::make_winograd_scratch(program, rt::ops::winograd_scratch_size(w, xs.h, xs.w));
+    record = [w, scratch](rt::Program& p, const rt::Tensor& x, const rt::Tensor& out, rt::ops::Epilogue e,
+                          const rt::Tensor* r) { rt::ops::conv2d_winograd(p, "conv", x, w, out, scratch, e, r); };
+  }
+  check_conv_case(c, program, record, name + " (fp16, tile " + std::to_string(tile) + ")", kFp16Rtol);
+}
+
+INSTANTIATE_TEST_SUITE_P(Fixtures, Conv2dFp16Test,
+                         ::testing::ValuesIn(fp16_cases()),
+                         [](const auto& info) {
+                           return std::get<0>(info.param) + "_tile" + std::to_string(std::get<1>(info.param));
+                         });
+
+TEST_F(GpuTest, WinogradF4RefusedWithFp16Storage) {
+  rt::Program program(context(), "winograd_fp16", rt::Element::F16);
+  std::vector<float> weight(4 * 3 * 9, 0.0f);
+  EXPECT_THROW(rt::ops::winograd_weights(program, "conv", weight, {}, 4, 3, 3, 1, 4), rt::RuntimeError);
+  EXPECT_NO_THROW(rt::ops::winograd_weights(program, "conv", weight, {}, 4, 3, 3, 1, 2));
+}
 
 TEST_F(GpuTest, WinogradRejectsUnknownTile) {
   rt::Program program(context(), "winograd_tile");

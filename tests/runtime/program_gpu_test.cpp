@@ -2,6 +2,8 @@
 // strided views. Uses 1x1 conv2d with known weights as the work.
 #include <gtest/gtest.h>
 
+#include <cmath>
+
 #include "runtime/error.h"
 #include "runtime/ops/conv2d.h"
 #include "support/test_support.h"
@@ -176,6 +178,70 @@ TEST_F(GpuTest, FourComponentTexelBindingMustStartOnAWholeTexel) {
     const std::string what = e.what();
     EXPECT_NE(what.find("misaligned"), std::string::npos) << what;
     EXPECT_NE(what.find("4-component texel"), std::string::npos) << what;
+  }
+}
+
+}  // namespace
+}  // namespace dytanvo::test
+
+namespace dytanvo::test {
+namespace {
+
+// fp16 storage: the arena holds halves, transfers round to nearest even and convert back, the
+// chain of scalings is exact (small integers times powers of two), fill_slot plants halves.
+TEST_F(GpuTest, Fp16ProgramStoresHalvesAndConvertsOnTransfer) {
+  rt::Program p(context(), "fp16_chain", rt::Element::F16);
+  const rt::Shape s{1, 3, 17, 19};
+  rt::Tensor x = p.persistent(s, "x"), y = p.persistent(s, "y");
+  auto w2 = scaling(p, "x2", 3, 2.0f);
+  rt::Tensor a = p.intermediate(s, "a");
+  rt::ops::conv2d(p, "a", x, w2, a);
+  rt::ops::conv2d(p, "y", a, w2, y);
+  p.finalize();
+  EXPECT_EQ(p.storage(), rt::Element::F16);
+  EXPECT_EQ(x.element(), rt::Element::F16);
+  EXPECT_EQ(p.arena_bytes(), 3 * ((s.numel() * 2 + 63) / 64) * 64);  // x, y, a at 2 bytes each
+  const auto in = iota(s.numel());
+  p.write(x, in);
+  p.run();
+  const auto out = p.read(y);
+  for (size_t i = 0; i < in.size(); ++i) ASSERT_EQ(out[i], in[i] * 4.0f) << i;
+
+  // 1 + 2^-11 lies halfway between the halves 1 and 1 + 2^-10 and rounds to the even one, 1;
+  // 1 + 3 * 2^-11 lies halfway between 1 + 2^-10 and 1 + 2^-9 and rounds to 1 + 2^-9; 70000 is
+  // past the largest half (65504) and becomes +Inf.
+  std::vector<float> probe(s.numel(), 0.0f);
+  probe[0] = 1.0f + 1.0f / 2048, probe[1] = 1.0f + 3.0f / 2048, probe[2] = 70000.0f, probe[3] = -0.1f;
+  p.write(x, probe);
+  const auto back = p.read(x);
+  EXPECT_EQ(back[0], 1.0f);
+  EXPECT_EQ(back[1], 1.0f + 4.0f / 2048);
+  EXPECT_TRUE(std::isinf(back[2]) && back[2] > 0);
+  EXPECT_NEAR(back[3], -0.1f, 0.1f / 2048);
+  p.fill_slot(y, -3.5f);
+  for (float v : p.read(y)) ASSERT_EQ(v, -3.5f);
+}
+
+// A constant made with Element::F32 stays exact in an fp16 program (resize's index table); a
+// storage binding whose tensor has the other element type is refused with both names.
+TEST_F(GpuTest, Fp16ProgramKeepsFp32ConstantsAndChecksBindingTypes) {
+  rt::Program p(context(), "fp16_types", rt::Element::F16);
+  const rt::Tensor exact = p.constant({1, 1, 1, 4}, "table", {1.0f + 1.0f / 4096, 2.0f, 3.0f, 4.0f}, rt::Element::F32);
+  const rt::Tensor rounded = p.constant({1, 1, 1, 4}, "weights", {1.0f + 1.0f / 4096, 2.0f, 3.0f, 4.0f});
+  EXPECT_EQ(exact.element(), rt::Element::F32);
+  EXPECT_EQ(rounded.element(), rt::Element::F16);
+  rt::Tensor x = p.persistent({1, 1, 2, 2}, "x"), y = p.persistent({1, 1, 2, 2}, "y");
+  rt::Dispatch d;
+  d.name = "mixed";
+  d.shader = "eltwise";
+  d.bindings = {{y, true}, {x, false}, {exact.reshaped({1, 1, 2, 2}), false}};
+  try {
+    p.add(d);
+    ADD_FAILURE() << "an fp32 tensor bound to an fp16 storage binding was accepted";
+  } catch (const rt::RuntimeError& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("table"), std::string::npos) << what;
+    EXPECT_NE(what.find("fp32"), std::string::npos) << what;
   }
 }
 

@@ -69,7 +69,11 @@ GuardedOutput guarded_output(rt::Program& program, rt::Shape shape, const std::s
   return g;
 }
 
-void plant_sentinels(rt::Program& program, const GuardedOutput& out) { program.fill_slot(out.block, kSentinel); }
+float sentinel_of(const rt::Program& program) {
+  return program.storage() == rt::Element::F16 ? kSentinelF16 : kSentinel;
+}
+
+void plant_sentinels(rt::Program& program, const GuardedOutput& out) { program.fill_slot(out.block, sentinel_of(program)); }
 
 std::vector<float> read_checked(rt::Program& program, const GuardedOutput& out) {
   std::vector<float> all = program.read(out.block);
@@ -85,8 +89,9 @@ std::vector<float> read_checked(rt::Program& program, const GuardedOutput& out) 
       values.push_back(all[at]);
     }
   size_t clobbered = 0, first = 0;
+  const float sentinel = sentinel_of(program);
   for (size_t i = 0; i < all.size(); ++i)
-    if (!inside[i] && all[i] != kSentinel && clobbered++ == 0) first = i;
+    if (!inside[i] && all[i] != sentinel && clobbered++ == 0) first = i;
   EXPECT_EQ(clobbered, 0u) << clobbered << " elements outside the output view were written (first at element " << first
                            << " of the guarded block, value " << (clobbered ? all[first] : 0.0f) << ")";
   return values;

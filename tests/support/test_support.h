@@ -48,6 +48,7 @@ struct GuardedOutput {
   int before = 0;
 };
 constexpr float kSentinel = -7.77e33f;
+constexpr float kSentinelF16 = -31328.0f;  // exactly representable in fp16 (kSentinel would be -Inf)
 constexpr int kGuard = 67;
 GuardedOutput guarded_output(rt::Program& program, rt::Shape shape, const std::string& name, int channels_before = 0,
                              int channels_after = 0);
