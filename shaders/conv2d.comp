@@ -18,9 +18,17 @@
 // Epilogue: + bias, + residual, then activation (none / ReLU / LeakyReLU).
 layout(local_size_x_id = 0, local_size_y_id = 1, local_size_z_id = 2) in;
 layout(constant_id = 3) const uint PIX = 4;
+// False when no tap can fall outside the input (no padding: the Winograd GEMMs and the 1x1
+// layers), which drops the clamps and the zero select from the inner loop.
+layout(constant_id = 4) const bool PADDED = true;
+// True: the input's channels come in interleaved quads, [n][c/4][h][w][4], read as one RGBA
+// texel per pixel and 4 channels: 2 texel fetches per pixel and 8 channels instead of 8 R32F
+// gathers (a quarter of the loads). Only for unpadded inputs with cin_g a multiple of 4 (the
+// Winograd GEMMs, whose input transform writes that layout).
+layout(constant_id = 5) const bool INPUT_QUADS = false;
 
 layout(std430, binding = 0) writeonly buffer Out { store_t y[]; };
-layout(binding = 1) uniform samplerBuffer x;
+layout(binding = 1) uniform samplerBuffer x;  // R32F, or RGBA with INPUT_QUADS
 layout(binding = 2) uniform samplerBuffer w4;  // RGBA32F texels: [g][block][ky][kx][ci][8]
 layout(std430, binding = 3) readonly buffer Bias { store_t bias[]; };
 layout(std430, binding = 4) readonly buffer Residual { store_t res[]; };
@@ -46,7 +54,7 @@ const uint kUnroll = 8;
 // NaN or Inf of the border pixel out of the zero padding.
 float padded_input(uint address, bool inside) {
   const float loaded = texelFetch(x, int(address)).x;
-  return inside ? loaded : 0.0;
+  return !PADDED || inside ? loaded : 0.0;
 }
 
 void main() {
@@ -74,7 +82,9 @@ void main() {
   const uint nblocks = (p.cout_g + 7u) / 8u;
   const uint plane = uint(H * W);
   uint wq = (p.off_w >> 2) + ((g * nblocks + block) * K) * 2u;  // vec4 index
-  const uint xg = p.off_x + n * p.bstride_x + g * p.cin_g * plane;
+  // Element index of this group's first input channel; with INPUT_QUADS a texel index.
+  const uint xg = INPUT_QUADS ? (p.off_x + n * p.bstride_x + g * p.cin_g * plane) / 4u
+                              : p.off_x + n * p.bstride_x + g * p.cin_g * plane;
   for (int ky = 0; ky < int(p.kh); ++ky) {
     for (int kx = 0; kx < int(p.kw); ++kx) {
       uint addr[kMaxPix];
@@ -82,7 +92,7 @@ void main() {
       for (uint j = 0; j < PIX; ++j) {
         const int iy = iy0[j] + ky * dh, ix = ix0[j] + kx * dw;
         inside[j] = iy >= 0 && iy < H && ix >= 0 && ix < W;
-        addr[j] = xg + uint(clamp(iy, 0, H - 1) * W + clamp(ix, 0, W - 1));
+        addr[j] = xg + uint(PADDED ? clamp(iy, 0, H - 1) * W + clamp(ix, 0, W - 1) : iy * W + ix);
       }
       // The accumulators are read once and written once per kUnroll channels (see the top). The
       // kUnroll products are summed on their own first: that halves the rounding error of long
@@ -90,24 +100,43 @@ void main() {
       uint ci = 0;
       for (; ci + kUnroll <= p.cin_g; ci += kUnroll) {
         vec4 wlo[kUnroll], whi[kUnroll];
-        float v[kUnroll][kMaxPix];
         for (uint u = 0; u < kUnroll; ++u) {
           const uint wu = wq + (ci + u) * 2u;
           wlo[u] = texelFetch(w4, int(wu));
           whi[u] = texelFetch(w4, int(wu + 1u));
-          for (uint j = 0; j < PIX; ++j) v[u][j] = padded_input(addr[j] + (ci + u) * plane, inside[j]);
         }
+        // Each pixel's loads sit next to its multiply-adds, so only kUnroll loaded values are
+        // live at a time.
         for (uint j = 0; j < PIX; ++j) {
-          vec4 lo = vec4(v[0][j]) * wlo[0], hi = vec4(v[0][j]) * whi[0];
+          float v[kUnroll];
+          if (INPUT_QUADS) {
+            const vec4 q0 = texelFetch(x, int(addr[j] + (ci / 4u) * plane));
+            const vec4 q1 = texelFetch(x, int(addr[j] + (ci / 4u + 1u) * plane));
+            for (uint u = 0; u < 4u; ++u) v[u] = q0[u], v[u + 4u] = q1[u];
+          } else {
+            for (uint u = 0; u < kUnroll; ++u) v[u] = padded_input(addr[j] + (ci + u) * plane, inside[j]);
+          }
+          vec4 lo = vec4(v[0]) * wlo[0], hi = vec4(v[0]) * whi[0];
           for (uint u = 1; u < kUnroll; ++u) {
-            lo = fma(vec4(v[u][j]), wlo[u], lo);
-            hi = fma(vec4(v[u][j]), whi[u], hi);
+            lo = fma(vec4(v[u]), wlo[u], lo);
+            hi = fma(vec4(v[u]), whi[u], hi);
           }
           acc_lo[j] += lo;
           acc_hi[j] += hi;
         }
       }
-      for (; ci < p.cin_g; ++ci) {
+      for (; INPUT_QUADS && ci < p.cin_g; ci += 4u) {  // the last 4 channels
+        vec4 wlo[4], whi[4];
+        for (uint u = 0; u < 4u; ++u) wlo[u] = texelFetch(w4, int(wq + (ci + u) * 2u)), whi[u] = texelFetch(w4, int(wq + (ci + u) * 2u + 1u));
+        for (uint j = 0; j < PIX; ++j) {
+          const vec4 q = texelFetch(x, int(addr[j] + (ci / 4u) * plane));
+          for (uint u = 0; u < 4u; ++u) {
+            acc_lo[j] = fma(vec4(q[u]), wlo[u], acc_lo[j]);
+            acc_hi[j] = fma(vec4(q[u]), whi[u], acc_hi[j]);
+          }
+        }
+      }
+      for (; !INPUT_QUADS && ci < p.cin_g; ++ci) {
         const uint wu = wq + ci * 2u;
         const vec4 wlo = texelFetch(w4, int(wu)), whi = texelFetch(w4, int(wu + 1u));
         for (uint j = 0; j < PIX; ++j) {

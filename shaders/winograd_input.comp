@@ -2,9 +2,11 @@
 #extension GL_GOOGLE_include_directive : require
 #include "storage.glsl"
 // Winograd F(MxM, 3x3) input transform (M = 2 or 4): V = Bᵀ d B for every NxN input tile d
-// (N = M + 2, tiles M apart, zero padding 1) of a chunk of channels, stored as V[k][c][t]
+// (N = M + 2, tiles M apart, zero padding 1) of a chunk of channels, stored as V[k][c/4][t][c%4]
 // (k = 0..N²-1 the transform position, c the channel in the chunk, t the output tile) so that the
-// N² products U[k]·V[k] are one grouped 1x1 convolution. One invocation per (tile, channel).
+// N² products U[k]·V[k] are one grouped 1x1 convolution reading 4 channels per texel (conv2d's
+// channel-quad input). The chunk is padded to a multiple of 4 channels; the padding is written
+// as zeros. One invocation per (tile, channel).
 // A dilated convolution (pad = dilation = d) is a plain 3x3 convolution on each of the d x d
 // sub-lattices of the image, so a tile holds outputs d apart: tile row ty covers output rows
 // (ty / d) * M * d + ty % d and the M - 1 rows d, 2d, ... below it (likewise for columns).
@@ -21,6 +23,7 @@ layout(push_constant) uniform Params {
   uint H, W;
   uint tiles_w, tiles;
   uint channels;  // in this chunk
+  uint padded;    // channels rounded up to a multiple of 4
   uint dilation;
 } p;
 
@@ -51,7 +54,13 @@ float[kMaxN] transform(const float d[kMaxN]) {
 
 void main() {
   const uint t = gl_GlobalInvocationID.x, c = gl_GlobalInvocationID.y;
-  if (t >= p.tiles || c >= p.channels) return;
+  if (t >= p.tiles || c >= p.padded) return;
+  const uint stride = p.padded * p.tiles;  // between transform positions
+  uint at = p.off_v + ((c / 4u) * p.tiles + t) * 4u + c % 4u;
+  if (c >= p.channels) {  // padding channel: zeros, so the GEMM's zero weights meet no NaN
+    for (uint k = 0; k < N * N; ++k, at += stride) v[at] = store_t(0.0);
+    return;
+  }
   const int d = int(p.dilation);
   const int y0 = tile_origin(t / p.tiles_w, d) - d, x0 = tile_origin(t % p.tiles_w, d) - d;
   const int H = int(p.H), W = int(p.W);
@@ -68,8 +77,6 @@ void main() {
     }
     cols[j] = transform(column);
   }
-  const uint stride = p.channels * p.tiles;  // between transform positions
-  uint at = p.off_v + c * p.tiles + t;
   for (uint i = 0; i < N; ++i) {
     float row[kMaxN];
     for (uint j = 0; j < kMaxN; ++j) row[j] = j < N ? cols[j][i] : 0.0;

@@ -85,7 +85,7 @@ double conv2d_macs(const Shape& in, const Conv2dWeights& w) {
 }
 
 void conv2d(Program& program, const std::string& name, const Tensor& x, const Conv2dWeights& w, const Tensor& out,
-            Epilogue epilogue, const Tensor* residual) {
+            Epilogue epilogue, const Tensor* residual, InputLayout layout) {
   const auto& g = w.geometry;
   expect_channels(name, "input", x, w.cin);
   const Shape want = conv2d_output_shape(x.shape(), w);
@@ -99,8 +99,13 @@ void conv2d(Program& program, const std::string& name, const Tensor& x, const Co
   d.shader = "conv2d";
   const WorkShape shape = work_shape(program.context(), uint64_t(want.h) * want.w);
   d.local_size = {shape.local, 1, 1};
-  d.constants = {shape.pixels};
-  d.bindings = {{out, true}, {x, false, true}, {w.packed, false, true, 4}, {w.bias ? *w.bias : w.packed, false},
+  const bool padded = g.pad_h > 0 || g.pad_w > 0;  // without padding every tap is inside the input
+  const bool quads = layout == InputLayout::ChannelQuads;
+  if (quads && (padded || (w.cin / g.groups) % 4 != 0 || x.batch_stride() % 4 != 0))
+    throw RuntimeError(name + ": channel-quad input needs no padding and input channels per group (" +
+                       std::to_string(w.cin / g.groups) + ") and batch stride in multiples of 4");
+  d.constants = {shape.pixels, padded ? 1u : 0u, quads ? 1u : 0u};
+  d.bindings = {{out, true}, {x, false, true, quads ? 4 : 1}, {w.packed, false, true, 4}, {w.bias ? *w.bias : w.packed, false},
                 {residual ? *residual : x, false}};
   const uint32_t flags = (w.bias ? 1u : 0u) | (residual ? 2u : 0u) | (uint32_t(epilogue.act) << 2);
   d.push = {uint32_t(w.cin / g.groups), uint32_t(x.h()), uint32_t(x.w()),

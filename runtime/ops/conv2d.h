@@ -36,9 +36,14 @@ Conv2dWeights conv2d_weights(Program& program, const std::string& name, std::spa
 
 Shape conv2d_output_shape(const Shape& input, const Conv2dWeights& w);
 
+// How the input's elements are ordered. Planar: NCHW. ChannelQuads: each group of 4 channels
+// interleaved per pixel, [n][c/4][h][w][4]; only without padding and with input channels per
+// group a multiple of 4 (the Winograd GEMMs' input, written so by their input transform).
+enum class InputLayout { Planar, ChannelQuads };
+
 // out = act(conv(x) + bias + residual). `out` must have conv2d_output_shape(x) and may be a view.
 void conv2d(Program& program, const std::string& name, const Tensor& x, const Conv2dWeights& w, const Tensor& out,
-            Epilogue epilogue = {}, const Tensor* residual = nullptr);
+            Epilogue epilogue = {}, const Tensor* residual = nullptr, InputLayout layout = InputLayout::Planar);
 
 // Multiply-accumulates of one conv2d call, for GFLOP/s reports.
 double conv2d_macs(const Shape& input, const Conv2dWeights& w);

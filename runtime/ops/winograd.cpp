@@ -70,7 +70,9 @@ uint64_t tiles_of(int h, int w, int dilation, int tile) {
 
 int winograd_chunk_channels(int h, int w, int cin, int dilation, int tile, uint64_t max_chunk_floats) {
   const uint64_t per_channel = positions_of(tile) * tiles_of(h, w, dilation, tile);
-  return int(std::clamp<uint64_t>(max_chunk_floats / per_channel, 1, uint64_t(std::max(cin, 1))));
+  const uint64_t fit = max_chunk_floats / per_channel;
+  if (fit >= uint64_t(cin)) return std::max(cin, 1);
+  return int(fit >= 4 ? fit / 4 * 4 : std::max<uint64_t>(fit, 1));  // padded to quads, still fits
 }
 
 void WinogradScratchSize::cover(const WinogradScratchSize& other) {
@@ -81,7 +83,7 @@ void WinogradScratchSize::cover(const WinogradScratchSize& other) {
 WinogradScratchSize winograd_scratch_size(const WinogradWeights& w, int h, int w_out) {
   const uint64_t per_channel = positions_of(w.tile) * tiles_of(h, w_out, w.dilation, w.tile);
   int widest = 0;
-  for (const auto& chunk : w.chunks) widest = std::max(widest, chunk.channels);
+  for (const auto& chunk : w.chunks) widest = std::max(widest, chunk.padded);
   return {per_channel * widest, per_channel * w.cout};
 }
 
@@ -108,16 +110,17 @@ WinogradWeights winograd_weights(Program& program, const std::string& name, std:
   w.dilation = dilation;
   w.tile = tile;
   for (int begin = 0; begin < cin; begin += chunk_channels) {
-    const int n = std::min(chunk_channels, cin - begin);
-    // Group k of the 1x1 convolution multiplies position k: weight[(k*cout + co)][ci].
-    std::vector<float> gemm(size_t(positions) * cout * n);
+    const int n = std::min(chunk_channels, cin - begin), padded = (n + 3) / 4 * 4;
+    // Group k of the 1x1 convolution multiplies position k: weight[(k*cout + co)][ci], zero for
+    // the padding channels.
+    std::vector<float> gemm(size_t(positions) * cout * padded, 0.0f);
     for (int k = 0; k < positions; ++k)
       for (int co = 0; co < cout; ++co)
-        for (int ci = 0; ci < n; ++ci) gemm[(size_t(k) * cout + co) * n + ci] = u[size_t(co) * cin + begin + ci][k];
+        for (int ci = 0; ci < n; ++ci) gemm[(size_t(k) * cout + co) * padded + ci] = u[size_t(co) * cin + begin + ci][k];
     auto g = Conv2dGeometry::square(1, 1, 0, 1, positions);
-    w.chunks.push_back({begin, n,
+    w.chunks.push_back({begin, n, padded,
                         conv2d_weights(program, name + ".winograd" + std::to_string(begin), gemm, {}, positions * cout,
-                                       positions * n, g)});
+                                       positions * padded, g)});
   }
   w.bias = bias_constant(program, name, bias);
   return w;
@@ -141,18 +144,20 @@ void conv2d_winograd(Program& program, const std::string& name, const Tensor& x,
 
   for (size_t c = 0; c < w.chunks.size(); ++c) {
     const auto& chunk = w.chunks[c];
-    const Tensor v = flat_view(scratch.v, {1, positions * chunk.channels, 1, int(tiles)}, "transformed input");
+    const Tensor v = flat_view(scratch.v, {1, positions * chunk.padded, 1, int(tiles)}, "transformed input");
     Dispatch in;
     in.name = name + ".winograd_in" + std::to_string(c);
     in.shader = "winograd_input";
     in.local_size = {kLocal, 1, 1};
     in.constants = {uint32_t(w.tile)};
     in.bindings = {{v, true}, {x.channels(chunk.begin, chunk.channels), false, true}};
-    in.push = {uint32_t(x.h()), uint32_t(x.w()), tiles_w, uint32_t(tiles), uint32_t(chunk.channels), uint32_t(w.dilation)};
-    in.groups = {groups_for(tiles, kLocal), uint32_t(chunk.channels), 1};
+    in.push = {uint32_t(x.h()), uint32_t(x.w()), tiles_w, uint32_t(tiles), uint32_t(chunk.channels),
+               uint32_t(chunk.padded), uint32_t(w.dilation)};
+    in.groups = {groups_for(tiles, kLocal), uint32_t(chunk.padded), 1};
     program.add(std::move(in));
     // The N² products, summed over this chunk's channels and added to the earlier chunks'.
-    conv2d(program, name + ".winograd_gemm" + std::to_string(c), v, chunk.gemm, m, {}, c > 0 ? &m : nullptr);
+    conv2d(program, name + ".winograd_gemm" + std::to_string(c), v, chunk.gemm, m, {}, c > 0 ? &m : nullptr,
+           InputLayout::ChannelQuads);
   }
 
   Dispatch o;

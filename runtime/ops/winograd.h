@@ -21,7 +21,8 @@ bool winograd_applies(const Conv2dGeometry& g);
 struct WinogradWeights {
   struct Chunk {
     int begin = 0, channels = 0;  // input channels [begin, begin + channels)
-    Conv2dWeights gemm;           // grouped 1x1: [positions * cout, channels]
+    int padded = 0;               // channels rounded up to a multiple of 4 (the GEMM reads quads)
+    Conv2dWeights gemm;           // grouped 1x1: [positions * cout, padded], zero past channels
   };
   std::vector<Chunk> chunks;
   std::optional<Tensor> bias;
@@ -35,7 +36,7 @@ struct WinogradWeights {
 constexpr uint64_t kWinogradMaxChunkFloats = 24u << 20;
 
 // The most input channels per chunk whose transformed input fits `max_chunk_floats` (at least 1,
-// at most cin) for an h x w output.
+// at most cin, a multiple of 4 when less than cin and at least 4) for an h x w output.
 int winograd_chunk_channels(int h, int w, int cin, int dilation, int tile,
                             uint64_t max_chunk_floats = kWinogradMaxChunkFloats);
 

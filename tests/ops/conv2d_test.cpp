@@ -177,6 +177,13 @@ TEST_F(GpuTest, Conv2dRejectsWrongShapes) {
   EXPECT_THROW(rt::ops::conv2d(program, "conv", x3, w, wrong), rt::RuntimeError);
   EXPECT_THROW(rt::ops::conv2d_weights(program, "bad", weight, {}, 4, 3, rt::ops::Conv2dGeometry::square(3, 1, 1, 1, 2)),
                rt::RuntimeError);
+  // Channel quads: only without padding and with a multiple of 4 input channels.
+  EXPECT_THROW(rt::ops::conv2d(program, "conv", x3, w, y, {}, nullptr, rt::ops::InputLayout::ChannelQuads),
+               rt::RuntimeError);
+  std::vector<float> pointwise(4 * 3, 0.0f);
+  auto w1 = rt::ops::conv2d_weights(program, "pw", pointwise, {}, 4, 3, rt::ops::Conv2dGeometry::square(1));
+  EXPECT_THROW(rt::ops::conv2d(program, "pw", x3, w1, y, {}, nullptr, rt::ops::InputLayout::ChannelQuads),
+               rt::RuntimeError);
 }
 
 }  // namespace
