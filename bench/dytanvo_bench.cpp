@@ -15,6 +15,8 @@
 #include <fstream>
 #include <random>
 
+#include <unistd.h>
+
 #include "bench_util.h"
 #include "dytanvo/frames.h"
 #include "dytanvo/manifests.h"
@@ -139,10 +141,16 @@ int main(int argc, char** argv) {
     config.width = network.width;
     config.profile = true;
     config.fp16 = fp16;
+    // Per-process file names: bench/compare_builds.sh runs two benches at once.
     const auto tmp = std::filesystem::temp_directory_path();
-    if (flow_path.empty()) flow_path = write_random_weights(manifests::pwc(), tmp / "dytanvo-bench-pwc.safetensors", 1);
-    if (pose_path.empty()) pose_path = write_random_weights(manifests::pose(), tmp / "dytanvo-bench-pose.safetensors", 2);
+    const std::string tag = std::to_string(getpid());
+    std::vector<std::filesystem::path> written;
+    if (flow_path.empty())
+      flow_path = written.emplace_back(write_random_weights(manifests::pwc(), tmp / ("dytanvo-bench-pwc-" + tag + ".safetensors"), 1));
+    if (pose_path.empty())
+      pose_path = written.emplace_back(write_random_weights(manifests::pose(), tmp / ("dytanvo-bench-pose-" + tag + ".safetensors"), 2));
     const auto flow = weights::WeightStore::open(flow_path), pose = weights::WeightStore::open(pose_path);
+    for (const auto& f : written) std::filesystem::remove(f);  // the stores hold their own copies
 
     rt::Context ctx;
     Odometry vo(ctx, flow, pose, config);

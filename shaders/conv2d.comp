@@ -26,6 +26,9 @@ layout(constant_id = 4) const bool PADDED = true;
 // gathers (a quarter of the loads). Only for unpadded inputs with cin_g a multiple of 4 (the
 // Winograd GEMMs, whose input transform writes that layout).
 layout(constant_id = 5) const bool INPUT_QUADS = false;
+// Blocks of 8 output channels per invocation (1 or 2): each input load feeds 8 * OB outputs.
+layout(constant_id = 6) const uint OB = 1;
+const uint kMaxOB = 2;
 
 layout(std430, binding = 0) writeonly buffer Out { store_t y[]; };
 layout(binding = 1) uniform samplerBuffer x;  // R32F, or RGBA with INPUT_QUADS
@@ -58,7 +61,7 @@ float padded_input(uint address, bool inside) {
 }
 
 void main() {
-  const uint block = gl_WorkGroupID.x;  // output-channel blocks vary fastest (see conv2d.cpp)
+  const uint block0 = gl_WorkGroupID.x * OB;  // output-channel blocks vary fastest (see conv2d.cpp)
   const uint g = gl_WorkGroupID.z % p.groups;
   const uint n = gl_WorkGroupID.z / p.groups;
   const uint npix = p.OH * p.OW;
@@ -68,20 +71,20 @@ void main() {
   const int H = int(p.H), W = int(p.W);
 
   int iy0[kMaxPix], ix0[kMaxPix];
-  vec4 acc_lo[kMaxPix], acc_hi[kMaxPix];
+  vec4 acc_lo[kMaxOB][kMaxPix], acc_hi[kMaxOB][kMaxPix];
   const uint first = gl_WorkGroupID.y * gl_WorkGroupSize.x * PIX + gl_LocalInvocationID.x;
   for (uint j = 0; j < PIX; ++j) {
     const uint pix = min(first + j * gl_WorkGroupSize.x, npix - 1);
     iy0[j] = int(pix / p.OW) * sh - ph;
     ix0[j] = int(pix % p.OW) * sw - pw;
-    acc_lo[j] = vec4(0.0);
-    acc_hi[j] = vec4(0.0);
+    for (uint b = 0; b < OB; ++b) acc_lo[b][j] = vec4(0.0), acc_hi[b][j] = vec4(0.0);
   }
 
   const uint K = p.cin_g * p.kh * p.kw;
   const uint nblocks = (p.cout_g + 7u) / 8u;
   const uint plane = uint(H * W);
-  uint wq = (p.off_w >> 2) + ((g * nblocks + block) * K) * 2u;  // vec4 index
+  uint wq[kMaxOB];  // vec4 index of each block's weights (a block past the last repeats it)
+  for (uint b = 0; b < OB; ++b) wq[b] = (p.off_w >> 2) + ((g * nblocks + min(block0 + b, nblocks - 1u)) * K) * 2u;
   // Element index of this group's first input channel; with INPUT_QUADS a texel index.
   const uint xg = INPUT_QUADS ? (p.off_x + n * p.bstride_x + g * p.cin_g * plane) / 4u
                               : p.off_x + n * p.bstride_x + g * p.cin_g * plane;
@@ -99,12 +102,13 @@ void main() {
       // sums (565 channels for dc_conv1), which Winograd F(4x4,3x3) needs to stay within 1e-5.
       uint ci = 0;
       for (; ci + kUnroll <= p.cin_g; ci += kUnroll) {
-        vec4 wlo[kUnroll], whi[kUnroll];
-        for (uint u = 0; u < kUnroll; ++u) {
-          const uint wu = wq + (ci + u) * 2u;
-          wlo[u] = texelFetch(w4, int(wu));
-          whi[u] = texelFetch(w4, int(wu + 1u));
-        }
+        vec4 wlo[kMaxOB][kUnroll], whi[kMaxOB][kUnroll];
+        for (uint b = 0; b < OB; ++b)
+          for (uint u = 0; u < kUnroll; ++u) {
+            const uint wu = wq[b] + (ci + u) * 2u;
+            wlo[b][u] = texelFetch(w4, int(wu));
+            whi[b][u] = texelFetch(w4, int(wu + 1u));
+          }
         // Each pixel's loads sit next to its multiply-adds, so only kUnroll loaded values are
         // live at a time.
         for (uint j = 0; j < PIX; ++j) {
@@ -116,47 +120,55 @@ void main() {
           } else {
             for (uint u = 0; u < kUnroll; ++u) v[u] = padded_input(addr[j] + (ci + u) * plane, inside[j]);
           }
-          vec4 lo = vec4(v[0]) * wlo[0], hi = vec4(v[0]) * whi[0];
-          for (uint u = 1; u < kUnroll; ++u) {
-            lo = fma(vec4(v[u]), wlo[u], lo);
-            hi = fma(vec4(v[u]), whi[u], hi);
+          for (uint b = 0; b < OB; ++b) {
+            vec4 lo = vec4(v[0]) * wlo[b][0], hi = vec4(v[0]) * whi[b][0];
+            for (uint u = 1; u < kUnroll; ++u) {
+              lo = fma(vec4(v[u]), wlo[b][u], lo);
+              hi = fma(vec4(v[u]), whi[b][u], hi);
+            }
+            acc_lo[b][j] += lo;
+            acc_hi[b][j] += hi;
           }
-          acc_lo[j] += lo;
-          acc_hi[j] += hi;
         }
       }
       for (; INPUT_QUADS && ci < p.cin_g; ci += 4u) {  // the last 4 channels
-        vec4 wlo[4], whi[4];
-        for (uint u = 0; u < 4u; ++u) wlo[u] = texelFetch(w4, int(wq + (ci + u) * 2u)), whi[u] = texelFetch(w4, int(wq + (ci + u) * 2u + 1u));
+        vec4 wlo[kMaxOB][4], whi[kMaxOB][4];
+        for (uint b = 0; b < OB; ++b)
+          for (uint u = 0; u < 4u; ++u)
+            wlo[b][u] = texelFetch(w4, int(wq[b] + (ci + u) * 2u)), whi[b][u] = texelFetch(w4, int(wq[b] + (ci + u) * 2u + 1u));
         for (uint j = 0; j < PIX; ++j) {
           const vec4 q = texelFetch(x, int(addr[j] + (ci / 4u) * plane));
-          for (uint u = 0; u < 4u; ++u) {
-            acc_lo[j] = fma(vec4(q[u]), wlo[u], acc_lo[j]);
-            acc_hi[j] = fma(vec4(q[u]), whi[u], acc_hi[j]);
-          }
+          for (uint b = 0; b < OB; ++b)
+            for (uint u = 0; u < 4u; ++u) {
+              acc_lo[b][j] = fma(vec4(q[u]), wlo[b][u], acc_lo[b][j]);
+              acc_hi[b][j] = fma(vec4(q[u]), whi[b][u], acc_hi[b][j]);
+            }
         }
       }
       for (; !INPUT_QUADS && ci < p.cin_g; ++ci) {
-        const uint wu = wq + ci * 2u;
-        const vec4 wlo = texelFetch(w4, int(wu)), whi = texelFetch(w4, int(wu + 1u));
+        vec4 wlo[kMaxOB], whi[kMaxOB];
+        for (uint b = 0; b < OB; ++b) wlo[b] = texelFetch(w4, int(wq[b] + ci * 2u)), whi[b] = texelFetch(w4, int(wq[b] + ci * 2u + 1u));
         for (uint j = 0; j < PIX; ++j) {
           const float v = padded_input(addr[j] + ci * plane, inside[j]);
-          acc_lo[j] = fma(vec4(v), wlo, acc_lo[j]);
-          acc_hi[j] = fma(vec4(v), whi, acc_hi[j]);
+          for (uint b = 0; b < OB; ++b) {
+            acc_lo[b][j] = fma(vec4(v), wlo[b], acc_lo[b][j]);
+            acc_hi[b][j] = fma(vec4(v), whi[b], acc_hi[b][j]);
+          }
         }
       }
-      wq += p.cin_g * 2u;
+      for (uint b = 0; b < OB; ++b) wq[b] += p.cin_g * 2u;
     }
   }
 
   const uint act = (p.flags >> 2) & 3u;
+  for (uint b = 0; b < OB; ++b)
   for (uint j = 0; j < PIX; ++j) {
     const uint pix = first + j * gl_WorkGroupSize.x;
     for (uint c = 0; c < 8u; ++c) {
-      const uint co = block * 8u + c;
+      const uint co = (block0 + b) * 8u + c;
       if (pix >= npix || co >= p.cout_g) continue;
       const uint oc = g * p.cout_g + co;
-      float v = c < 4u ? acc_lo[j][c] : acc_hi[j][c - 4u];
+      float v = c < 4u ? acc_lo[b][j][c] : acc_hi[b][j][c - 4u];
       if ((p.flags & 1u) != 0u) v += float(bias[p.off_b + oc]);
       const uint plane_index = oc * npix + pix;
       if ((p.flags & 2u) != 0u) v += float(res[p.off_r + n * p.bstride_r + plane_index]);

@@ -103,7 +103,6 @@ class Profile {
   }
 
  private:
- private:
   std::map<std::string, double> dispatch_total_;
   std::map<std::string, std::vector<double>> stages_;
   std::vector<std::string> order_;

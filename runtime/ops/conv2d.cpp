@@ -33,6 +33,17 @@ WorkShape work_shape(const Context& ctx, uint64_t output_pixels) {
   return s;
 }
 
+// Blocks of 8 output channels per invocation. Two halve the input loads per multiply-add: on
+// lavapipe that made the PWC-Net convolutions 0.73-0.81x the time (all 55 direct, paired runs)
+// and the 112x160 Winograd GEMMs 0.88-0.92x, but the 16-output layers slower (1.3-1.6x), so
+// two blocks from 32 outputs per group on. DYTANVO_CONV_OB=1|2 overrides, for tuning.
+uint32_t output_blocks(int cout_g) {
+  const uint32_t chosen = cout_g >= 4 * kBlock ? 2 : 1;
+  const uint32_t forced = tuning("DYTANVO_CONV_OB", chosen);
+  if (forced != 1 && forced != 2) throw RuntimeError("DYTANVO_CONV_OB must be 1 or 2, not " + std::to_string(forced));
+  return forced;
+}
+
 uint32_t pack2(int lo, int hi) { return uint32_t(lo) | (uint32_t(hi) << 16); }
 
 }  // namespace
@@ -104,7 +115,8 @@ void conv2d(Program& program, const std::string& name, const Tensor& x, const Co
   if (quads && (padded || (w.cin / g.groups) % 4 != 0 || x.batch_stride() % 4 != 0))
     throw RuntimeError(name + ": channel-quad input needs no padding and input channels per group (" +
                        std::to_string(w.cin / g.groups) + ") and batch stride in multiples of 4");
-  d.constants = {shape.pixels, padded ? 1u : 0u, quads ? 1u : 0u};
+  const uint32_t ob = output_blocks(w.cout / g.groups);
+  d.constants = {shape.pixels, padded ? 1u : 0u, quads ? 1u : 0u, ob};
   d.bindings = {{out, true}, {x, false, true, quads ? 4 : 1}, {w.packed, false, true, 4}, {w.bias ? *w.bias : w.packed, false},
                 {residual ? *residual : x, false}};
   const uint32_t flags = (w.bias ? 1u : 0u) | (residual ? 2u : 0u) | (uint32_t(epilogue.act) << 2);
@@ -120,7 +132,8 @@ void conv2d(Program& program, const std::string& name, const Tensor& x, const Co
   const uint64_t per_group = uint64_t(shape.local) * shape.pixels;
   // Output-channel blocks are the fastest-varying workgroup index, so consecutive workgroups
   // (which CPU drivers run back to back) read the same input pixels while they are in cache.
-  d.groups = {uint32_t((cout_g + kBlock - 1) / kBlock), uint32_t((pixels + per_group - 1) / per_group),
+  const uint32_t nblocks = uint32_t((cout_g + kBlock - 1) / kBlock);
+  d.groups = {(nblocks + ob - 1) / ob, uint32_t((pixels + per_group - 1) / per_group),
               uint32_t(x.n() * g.groups)};
   program.add(std::move(d));
 }
