@@ -1,11 +1,11 @@
 #version 450
 #extension GL_GOOGLE_include_directive : require
 #include "storage.glsl"
-// Direct convolution as an implicit GEMM, register-blocked: each invocation computes 8 output
-// channels (one block of the packed weights) for PIX output pixels. Output pixels run across
+// Direct convolution as an implicit GEMM, register-blocked: each invocation computes OB blocks of
+// 8 output channels (blocks of the packed weights) for PIX output pixels. Output pixels run across
 // lanes, so the only per-lane loads are input pixels; the weights an invocation reads depend only
 // on the workgroup and loop counters, so every lane reads the same texel, and each input load
-// feeds 8 FMAs.
+// feeds 8 * OB FMAs.
 // Loop order: taps outside, input channels inside (kUnroll at a time), so each pixel's address
 // and padding test are computed once per tap.
 // What lavapipe (Mesa 22.3) rewards, measured with perf on its JIT code:
@@ -26,9 +26,9 @@ layout(constant_id = 4) const bool PADDED = true;
 // gathers (a quarter of the loads). Only for unpadded inputs with cin_g a multiple of 4 (the
 // Winograd GEMMs, whose input transform writes that layout).
 layout(constant_id = 5) const bool INPUT_QUADS = false;
-// Blocks of 8 output channels per invocation (1 or 2): each input load feeds 8 * OB outputs.
+// Blocks of 8 output channels per invocation (1 to 4): each input load feeds 8 * OB outputs.
 layout(constant_id = 6) const uint OB = 1;
-const uint kMaxOB = 2;
+const uint kMaxOB = 4;
 
 layout(std430, binding = 0) writeonly buffer Out { store_t y[]; };
 layout(binding = 1) uniform samplerBuffer x;  // R32F, or RGBA with INPUT_QUADS

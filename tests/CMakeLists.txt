@@ -31,8 +31,9 @@ add_executable(op_tests ${op_test_sources})
 target_link_libraries(op_tests dytanvo_test_support)
 add_dependencies(op_tests op_fixtures)
 gtest_discover_tests(op_tests DISCOVERY_TIMEOUT 120 PROPERTIES LABELS gpu)
-# conv2d chooses 1 or 2 blocks of 8 output channels per invocation by output count; every
-# conv2d and Winograd fixture once more with each forced, so both paths see every shape.
+# conv2d chooses 1 or 4 blocks of 8 output channels per invocation by output count; every
+# conv2d and Winograd fixture once more with 1 and with 2 forced, so every shape meets one block
+# and several, with blocks past the last output channel.
 foreach(blocks 1 2)
   add_test(NAME conv2d_fixtures_with_${blocks}_output_blocks
            COMMAND op_tests --gtest_filter=*Conv2d*:*Winograd*)

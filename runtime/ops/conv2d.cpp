@@ -33,14 +33,16 @@ WorkShape work_shape(const Context& ctx, uint64_t output_pixels) {
   return s;
 }
 
-// Blocks of 8 output channels per invocation. Two halve the input loads per multiply-add: on
-// lavapipe that made the PWC-Net convolutions 0.73-0.81x the time (all 55 direct, paired runs)
-// and the 112x160 Winograd GEMMs 0.88-0.92x, but the 16-output layers slower (1.3-1.6x), so
-// two blocks from 32 outputs per group on. DYTANVO_CONV_OB=1|2 overrides, for tuning.
-uint32_t output_blocks(int cout_g) {
-  const uint32_t chosen = cout_g >= 4 * kBlock ? 2 : 1;
+// Blocks of 8 output channels per invocation (1, 2 or 4): each input load feeds 8 per block.
+// Measured on lavapipe, paired runs of all 55 PWC-Net convolutions (direct): 2 blocks took
+// 0.73-0.81x the time of 1, and 4 blocks 0.79-0.87x the time of 2 (8 were 1.2-1.5x slower than
+// 4); the Winograd GEMMs gain likewise. The 16-output layers lost with 2 blocks (1.3-1.6x), so
+// 4 blocks from 32 outputs per group, else 1. GPUs keep 1 until measured.
+// DYTANVO_CONV_OB=1..4 overrides, for tuning.
+uint32_t output_blocks(const Context& ctx, int cout_g) {
+  const uint32_t chosen = ctx.info().is_cpu() && cout_g >= 4 * kBlock ? 4 : 1;
   const uint32_t forced = tuning("DYTANVO_CONV_OB", chosen);
-  if (forced != 1 && forced != 2) throw RuntimeError("DYTANVO_CONV_OB must be 1 or 2, not " + std::to_string(forced));
+  if (forced > 4) throw RuntimeError("DYTANVO_CONV_OB must be 1 to 4, not " + std::to_string(forced));
   return forced;
 }
 
@@ -115,7 +117,7 @@ void conv2d(Program& program, const std::string& name, const Tensor& x, const Co
   if (quads && (padded || (w.cin / g.groups) % 4 != 0 || x.batch_stride() % 4 != 0))
     throw RuntimeError(name + ": channel-quad input needs no padding and input channels per group (" +
                        std::to_string(w.cin / g.groups) + ") and batch stride in multiples of 4");
-  const uint32_t ob = output_blocks(w.cout / g.groups);
+  const uint32_t ob = output_blocks(program.context(), w.cout / g.groups);
   d.constants = {shape.pixels, padded ? 1u : 0u, quads ? 1u : 0u, ob};
   d.bindings = {{out, true}, {x, false, true, quads ? 4 : 1}, {w.packed, false, true, 4}, {w.bias ? *w.bias : w.packed, false},
                 {residual ? *residual : x, false}};
