@@ -69,6 +69,9 @@ struct SyntheticInput {
 // Largest and RMS difference of `got` from `want`, and want's largest magnitude.
 struct Difference {
   double max_abs = 0, rms = 0, max_ref = 0;
+  void keep_worst(const Difference& o) {
+    max_abs = std::max(max_abs, o.max_abs), rms = std::max(rms, o.rms), max_ref = std::max(max_ref, o.max_ref);
+  }
 };
 Difference difference(const std::vector<float>& got, const std::vector<float>& want) {
   Difference d;
@@ -101,11 +104,8 @@ nlohmann::json fp16_accuracy(rt::Context& ctx, const weights::WeightStore& flow,
   for (int i = 0; i < pairs; ++i) {
     const auto& frame = in.next();
     const PairResult want = fp32.step(frame, in.mask), got = fp16.step(frame, in.mask);
-    const Difference f = difference(got.flow, want.flow), m = difference(got.motion, want.motion);
-    flow_worst = {std::max(flow_worst.max_abs, f.max_abs), std::max(flow_worst.rms, f.rms),
-                  std::max(flow_worst.max_ref, f.max_ref)};
-    motion_worst = {std::max(motion_worst.max_abs, m.max_abs), std::max(motion_worst.rms, m.rms),
-                    std::max(motion_worst.max_ref, m.max_ref)};
+    flow_worst.keep_worst(difference(got.flow, want.flow));
+    motion_worst.keep_worst(difference(got.motion, want.motion));
   }
   // The flow is read back in px/20 at 1/4 resolution; x20 gives pixels there.
   return {{"pairs", pairs},

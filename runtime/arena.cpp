@@ -6,8 +6,6 @@
 namespace dytanvo::rt {
 namespace {
 
-uint64_t align_up(uint64_t v, uint64_t a) { return (v + a - 1) / a * a; }
-
 bool lifetimes_overlap(const ArenaRequest& a, const ArenaRequest& b) { return a.first <= b.last && b.first <= a.last; }
 
 struct Placed {

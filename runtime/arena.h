@@ -21,4 +21,7 @@ struct ArenaPlan {
 
 ArenaPlan plan_arena(const std::vector<ArenaRequest>& requests, uint64_t alignment);
 
+// v rounded up to a multiple of a.
+constexpr uint64_t align_up(uint64_t v, uint64_t a) { return (v + a - 1) / a * a; }
+
 }  // namespace dytanvo::rt

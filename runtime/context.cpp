@@ -14,10 +14,8 @@
 namespace dytanvo::rt {
 namespace {
 
-bool supports_fp16_storage(VkPhysicalDevice device) {
-  VkPhysicalDeviceProperties p{};
-  vkGetPhysicalDeviceProperties(device, &p);
-  if (p.apiVersion < VK_API_VERSION_1_1) return false;
+bool supports_fp16_storage(VkPhysicalDevice device, uint32_t api_version) {
+  if (api_version < VK_API_VERSION_1_1) return false;
   VkPhysicalDevice16BitStorageFeatures storage16{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_16BIT_STORAGE_FEATURES};
   VkPhysicalDeviceFeatures2 f2{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_FEATURES_2};
   f2.pNext = &storage16;
@@ -214,7 +212,7 @@ void Context::choose_device(const std::string& wanted, bool verbose) {
   info_.max_storage_buffer_range = p.limits.maxStorageBufferRange;
   info_.max_texel_buffer_elements = p.limits.maxTexelBufferElements;
   info_.timestamp_period_ns = p.limits.timestampPeriod;
-  info_.fp16_storage = supports_fp16_storage(physical_);
+  info_.fp16_storage = supports_fp16_storage(physical_, p.apiVersion);
   vkGetPhysicalDeviceMemoryProperties(physical_, &memory_);
   if (verbose)
     std::fprintf(stderr, "dytanvo: device %d of %u: %s (%s, %s), subgroup %u\n", chosen, n, info_.name.c_str(),

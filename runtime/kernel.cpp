@@ -7,7 +7,7 @@
 namespace dytanvo::rt {
 
 std::string KernelDesc::key() const {
-  std::string k = shader + (fp16 ? "_fp16" : "") + "/b" + std::to_string(bindings) + "/t" + std::to_string(texel_bindings) + "/p" +
+  std::string k = variant() + "/b" + std::to_string(bindings) + "/t" + std::to_string(texel_bindings) + "/p" +
                   std::to_string(push_bytes) + "/l";
   for (uint32_t v : local_size) k += std::to_string(v) + ",";
   k += "/c";
@@ -16,7 +16,7 @@ std::string KernelDesc::key() const {
 }
 
 Kernel::Kernel(Context& ctx, const KernelDesc& desc) : device_(ctx.device()), desc_(desc) {
-  const std::string variant = desc.shader + (desc.fp16 ? "_fp16" : "");
+  const std::string variant = desc.variant();
   auto words = shaders::find(variant);
   if (words.empty()) throw RuntimeError("no embedded shader named '" + variant + "' (shaders/" + desc.shader + ".comp)");
   const std::string what = " (shader " + variant + ")";

@@ -26,6 +26,7 @@ struct KernelDesc {
   std::array<uint32_t, 3> local_size{64, 1, 1};
   std::vector<uint32_t> constants;      // specialization constants 3, 4, ...
   bool fp16 = false;                    // the variant compiled for fp16 storage (<shader>_fp16)
+  std::string variant() const { return fp16 ? shader + "_fp16" : shader; }  // embedded SPIR-V name
   std::string key() const;
 };
 

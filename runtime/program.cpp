@@ -27,8 +27,6 @@ void global_barrier(VkCommandBuffer cb, VkPipelineStageFlags src, VkAccessFlags 
 
 constexpr VkAccessFlags kShaderRW = VK_ACCESS_SHADER_READ_BIT | VK_ACCESS_SHADER_WRITE_BIT;
 
-uint64_t round_up(uint64_t v, uint64_t to) { return (v + to - 1) / to * to; }
-
 // One copy region per batch item, so strided views transfer correctly.
 std::vector<VkBufferCopy> view_regions(const Tensor& t, bool to_device) {
   std::vector<VkBufferCopy> regions;
@@ -195,7 +193,7 @@ void Program::plan_memory() {
   }
   ArenaPlan plan = plan_arena(requests, kSlotAlignment);
   for (size_t i = 0; i < planned.size(); ++i) planned[i]->offset = plan.offsets[i] / element_bytes(planned[i]->element);
-  arena_bytes_ = round_up(std::max<uint64_t>(plan.total, 4), 4);
+  arena_bytes_ = align_up(std::max<uint64_t>(plan.total, 4), 4);
   const uint64_t texel_limit = ctx_.info().max_texel_buffer_elements;
   const uint64_t arena_elements = arena_bytes_ / element_bytes(storage_);
   if (uses_texel_bindings() && arena_elements > texel_limit)
@@ -208,7 +206,7 @@ void Program::plan_memory() {
       throw RuntimeError("program '" + name_ + "': dedicated tensor '" + s.name + "' exceeds maxTexelBufferElements");
     s.offset = 0;
     s.buffer = static_cast<uint32_t>(dedicated_.size());
-    const uint64_t bytes = round_up(std::max<uint64_t>(s.elements * element_bytes(s.element), 4), 4);
+    const uint64_t bytes = align_up(std::max<uint64_t>(s.elements * element_bytes(s.element), 4), 4);
     dedicated_.push_back(std::make_unique<Buffer>(ctx_, bytes, Buffer::Kind::Device,
                                                   name_ + "." + s.name));
   }
@@ -225,7 +223,7 @@ void Program::pack_constants() {
   std::vector<uint64_t> sizes{0};  // bytes
   for (TensorSlot& s : slots_) {
     if (s.storage != Storage::Constant) continue;
-    const uint64_t padded = round_up(s.elements * element_bytes(s.element), kSlotAlignment);
+    const uint64_t padded = align_up(s.elements * element_bytes(s.element), kSlotAlignment);
     if (padded > limit)
       throw RuntimeError("program '" + name_ + "': constant '" + s.name + "' has " + std::to_string(s.elements) +
                          " elements, more than one buffer of this device can hold (" + std::to_string(limit) + " bytes)");
@@ -476,7 +474,7 @@ void Program::fill_slot(const Tensor& t, float value) {
       const uint16_t half = std::bit_cast<uint16_t>(Eigen::half(value));
       word = uint32_t(half) | uint32_t(half) << 16;
     }
-    vkCmdFillBuffer(cb, buffer_of(t).handle(), s.offset * eb, round_up(std::max<uint64_t>(s.elements, 1) * eb, 4), word);
+    vkCmdFillBuffer(cb, buffer_of(t).handle(), s.offset * eb, align_up(std::max<uint64_t>(s.elements, 1) * eb, 4), word);
   });
 }
 

@@ -100,6 +100,7 @@ double conv2d_macs(const Shape& in, const Conv2dWeights& w) {
 void conv2d(Program& program, const std::string& name, const Tensor& x, const Conv2dWeights& w, const Tensor& out,
             Epilogue epilogue, const Tensor* residual, InputLayout layout) {
   const auto& g = w.geometry;
+  const int cin_g = w.cin / g.groups, cout_g = w.cout / g.groups;
   expect_channels(name, "input", x, w.cin);
   const Shape want = conv2d_output_shape(x.shape(), w);
   if (want.h <= 0 || want.w <= 0)
@@ -114,23 +115,22 @@ void conv2d(Program& program, const std::string& name, const Tensor& x, const Co
   d.local_size = {shape.local, 1, 1};
   const bool padded = g.pad_h > 0 || g.pad_w > 0;  // without padding every tap is inside the input
   const bool quads = layout == InputLayout::ChannelQuads;
-  if (quads && (padded || (w.cin / g.groups) % 4 != 0 || x.batch_stride() % 4 != 0))
+  if (quads && (padded || cin_g % 4 != 0 || x.batch_stride() % 4 != 0))
     throw RuntimeError(name + ": channel-quad input needs no padding and input channels per group (" +
-                       std::to_string(w.cin / g.groups) + ") and batch stride in multiples of 4");
-  const uint32_t ob = output_blocks(program.context(), w.cout / g.groups);
+                       std::to_string(cin_g) + ") and batch stride in multiples of 4");
+  const uint32_t ob = output_blocks(program.context(), cout_g);
   d.constants = {shape.pixels, padded ? 1u : 0u, quads ? 1u : 0u, ob};
   d.bindings = {{out, true}, {x, false, true, quads ? 4 : 1}, {w.packed, false, true, 4}, {w.bias ? *w.bias : w.packed, false},
                 {residual ? *residual : x, false}};
   const uint32_t flags = (w.bias ? 1u : 0u) | (residual ? 2u : 0u) | (uint32_t(epilogue.act) << 2);
-  d.push = {uint32_t(w.cin / g.groups), uint32_t(x.h()), uint32_t(x.w()),
-            uint32_t(w.cout / g.groups), uint32_t(want.h), uint32_t(want.w),
+  d.push = {uint32_t(cin_g), uint32_t(x.h()), uint32_t(x.w()),
+            uint32_t(cout_g), uint32_t(want.h), uint32_t(want.w),
             uint32_t(g.kh), uint32_t(g.kw),
             pack2(g.stride_h, g.stride_w), pack2(g.pad_h, g.pad_w), pack2(g.dil_h, g.dil_w),
             uint32_t(g.groups),
             uint32_t(x.batch_stride()), uint32_t(out.batch_stride()), uint32_t(residual ? residual->batch_stride() : 0),
             flags, f32_bits(epilogue.slope)};
   const uint64_t pixels = uint64_t(want.h) * want.w;
-  const int cout_g = w.cout / g.groups;
   const uint64_t per_group = uint64_t(shape.local) * shape.pixels;
   // Output-channel blocks are the fastest-varying workgroup index, so consecutive workgroups
   // (which CPU drivers run back to back) read the same input pixels while they are in cache.

@@ -52,22 +52,37 @@ void check_conv_case(const FixtureCase& c, rt::Program& program, const RecordCon
 
 std::vector<float> bias_of(const FixtureCase& c) { return c.has("bias") ? c.floats("bias") : std::vector<float>{}; }
 
+// The fixture's layer loaded into `program` for the direct kernel, and the recording of it.
+RecordConv direct_conv(rt::Program& program, const FixtureCase& c) {
+  auto w = rt::ops::conv2d_weights(program, "conv", c.floats("weight"), bias_of(c), c.shape("weight").n,
+                                   c.shape("x").c, geometry_of(c.params));
+  return [w](rt::Program& p, const rt::Tensor& x, const rt::Tensor& out, rt::ops::Epilogue e, const rt::Tensor* r) {
+    rt::ops::conv2d(p, "conv", x, w, out, e, r);
+  };
+}
+
+// The same for Winograd F(tile x tile, 3x3), with input-channel chunks of a third of the
+// channels so the chunk accumulation is exercised.
+RecordConv winograd_conv(rt::Program& program, const FixtureCase& c, int tile) {
+  const rt::Shape xs = c.shape("x");
+  auto w = rt::ops::winograd_weights(program, "conv", c.floats("weight"), bias_of(c), c.shape("weight").n, xs.c,
+                                     std::max(1, (xs.c + 2) / 3), geometry_of(c.params).dil_h, tile);
+  auto scratch = rt::ops::make_winograd_scratch(program, rt::ops::winograd_scratch_size(w, xs.h, xs.w));
+  return [w, scratch](rt::Program& p, const rt::Tensor& x, const rt::Tensor& out, rt::ops::Epilogue e,
+                      const rt::Tensor* r) { rt::ops::conv2d_winograd(p, "conv", x, w, out, scratch, e, r); };
+}
+
 TEST_P(Conv2dTest, MatchesPyTorch) {
   const FixtureCase c = load_case("conv2d", GetParam());
   rt::Program program(context(), "conv2d_test");
-  auto w = rt::ops::conv2d_weights(program, "conv", c.floats("weight"), bias_of(c), c.shape("weight").n,
-                                   c.shape("x").c, geometry_of(c.params));
-  check_conv_case(c, program, [&](rt::Program& p, const rt::Tensor& x, const rt::Tensor& out, rt::ops::Epilogue e,
-                                  const rt::Tensor* r) { rt::ops::conv2d(p, "conv", x, w, out, e, r); },
-                  GetParam());
+  check_conv_case(c, program, direct_conv(program, c), GetParam());
 }
 
 INSTANTIATE_TEST_SUITE_P(Fixtures, Conv2dTest, ::testing::ValuesIn(case_names("conv2d")),
                          [](const auto& info) { return info.param; });
 
 // The Winograd F(2x2,3x3) and F(4x4,3x3) paths on every fixture they apply to (3x3, stride 1,
-// pad = dilation, batch 1), with input-channel chunks of a third of the channels so the chunk
-// accumulation is exercised. Same tolerance as the direct convolution. Non-finite inputs are
+// pad = dilation, batch 1), chunked as winograd_conv does. Same tolerance as the direct convolution. Non-finite inputs are
 // excluded: Winograd spreads a NaN/Inf over its output tile by design (see winograd.h).
 bool winograd_case(const std::string& name) {
   if (name == "MISSING_FIXTURES") return true;  // keep it, so the suite fails loudly
@@ -88,14 +103,8 @@ class WinogradTest : public GpuTest, public ::testing::WithParamInterface<std::t
 TEST_P(WinogradTest, MatchesPyTorch) {
   const auto& [name, tile] = GetParam();
   const FixtureCase c = load_case("conv2d", name);
-  const rt::Shape xs = c.shape("x"), ws = c.shape("weight");
-  const int dilation = geometry_of(c.params).dil_h;
   rt::Program program(context(), "winograd_test");
-  const int chunk = std::max(1, (xs.c + 2) / 3);
-  auto w = rt::ops::winograd_weights(program, "conv", c.floats("weight"), bias_of(c), ws.n, xs.c, chunk, dilation, tile);
-  auto scratch = rt::ops::make_winograd_scratch(program, rt::ops::winograd_scratch_size(w, xs.h, xs.w));
-  check_conv_case(c, program, [&](rt::Program& p, const rt::Tensor& x, const rt::Tensor& out, rt::ops::Epilogue e,
-                                  const rt::Tensor* r) { rt::ops::conv2d_winograd(p, "conv", x, w, out, scratch, e, r); },
+  check_conv_case(c, program, winograd_conv(program, c, tile),
                   name + " (Winograd F(" + std::to_string(tile) + "x" + std::to_string(tile) + ",3x3))");
 }
 
@@ -128,21 +137,8 @@ class Conv2dFp16Test : public GpuTest, public ::testing::WithParamInterface<std:
 TEST_P(Conv2dFp16Test, MatchesPyTorch) {
   const auto& [name, tile] = GetParam();
   const FixtureCase c = load_case("conv2d", name);
-  const rt::Shape xs = c.shape("x"), ws = c.shape("weight");
   rt::Program program(context(), "conv2d_fp16", rt::Element::F16);
-  RecordConv record;
-  if (tile == 0) {
-    auto w = rt::ops::conv2d_weights(program, "conv", c.floats("weight"), bias_of(c), ws.n, xs.c, geometry_of(c.params));
-    record = [w](rt::Program& p, const rt::Tensor& x, const rt::Tensor& out, rt::ops::Epilogue e, const rt::Tensor* r) {
-      rt::ops::conv2d(p, "conv", x, w, out, e, r);
-    };
-  } else {
-    auto w = rt::ops::winograd_weights(program, "conv", c.floats("weight"), bias_of(c), ws.n, xs.c,
-                                       std::max(1, (xs.c + 2) / 3), geometry_of(c.params).dil_h, tile);
-    auto scratch = rt::ops::make_winograd_scratch(program, rt::ops::winograd_scratch_size(w, xs.h, xs.w));
-    record = [w, scratch](rt::Program& p, const rt::Tensor& x, const rt::Tensor& out, rt::ops::Epilogue e,
-                          const rt::Tensor* r) { rt::ops::conv2d_winograd(p, "conv", x, w, out, scratch, e, r); };
-  }
+  const RecordConv record = tile == 0 ? direct_conv(program, c) : winograd_conv(program, c, tile);
   check_conv_case(c, program, record, name + " (fp16, tile " + std::to_string(tile) + ")", kFp16Rtol);
 }
 

@@ -50,9 +50,10 @@ TEST(ArenaPlanner, RandomPlansNeverOverlapLiveTensors) {
       EXPECT_LE(plan.offsets[i] + reqs[i].bytes, plan.total);
       for (size_t j = i + 1; j < reqs.size(); ++j) {
         const bool live_together = reqs[i].first <= reqs[j].last && reqs[j].first <= reqs[i].last;
-        if (live_together)
+        if (live_together) {
           ASSERT_FALSE(overlap_in_memory(plan.offsets[i], reqs[i].bytes, plan.offsets[j], reqs[j].bytes))
               << "trial " << trial << " tensors " << i << " and " << j;
+        }
       }
     }
   }
