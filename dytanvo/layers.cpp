@@ -70,17 +70,32 @@ ConvLoader::ConvLoader(rt::Program& program)
 ConvLayer ConvLoader::load(const weights::WeightStore& store, const std::string& key, int out_h, int out_w, int stride,
                            int pad, int dilation) {
   const auto& w = weight_of_rank(store, key, 4);
+  const rt::ops::Conv2dGeometry g{int(w.shape[2]), int(w.shape[3]), stride, stride, pad, pad, dilation, dilation, 1};
+  int tile = winograd_enabled_ && rt::ops::winograd_applies(g)
+                 ? winograd_tile_for(int(w.shape[1]), int(w.shape[0]), out_h * out_w, program_.storage() == rt::Element::F16)
+                 : 0;
+  if (tile && forced_tile_) tile = forced_tile_;
+  return load_with_tile(store, key, out_h, out_w, g, tile);
+}
+
+ConvLayer ConvLoader::load_like(const weights::WeightStore& store, const std::string& key, int out_h, int out_w,
+                                const ConvLayer& peer) {
+  const int dilation = peer.winograd ? peer.winograd->dilation : 1;
+  const auto g = rt::ops::Conv2dGeometry::square(3, 1, dilation, dilation);
+  return load_with_tile(store, key, out_h, out_w, g, peer.winograd ? peer.winograd->tile : 0);
+}
+
+ConvLayer ConvLoader::load_with_tile(const weights::WeightStore& store, const std::string& key, int out_h, int out_w,
+                                     const rt::ops::Conv2dGeometry& g, int tile) {
+  const auto& w = weight_of_rank(store, key, 4);
   ConvLayer layer;
   layer.cout = int(w.shape[0]);
   layer.cin = int(w.shape[1]);
-  const rt::ops::Conv2dGeometry g{int(w.shape[2]), int(w.shape[3]), stride, stride, pad, pad, dilation, dilation, 1};
-  int tile = winograd_enabled_ && rt::ops::winograd_applies(g) ? winograd_tile_for(layer.cin, layer.cout, out_h * out_w, program_.storage() == rt::Element::F16)
-                                                                     : 0;
-  if (tile && forced_tile_) tile = forced_tile_;
   if (tile) {
-    const int chunk = rt::ops::winograd_chunk_channels(out_h, out_w, layer.cin, dilation, tile);
+    const int chunk = rt::ops::winograd_chunk_channels(out_h, out_w, layer.cin, g.dil_h, tile,
+                                                       rt::ops::kWinogradMaxChunkBytes / rt::element_bytes(program_.storage()));
     layer.winograd = rt::ops::winograd_weights(program_, key, w.data, optional_bias(store, key), layer.cout, layer.cin,
-                                               chunk, dilation, tile);
+                                               chunk, g.dil_h, tile);
     scratch_size_.cover(rt::ops::winograd_scratch_size(*layer.winograd, out_h, out_w));
   } else {
     layer.direct = rt::ops::conv2d_weights(program_, key, w.data, optional_bias(store, key), layer.cout, layer.cin, g);
@@ -92,7 +107,33 @@ void ConvLoader::record(const std::string& name, const rt::Tensor& x, const Conv
                         rt::ops::Epilogue epilogue, const rt::Tensor* residual) {
   if (layer.direct) return rt::ops::conv2d(program_, name, x, *layer.direct, out, epilogue, residual);
   if (!scratch_) scratch_ = rt::ops::make_winograd_scratch(program_, scratch_size_);
+  if (sharing_) {
+    if (record_shared(name, x, *layer.winograd, out, epilogue, residual)) return;
+    sharing_->input.reset();  // the scratch is about to hold another transform
+  }
   rt::ops::conv2d_winograd(program_, name, x, *layer.winograd, out, *scratch_, epilogue, residual);
+}
+
+void ConvLoader::share_input_transform(const rt::Tensor& source, int begin) {
+  sharing_ = InputSharing{source, begin, std::nullopt, source.c()};
+}
+
+bool ConvLoader::record_shared(const std::string& name, const rt::Tensor& x, const rt::ops::WinogradWeights& w,
+                               const rt::Tensor& out, rt::ops::Epilogue epilogue, const rt::Tensor* residual) {
+  InputSharing& s = *sharing_;
+  if (!s.input || s.input->tile != w.tile || s.input->dilation != w.dilation) {
+    s.input = rt::ops::winograd_input(s.source, s.begin, w.tile, w.dilation, *scratch_);
+    s.transformed_from = s.source.c();
+    if (!s.input) return false;
+  }
+  int first = 0;
+  if (!rt::ops::winograd_input_serves(*s.input, x, w, first)) return false;
+  if (first < s.transformed_from) {
+    rt::ops::winograd_transform(program_, name + ".winograd_in", *s.input, first, s.transformed_from - first);
+    s.transformed_from = first;
+  }
+  rt::ops::conv2d_winograd_transformed(program_, name, *s.input, first, w, out, *scratch_, epilogue, residual);
+  return true;
 }
 
 double ConvLoader::macs(const rt::Shape& input, const ConvLayer& layer) const {

@@ -37,17 +37,47 @@ class ConvLoader {
   // `out_h` x `out_w`: the layer's output size (the Winograd tiling depends on it).
   ConvLayer load(const weights::WeightStore& store, const std::string& key, int out_h, int out_w, int stride = 1,
                  int pad = 1, int dilation = 1);
+  // A 3x3 stride-1 layer reading the same shared input transform as `peer` (see
+  // share_input_transform): with peer's Winograd tile and dilation, whatever its own channel
+  // counts (its transform is already paid for, so only its GEMM and output transform run: 4x
+  // fewer multiply-adds than the direct kernel with F(4x4,3x3), even for 2 outputs), or direct
+  // when peer is direct.
+  ConvLayer load_like(const weights::WeightStore& store, const std::string& key, int out_h, int out_w,
+                      const ConvLayer& peer);
   // Records one convolution; call after the last load().
   void record(const std::string& name, const rt::Tensor& x, const ConvLayer& layer, const rt::Tensor& out,
               rt::ops::Epilogue epilogue, const rt::Tensor* residual = nullptr);
+  // Until end_input_sharing(), Winograd convolutions whose input is a channel suffix [s, c) of
+  // `source`, s >= `begin`, share one input transform: each channel is transformed once (a dense
+  // block, where each layer writes in front of the channels it reads, transforms only the new
+  // ones). The caller must not write source channels that a convolution has read meanwhile.
+  // Another Winograd convolution in between overwrites the shared transform; later ones then
+  // transform again.
+  void share_input_transform(const rt::Tensor& source, int begin);
+  void end_input_sharing() { sharing_.reset(); }
   double macs(const rt::Shape& input, const ConvLayer& layer) const;
 
  private:
+  ConvLayer load_with_tile(const weights::WeightStore& store, const std::string& key, int out_h, int out_w,
+                           const rt::ops::Conv2dGeometry& g, int tile);
+
   rt::Program& program_;
   bool winograd_enabled_;
   int forced_tile_;  // DYTANVO_WINOGRAD_TILE, 0 if unset
   rt::ops::WinogradScratchSize scratch_size_;
   std::optional<rt::ops::WinogradScratch> scratch_;
+
+  struct InputSharing {
+    rt::Tensor source;
+    int begin = 0;
+    std::optional<rt::ops::WinogradInput> input;  // made by the first Winograd convolution
+    int transformed_from = 0;                     // source channels [transformed_from, c) are in it
+  };
+  // A convolution of `x` from the shared transform, transforming the channels it lacks; false
+  // when the transform cannot serve it.
+  bool record_shared(const std::string& name, const rt::Tensor& x, const rt::ops::WinogradWeights& w,
+                     const rt::Tensor& out, rt::ops::Epilogue epilogue, const rt::Tensor* residual);
+  std::optional<InputSharing> sharing_;
 };
 
 // Tensors a network exposes by name (its intermediates when kept, for parity tests).

@@ -47,7 +47,9 @@ PwcNet::PwcNet(rt::Program& program, const weights::WeightStore& store, int heig
     const std::string n = std::to_string(l);
     const int h = height >> l, w = width >> l;
     for (int k = 0; k < 5; ++k) levels_[l].dense[k] = convs_.load(store, "conv" + n + "_" + std::to_string(k) + ".0", h, w);
-    levels_[l].predict = convs_.load(store, "predict_flow" + n, h, w);
+    // The 2-output flow predictor reads the same D as the dense layers, so it shares their input
+    // transform.
+    levels_[l].predict = convs_.load_like(store, "predict_flow" + n, h, w, levels_[l].dense[0]);
     if (l > 2) {
       levels_[l].deconv = load_deconv(program, store, "deconv" + n);
       levels_[l].upfeat = load_deconv(program, store, "upfeat" + n);
@@ -149,6 +151,10 @@ void PwcNet::decode(const Pyramid& f1, const Pyramid& f2, const Tensor& flow) {
   for (int level = 6; level >= 2; --level) {
     d = level_input(level, f1, f2, d);
     keep("x_" + std::to_string(level), d.channels(kDenseOut, d.c() - kDenseOut));
+    // The dense layers read ever longer suffixes of D, and the flow predictor (recorded with the
+    // next level's input) and level 2's dc_conv1 all of it: each channel's Winograd transform is
+    // computed once. The next level's sharing replaces this one.
+    convs_.share_input_transform(d, 0);
     dense_block(level, d);
   }
   const Shape s{1, 2, height_ / 4, width_ / 4};
@@ -161,6 +167,7 @@ void PwcNet::decode(const Pyramid& f1, const Pyramid& f2, const Tensor& flow) {
     conv("dc_conv" + std::to_string(k + 1), x, context_[k], y, true);
     x = y;
   }
+  convs_.end_input_sharing();  // D2, which dc_conv1 read whole, is shared no longer
   conv("dc_conv7", x, context_[6], flow, false, &predicted);
 }
 

@@ -45,6 +45,7 @@ layout(push_constant) uniform Params {
   uint pad;       // ph | pw << 16
   uint dilation;  // dh | dw << 16
   uint groups;
+  uint gstride_x;  // input elements from one group's first channel to the next's
   uint bstride_x, bstride_y, bstride_r;
   uint flags;     // bit0 bias, bit1 residual, bits 2-3 activation (0 none, 1 relu, 2 leaky)
   float slope;
@@ -86,8 +87,8 @@ void main() {
   uint wq[kMaxOB];  // vec4 index of each block's weights (a block past the last repeats it)
   for (uint b = 0; b < OB; ++b) wq[b] = (p.off_w >> 2) + ((g * nblocks + min(block0 + b, nblocks - 1u)) * K) * 2u;
   // Element index of this group's first input channel; with INPUT_QUADS a texel index.
-  const uint xg = INPUT_QUADS ? (p.off_x + n * p.bstride_x + g * p.cin_g * plane) / 4u
-                              : p.off_x + n * p.bstride_x + g * p.cin_g * plane;
+  const uint xg = INPUT_QUADS ? (p.off_x + n * p.bstride_x + g * p.gstride_x) / 4u
+                              : p.off_x + n * p.bstride_x + g * p.gstride_x;
   for (int ky = 0; ky < int(p.kh); ++ky) {
     for (int kx = 0; kx < int(p.kw); ++kx) {
       uint addr[kMaxPix];

@@ -24,6 +24,7 @@ layout(push_constant) uniform Params {
   uint tiles_w, tiles;
   uint channels;  // in this chunk
   uint padded;    // channels rounded up to a multiple of 4
+  uint stride;    // channels of V per transform position (at least padded; more for a shared input)
   uint dilation;
 } p;
 
@@ -55,7 +56,7 @@ float[kMaxN] transform(const float d[kMaxN]) {
 void main() {
   const uint t = gl_GlobalInvocationID.x, c = gl_GlobalInvocationID.y;
   if (t >= p.tiles || c >= p.padded) return;
-  const uint stride = p.padded * p.tiles;  // between transform positions
+  const uint stride = p.stride * p.tiles;  // between transform positions
   uint at = p.off_v + ((c / 4u) * p.tiles + t) * 4u + c % 4u;
   if (c >= p.channels) {  // padding channel: zeros, so the GEMM's zero weights meet no NaN
     for (uint k = 0; k < N * N; ++k, at += stride) v[at] = store_t(0.0);

@@ -98,10 +98,14 @@ double conv2d_macs(const Shape& in, const Conv2dWeights& w) {
 }
 
 void conv2d(Program& program, const std::string& name, const Tensor& x, const Conv2dWeights& w, const Tensor& out,
-            Epilogue epilogue, const Tensor* residual, InputLayout layout) {
+            Epilogue epilogue, const Tensor* residual, InputLayout layout, int group_stride) {
   const auto& g = w.geometry;
   const int cin_g = w.cin / g.groups, cout_g = w.cout / g.groups;
-  expect_channels(name, "input", x, w.cin);
+  if (group_stride == 0) group_stride = cin_g;
+  if (group_stride < cin_g)
+    throw RuntimeError(name + ": input group stride " + std::to_string(group_stride) + " is less than the " +
+                       std::to_string(cin_g) + " input channels per group");
+  expect_channels(name, "input", x, (g.groups - 1) * group_stride + cin_g);
   const Shape want = conv2d_output_shape(x.shape(), w);
   if (want.h <= 0 || want.w <= 0)
     throw RuntimeError(name + ": input " + x.shape().str() + " is too small for the kernel");
@@ -115,9 +119,9 @@ void conv2d(Program& program, const std::string& name, const Tensor& x, const Co
   d.local_size = {shape.local, 1, 1};
   const bool padded = g.pad_h > 0 || g.pad_w > 0;  // without padding every tap is inside the input
   const bool quads = layout == InputLayout::ChannelQuads;
-  if (quads && (padded || cin_g % 4 != 0 || x.batch_stride() % 4 != 0))
+  if (quads && (padded || cin_g % 4 != 0 || group_stride % 4 != 0 || x.batch_stride() % 4 != 0))
     throw RuntimeError(name + ": channel-quad input needs no padding and input channels per group (" +
-                       std::to_string(cin_g) + ") and batch stride in multiples of 4");
+                       std::to_string(cin_g) + "), group stride and batch stride in multiples of 4");
   const uint32_t ob = output_blocks(program.context(), cout_g);
   d.constants = {shape.pixels, padded ? 1u : 0u, quads ? 1u : 0u, ob};
   d.bindings = {{out, true}, {x, false, true, quads ? 4 : 1}, {w.packed, false, true, 4}, {w.bias ? *w.bias : w.packed, false},
@@ -127,7 +131,7 @@ void conv2d(Program& program, const std::string& name, const Tensor& x, const Co
             uint32_t(cout_g), uint32_t(want.h), uint32_t(want.w),
             uint32_t(g.kh), uint32_t(g.kw),
             pack2(g.stride_h, g.stride_w), pack2(g.pad_h, g.pad_w), pack2(g.dil_h, g.dil_w),
-            uint32_t(g.groups),
+            uint32_t(g.groups), uint32_t(uint64_t(group_stride) * x.h() * x.w()),
             uint32_t(x.batch_stride()), uint32_t(out.batch_stride()), uint32_t(residual ? residual->batch_stride() : 0),
             flags, f32_bits(epilogue.slope)};
   const uint64_t pixels = uint64_t(want.h) * want.w;

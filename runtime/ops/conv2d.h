@@ -42,8 +42,13 @@ Shape conv2d_output_shape(const Shape& input, const Conv2dWeights& w);
 enum class InputLayout { Planar, ChannelQuads };
 
 // out = act(conv(x) + bias + residual). `out` must have conv2d_output_shape(x) and may be a view.
+// `group_stride`: channels from one group's first input channel to the next's, when the groups'
+// inputs are not adjacent (0: cin / groups, adjacent); x then spans from the first group's first
+// channel to the last group's last, (groups - 1) * group_stride + cin / groups channels. The
+// Winograd GEMMs use it to read a suffix of each position's channels of a shared transform.
 void conv2d(Program& program, const std::string& name, const Tensor& x, const Conv2dWeights& w, const Tensor& out,
-            Epilogue epilogue = {}, const Tensor* residual = nullptr, InputLayout layout = InputLayout::Planar);
+            Epilogue epilogue = {}, const Tensor* residual = nullptr, InputLayout layout = InputLayout::Planar,
+            int group_stride = 0);
 
 // Multiply-accumulates of one conv2d call, for GFLOP/s reports.
 double conv2d_macs(const Shape& input, const Conv2dWeights& w);

@@ -41,10 +41,11 @@ void check_tile(const std::string& name, int tile) {
     throw RuntimeError(name + ": Winograd output tile must be 2 (F(2x2,3x3)) or 4 (F(4x4,3x3)), not " + std::to_string(tile));
 }
 
-Tensor flat_view(const Tensor& flat, Shape shape, const char* what) {
-  if (uint64_t(shape.numel()) > flat.slot()->elements)
+// A view of `shape` at element `offset` of a flat scratch tensor.
+Tensor flat_view(const Tensor& flat, uint64_t offset, Shape shape, const char* what) {
+  if (offset + uint64_t(shape.numel()) > flat.slot()->elements)
     throw RuntimeError(std::string("Winograd scratch '") + flat.name() + "' is too small for the " + what);
-  return Tensor(flat.slot(), 0, shape, uint64_t(shape.c) * shape.plane());
+  return Tensor(flat.slot(), offset, shape, uint64_t(shape.c) * shape.plane());
 }
 
 uint32_t groups_for(uint64_t n, uint32_t per) { return uint32_t((n + per - 1) / per); }
@@ -68,9 +69,9 @@ uint64_t tiles_of(int h, int w, int dilation, int tile) {
 }
 }  // namespace
 
-int winograd_chunk_channels(int h, int w, int cin, int dilation, int tile, uint64_t max_chunk_floats) {
+int winograd_chunk_channels(int h, int w, int cin, int dilation, int tile, uint64_t max_chunk_elements) {
   const uint64_t per_channel = positions_of(tile) * tiles_of(h, w, dilation, tile);
-  const uint64_t fit = max_chunk_floats / per_channel;
+  const uint64_t fit = max_chunk_elements / per_channel;
   if (fit >= uint64_t(cin)) return std::max(cin, 1);
   return int(fit >= 4 ? fit / 4 * 4 : std::max<uint64_t>(fit, 1));  // padded to quads, still fits
 }
@@ -130,47 +131,139 @@ WinogradScratch make_winograd_scratch(Program& program, const WinogradScratchSiz
   return {program.dedicated({1, 1, 1, int(size.v)}, "winograd.V"), program.dedicated({1, 1, 1, int(size.m)}, "winograd.M")};
 }
 
-void conv2d_winograd(Program& program, const std::string& name, const Tensor& x, const WinogradWeights& w,
-                     const Tensor& out, const WinogradScratch& scratch, Epilogue epilogue, const Tensor* residual) {
+namespace {
+
+// How one convolution's output is cut into tiles.
+struct Tiling {
+  int tile, dilation, positions;
+  uint64_t tiles;
+  uint32_t tiles_w;
+};
+Tiling tiling_of(int h, int w, int tile, int dilation) {
+  return {tile, dilation, positions_of(tile), tiles_of(h, w, dilation, tile), tiles_along(w, dilation, tile)};
+}
+
+// V = Bᵀ d B for the channels of `src`, into V's channels from `first_v` on, `stride` channels
+// per position; `padded` channels are written, those past src's as zeros.
+void record_input_transform(Program& program, const std::string& name, const Tensor& src, const Tensor& v,
+                            int first_v, int stride, int padded, const Tiling& t) {
+  const Tensor at = flat_view(v, uint64_t(first_v) * t.tiles,
+                              {1, (t.positions - 1) * stride + padded, 1, int(t.tiles)}, "transformed input");
+  Dispatch in;
+  in.name = name;
+  in.shader = "winograd_input";
+  in.local_size = {kLocal, 1, 1};
+  in.constants = {uint32_t(t.tile)};
+  in.bindings = {{at, true}, {src, false, true}};
+  in.push = {uint32_t(src.h()), uint32_t(src.w()), t.tiles_w, uint32_t(t.tiles), uint32_t(src.c()), uint32_t(padded),
+             uint32_t(stride), uint32_t(t.dilation)};
+  in.groups = {groups_for(t.tiles, kLocal), uint32_t(padded), 1};
+  program.add(std::move(in));
+}
+
+// The products of every position: `gemm` (one chunk of padded channels) times V's channels
+// [first_v, first_v + padded) of each position, `stride` channels apart; summed into m when
+// `accumulate` (a later chunk).
+void record_products(Program& program, const std::string& name, const Tensor& v, int first_v, int stride,
+                     const WinogradWeights::Chunk& chunk, const Tensor& m, bool accumulate, const Tiling& t) {
+  const Tensor x = flat_view(v, uint64_t(first_v) * t.tiles,
+                             {1, (t.positions - 1) * stride + chunk.padded, 1, int(t.tiles)}, "transformed input");
+  conv2d(program, name, x, chunk.gemm, m, {}, accumulate ? &m : nullptr, InputLayout::ChannelQuads, stride);
+}
+
+// out = act(Aᵀ M A + bias + residual).
+void record_output_transform(Program& program, const std::string& name, const Tensor& m, const WinogradWeights& w,
+                             const Tensor& out, Epilogue epilogue, const Tensor* residual, const Tiling& t) {
+  Dispatch o;
+  o.name = name;
+  o.shader = "winograd_output";
+  o.local_size = {kLocal, 1, 1};
+  o.constants = {uint32_t(t.tile)};
+  o.bindings = {{out, true}, {m, false, true}, {w.bias ? *w.bias : m, false}, {residual ? *residual : m, false}};
+  o.push = {uint32_t(out.h()), uint32_t(out.w()), t.tiles_w, uint32_t(t.tiles), uint32_t(w.cout),
+            (w.bias ? 1u : 0u) | (residual ? 2u : 0u) | (uint32_t(epilogue.act) << 2), f32_bits(epilogue.slope),
+            uint32_t(t.dilation)};
+  o.groups = {groups_for(t.tiles, kLocal), uint32_t(w.cout), 1};
+  program.add(std::move(o));
+}
+
+void check_output(const std::string& name, const Tensor& x, const WinogradWeights& w, const Tensor& out,
+                  const Tensor* residual) {
   expect_channels(name, "input", x, w.cin);
   const Shape want{x.n(), w.cout, x.h(), x.w()};
   expect_shape(name, "output", out, want);
   if (residual) expect_shape(name, "residual", *residual, want);
   if (x.n() != 1) throw RuntimeError(name + ": the Winograd convolution takes batch 1");
-  const uint64_t tiles = tiles_of(x.h(), x.w(), w.dilation, w.tile);
-  const uint32_t tiles_w = tiles_along(x.w(), w.dilation, w.tile);
-  const int positions = positions_of(w.tile);
-  const Tensor m = flat_view(scratch.m, {1, positions * w.cout, 1, int(tiles)}, "products");
+}
 
+}  // namespace
+
+void conv2d_winograd(Program& program, const std::string& name, const Tensor& x, const WinogradWeights& w,
+                     const Tensor& out, const WinogradScratch& scratch, Epilogue epilogue, const Tensor* residual) {
+  check_output(name, x, w, out, residual);
+  const Tiling t = tiling_of(x.h(), x.w(), w.tile, w.dilation);
+  const Tensor m = flat_view(scratch.m, 0, {1, t.positions * w.cout, 1, int(t.tiles)}, "products");
   for (size_t c = 0; c < w.chunks.size(); ++c) {
     const auto& chunk = w.chunks[c];
-    const Tensor v = flat_view(scratch.v, {1, positions * chunk.padded, 1, int(tiles)}, "transformed input");
-    Dispatch in;
-    in.name = name + ".winograd_in" + std::to_string(c);
-    in.shader = "winograd_input";
-    in.local_size = {kLocal, 1, 1};
-    in.constants = {uint32_t(w.tile)};
-    in.bindings = {{v, true}, {x.channels(chunk.begin, chunk.channels), false, true}};
-    in.push = {uint32_t(x.h()), uint32_t(x.w()), tiles_w, uint32_t(tiles), uint32_t(chunk.channels),
-               uint32_t(chunk.padded), uint32_t(w.dilation)};
-    in.groups = {groups_for(tiles, kLocal), uint32_t(chunk.padded), 1};
-    program.add(std::move(in));
+    const std::string index = std::to_string(c);
+    record_input_transform(program, name + ".winograd_in" + index, x.channels(chunk.begin, chunk.channels), scratch.v,
+                           0, chunk.padded, chunk.padded, t);
     // The N² products, summed over this chunk's channels and added to the earlier chunks'.
-    conv2d(program, name + ".winograd_gemm" + std::to_string(c), v, chunk.gemm, m, {}, c > 0 ? &m : nullptr,
-           InputLayout::ChannelQuads);
+    record_products(program, name + ".winograd_gemm" + index, scratch.v, 0, chunk.padded, chunk, m, c > 0, t);
   }
+  record_output_transform(program, name + ".winograd_out", m, w, out, epilogue, residual, t);
+}
 
-  Dispatch o;
-  o.name = name + ".winograd_out";
-  o.shader = "winograd_output";
-  o.local_size = {kLocal, 1, 1};
-  o.constants = {uint32_t(w.tile)};
-  o.bindings = {{out, true}, {m, false, true}, {w.bias ? *w.bias : m, false}, {residual ? *residual : m, false}};
-  o.push = {uint32_t(out.h()), uint32_t(out.w()), tiles_w, uint32_t(tiles), uint32_t(w.cout),
-            (w.bias ? 1u : 0u) | (residual ? 2u : 0u) | (uint32_t(epilogue.act) << 2), f32_bits(epilogue.slope),
-            uint32_t(w.dilation)};
-  o.groups = {groups_for(tiles, kLocal), uint32_t(w.cout), 1};
-  program.add(std::move(o));
+std::optional<WinogradInput> winograd_input(const Tensor& source, int begin, int tile, int dilation,
+                                            const WinogradScratch& scratch) {
+  check_tile(source.name(), tile);
+  if (source.n() != 1) throw RuntimeError(source.name() + ": a shared Winograd input takes batch 1");
+  if (begin < 0 || begin >= source.c())
+    throw RuntimeError(source.name() + ": shared Winograd input from channel " + std::to_string(begin) +
+                       " of " + std::to_string(source.c()));
+  WinogradInput in{source, begin, tile, dilation, scratch.v};
+  const Tiling t = tiling_of(source.h(), source.w(), tile, dilation);
+  if (uint64_t(t.positions) * in.padded() * t.tiles > scratch.v.slot()->elements) return std::nullopt;
+  return in;
+}
+
+bool winograd_input_serves(const WinogradInput& in, const Tensor& x, const WinogradWeights& w, int& first) {
+  if (w.tile != in.tile || w.dilation != in.dilation || w.chunks.size() != 1) return false;
+  const Tensor& s = in.source;
+  if (x.slot() != s.slot() || x.n() != 1 || x.h() != s.h() || x.w() != s.w()) return false;
+  const uint64_t plane = s.shape().plane();
+  if (x.offset_in_slot() < s.offset_in_slot() || (x.offset_in_slot() - s.offset_in_slot()) % plane != 0) return false;
+  const uint64_t channel = (x.offset_in_slot() - s.offset_in_slot()) / plane;
+  if (channel < uint64_t(in.begin) || channel + x.c() != uint64_t(s.c()) || (channel - in.begin) % 4 != 0) return false;
+  first = int(channel);
+  return true;
+}
+
+void winograd_transform(Program& program, const std::string& name, const WinogradInput& in, int first, int count) {
+  const int end = first + count;
+  if (first < in.begin || count <= 0 || end > in.source.c() || (first - in.begin) % 4 != 0 ||
+      (count % 4 != 0 && end != in.source.c()))
+    throw RuntimeError(name + ": cannot transform channels [" + std::to_string(first) + ", " + std::to_string(end) +
+                       ") of a shared Winograd input from channel " + std::to_string(in.begin) + " of " +
+                       std::to_string(in.source.c()));
+  const Tiling t = tiling_of(in.source.h(), in.source.w(), in.tile, in.dilation);
+  record_input_transform(program, name, in.source.channels(first, count), in.v, first - in.begin, in.padded(),
+                         (count + 3) / 4 * 4, t);
+}
+
+void conv2d_winograd_transformed(Program& program, const std::string& name, const WinogradInput& in, int first,
+                                 const WinogradWeights& w, const Tensor& out, const WinogradScratch& scratch,
+                                 Epilogue epilogue, const Tensor* residual) {
+  const Tensor x = in.source.channels(first, in.source.c() - first);
+  check_output(name, x, w, out, residual);
+  int served = -1;
+  if (!winograd_input_serves(in, x, w, served))
+    throw RuntimeError(name + ": the shared Winograd input does not hold channels [" + std::to_string(first) + ", " +
+                       std::to_string(in.source.c()) + ") for this convolution");
+  const Tiling t = tiling_of(x.h(), x.w(), w.tile, w.dilation);
+  const Tensor m = flat_view(scratch.m, 0, {1, t.positions * w.cout, 1, int(t.tiles)}, "products");
+  record_products(program, name + ".winograd_gemm", in.v, first - in.begin, in.padded(), w.chunks[0], m, false, t);
+  record_output_transform(program, name + ".winograd_out", m, w, out, epilogue, residual, t);
 }
 
 }  // namespace dytanvo::rt::ops

@@ -31,14 +31,14 @@ struct WinogradWeights {
   int tile = 2;  // output tile: 2 for F(2x2,3x3), 4 for F(4x4,3x3)
 };
 
-// Default cap on one chunk's transformed input, in floats: one dedicated buffer well under
+// Default cap on one chunk's transformed input, in bytes: one dedicated buffer well under
 // lavapipe's 128 MiB storage-buffer range.
-constexpr uint64_t kWinogradMaxChunkFloats = 24u << 20;
+constexpr uint64_t kWinogradMaxChunkBytes = 96u << 20;
 
-// The most input channels per chunk whose transformed input fits `max_chunk_floats` (at least 1,
-// at most cin, a multiple of 4 when less than cin and at least 4) for an h x w output.
+// The most input channels per chunk whose transformed input fits `max_chunk_elements` (at least
+// 1, at most cin, a multiple of 4 when less than cin and at least 4) for an h x w output.
 int winograd_chunk_channels(int h, int w, int cin, int dilation, int tile,
-                            uint64_t max_chunk_floats = kWinogradMaxChunkFloats);
+                            uint64_t max_chunk_elements = kWinogradMaxChunkBytes / 4);
 
 // Transformed weights U = G g Gᵀ, split into input-channel chunks of at most `chunk_channels`;
 // `tile` is 2 for F(2x2,3x3) or 4 for F(4x4,3x3).
@@ -64,5 +64,35 @@ WinogradScratch make_winograd_scratch(Program& program, const WinogradScratchSiz
 void conv2d_winograd(Program& program, const std::string& name, const Tensor& x, const WinogradWeights& w,
                      const Tensor& out, const WinogradScratch& scratch, Epilogue epilogue = {},
                      const Tensor* residual = nullptr);
+
+// A transformed input in the scratch's V, kept for several convolutions that read channel
+// suffixes [first, c) of one tensor `source` (c its channel count, first >= begin, first - begin a
+// multiple of 4): a dense block's concatenation, where each layer writes its output in front of
+// the channels it reads. Each channel is transformed once (winograd_transform), and each
+// convolution's GEMM reads the channels it needs of every position (conv2d_winograd_transformed).
+// Layout V[k][c/4][t][c%4] as in conv2d_winograd, with c counted from `begin` and
+// padded() channels per position for all of them.
+struct WinogradInput {
+  Tensor source;  // batch 1
+  int begin = 0;  // the lowest channel any convolution reads
+  int tile = 2, dilation = 1;
+  Tensor v;       // the scratch's V
+  int padded() const { return (source.c() - begin + 3) / 4 * 4; }
+};
+// The shared input of source channels [begin, c), or none when their transform does not fit the
+// scratch's V (the convolutions then go on one by one).
+std::optional<WinogradInput> winograd_input(const Tensor& source, int begin, int tile, int dilation,
+                                            const WinogradScratch& scratch);
+// True when `in` holds what a convolution with `w` needs (same tile and dilation, one chunk) and
+// `x` is a channel suffix of in.source from a channel `in` can hold; sets `first` to its first channel.
+bool winograd_input_serves(const WinogradInput& in, const Tensor& x, const WinogradWeights& w, int& first);
+// Transforms source channels [first, first + count) into V: `first` - begin a multiple of 4, and
+// `count` a multiple of 4 unless the range ends at the last channel (the padding is zeroed then).
+void winograd_transform(Program& program, const std::string& name, const WinogradInput& in, int first, int count);
+// out = act(conv3x3(source channels [first, c)) + bias + residual), reading V, where those
+// channels must have been transformed; `w` has one chunk (w.cin = c - first).
+void conv2d_winograd_transformed(Program& program, const std::string& name, const WinogradInput& in, int first,
+                                 const WinogradWeights& w, const Tensor& out, const WinogradScratch& scratch,
+                                 Epilogue epilogue = {}, const Tensor* residual = nullptr);
 
 }  // namespace dytanvo::rt::ops

@@ -20,7 +20,7 @@ foreach(spec "448x640;0;none;n448" "384x576;1;box;n384")
 endforeach()
 add_custom_target(network_fixtures DEPENDS ${network_fixture_stamps})
 
-add_executable(network_tests network_parity_test.cpp)
+add_executable(network_tests network_parity_test.cpp conv_loader_test.cpp)
 target_link_libraries(network_tests dytanvo_core dytanvo_test_support)
 target_compile_definitions(network_tests PRIVATE NETWORK_FIXTURE_DIR="${NETWORK_FIXTURE_DIR}")
 add_dependencies(network_tests network_fixtures)

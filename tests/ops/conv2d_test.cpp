@@ -180,6 +180,45 @@ TEST_F(GpuTest, Conv2dRejectsWrongShapes) {
   auto w1 = rt::ops::conv2d_weights(program, "pw", pointwise, {}, 4, 3, rt::ops::Conv2dGeometry::square(1));
   EXPECT_THROW(rt::ops::conv2d(program, "pw", x3, w1, y, {}, nullptr, rt::ops::InputLayout::ChannelQuads),
                rt::RuntimeError);
+  // Group stride: at least the channels per group, and the input spans exactly the groups.
+  std::vector<float> grouped(4 * 2 * 9, 0.0f);
+  auto w2 = rt::ops::conv2d_weights(program, "grouped", grouped, {}, 4, 4, rt::ops::Conv2dGeometry::square(3, 1, 1, 1, 2));
+  rt::Tensor x5 = program.persistent({1, 5, 5, 5}, "x5");
+  EXPECT_THROW(rt::ops::conv2d(program, "grouped", x5, w2, y, {}, nullptr, rt::ops::InputLayout::Planar, 1),
+               rt::RuntimeError);
+  EXPECT_THROW(rt::ops::conv2d(program, "grouped", x5, w2, y, {}, nullptr, rt::ops::InputLayout::Planar, 2),
+               rt::RuntimeError);
+  EXPECT_NO_THROW(rt::ops::conv2d(program, "grouped", x5, w2, y, {}, nullptr, rt::ops::InputLayout::Planar, 3));
+}
+
+// A shared Winograd input serves only channel suffixes it can hold, transforms only aligned
+// ranges, and is refused when its transform does not fit the scratch.
+TEST_F(GpuTest, WinogradSharedInputRefusesWhatItCannotServe) {
+  rt::Program program(context(), "winograd_shared");
+  rt::Tensor d = program.persistent({1, 13, 6, 6}, "d");
+  auto weights = [&](int cin, int tile) {
+    return rt::ops::winograd_weights(program, "conv" + std::to_string(cin), std::vector<float>(4 * cin * 9, 0.0f), {},
+                                     4, cin, cin, 1, tile);
+  };
+  const auto w8 = weights(8, 2), w6 = weights(6, 2), w4 = weights(4, 2), w4_f4 = weights(4, 4);
+  auto scratch = rt::ops::make_winograd_scratch(program, rt::ops::winograd_scratch_size(w8, 6, 6));
+  // The scratch holds 8 channels per position: a shared input from channel 5 fits, from 4 not.
+  EXPECT_FALSE(rt::ops::winograd_input(d, 4, 2, 1, scratch).has_value());
+  const auto in = rt::ops::winograd_input(d, 5, 2, 1, scratch);
+  ASSERT_TRUE(in.has_value());
+  int first = -1;
+  EXPECT_TRUE(rt::ops::winograd_input_serves(*in, d.channels(9, 4), w4, first));
+  EXPECT_EQ(first, 9);
+  EXPECT_FALSE(rt::ops::winograd_input_serves(*in, d.channels(7, 6), w6, first));     // not 4 apart from 5
+  EXPECT_FALSE(rt::ops::winograd_input_serves(*in, d.channels(9, 3), w4, first));     // not a suffix
+  EXPECT_FALSE(rt::ops::winograd_input_serves(*in, d.channels(1, 12), w8, first));    // before `begin`
+  EXPECT_FALSE(rt::ops::winograd_input_serves(*in, d.channels(9, 4), w4_f4, first));  // another tile
+  EXPECT_THROW(rt::ops::winograd_transform(program, "t", *in, 6, 7), rt::RuntimeError);  // misaligned
+  EXPECT_THROW(rt::ops::winograd_transform(program, "t", *in, 5, 2), rt::RuntimeError);  // 2 channels mid-way
+  EXPECT_NO_THROW(rt::ops::winograd_transform(program, "t", *in, 9, 4));
+  rt::Tensor y = program.persistent({1, 4, 6, 6}, "y");
+  EXPECT_THROW(rt::ops::conv2d_winograd_transformed(program, "c", *in, 7, w6, y, scratch), rt::RuntimeError);
+  EXPECT_NO_THROW(rt::ops::conv2d_winograd_transformed(program, "c", *in, 9, w4, y, scratch));
 }
 
 }  // namespace
