@@ -28,13 +28,19 @@ layout(constant_id = 4) const bool PADDED = true;
 layout(constant_id = 5) const bool INPUT_QUADS = false;
 // Blocks of 8 output channels per invocation (1 to 4): each input load feeds 8 * OB outputs.
 layout(constant_id = 6) const uint OB = 1;
+// True: output and residual in channel quads, [n][c/4][h][w][4] (cout_g a multiple of 4), written
+// as one 4-channel store per pixel: on lavapipe every store at per-lane addresses is a loop over
+// the lanes, so one loop stores 4 values instead of 1 (the Winograd GEMMs' products).
+layout(constant_id = 7) const bool OUTPUT_QUADS = false;
 const uint kMaxOB = 4;
 
 layout(std430, binding = 0) writeonly buffer Out { store_t y[]; };
+layout(std430, binding = 0) writeonly buffer Out4 { store_t4 y4[]; };  // OUTPUT_QUADS
 layout(binding = 1) uniform samplerBuffer x;  // R32F, or RGBA with INPUT_QUADS
 layout(binding = 2) uniform samplerBuffer w4;  // RGBA32F texels: [g][block][ky][kx][ci][8]
 layout(std430, binding = 3) readonly buffer Bias { store_t bias[]; };
 layout(std430, binding = 4) readonly buffer Residual { store_t res[]; };
+layout(std430, binding = 4) readonly buffer Residual4 { store_t4 res4[]; };  // OUTPUT_QUADS
 
 layout(push_constant) uniform Params {
   uint off_y, off_x, off_w, off_b, off_r;  // element offsets (off_w a multiple of 4)
@@ -162,6 +168,27 @@ void main() {
   }
 
   const uint act = (p.flags >> 2) & 3u;
+  if (OUTPUT_QUADS) {
+    const uint y4b = (p.off_y + n * p.bstride_y) / 4u, r4b = (p.off_r + n * p.bstride_r) / 4u;
+    for (uint b = 0; b < OB; ++b)
+    for (uint j = 0; j < PIX; ++j)
+    for (uint h = 0; h < 2u; ++h) {
+      const uint pix = first + j * gl_WorkGroupSize.x;
+      const uint co = (block0 + b) * 8u + h * 4u;
+      if (pix >= npix || co >= p.cout_g) continue;
+      const uint oc = g * p.cout_g + co;
+      vec4 v = h == 0u ? acc_lo[b][j] : acc_hi[b][j];
+      if ((p.flags & 1u) != 0u)
+        v += vec4(float(bias[p.off_b + oc]), float(bias[p.off_b + oc + 1u]), float(bias[p.off_b + oc + 2u]),
+                  float(bias[p.off_b + oc + 3u]));
+      const uint quad = (oc / 4u) * npix + pix;
+      if ((p.flags & 2u) != 0u) v += vec4(res4[r4b + quad]);
+      if (act == 1u) v = mix(v, vec4(0.0), lessThan(v, vec4(0.0)));  // as the scalar path: NaN stays
+      else if (act == 2u) v = mix(v, v * p.slope, lessThan(v, vec4(0.0)));
+      y4[y4b + quad] = store_t4(v);
+    }
+    return;
+  }
   for (uint b = 0; b < OB; ++b)
   for (uint j = 0; j < PIX; ++j) {
     const uint pix = first + j * gl_WorkGroupSize.x;

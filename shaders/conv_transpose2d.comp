@@ -7,22 +7,26 @@
 // X mod sw): inside a phase every pixel uses the same kernel taps (ky = ky0, ky0 + sh, ...), so
 // the weights depend only on the workgroup. The TX pixels of an invocation are adjacent in the
 // phase grid, so their taps of one kernel row read one window of TX + NTX - 1 input values and
-// share each weight load (lavapipe executes every load in a loop lane by lane, so loads per
-// multiply-add is what counts). Epilogue: + bias, then activation (none / ReLU / LeakyReLU).
+// share each weight load. The weights, the same for every lane, come as RGBA32F texels: on
+// lavapipe a storage-buffer load in a loop runs lane by lane with a bounds check each, while a
+// texel fetch is four plain loads and a transpose (see conv2d.comp); 1-, 2- and 4-channel blocks
+// take one texel per tap and input channel. Epilogue: + bias, then activation (none / ReLU /
+// LeakyReLU).
 layout(local_size_x_id = 0, local_size_y_id = 1, local_size_z_id = 2) in;
 layout(constant_id = 3) const uint OB = 8;   // output channels per invocation (1, 2, 4, 8)
 layout(constant_id = 4) const int TX = 4;    // phase pixels per invocation along x
 layout(constant_id = 5) const int NTX = 2;   // ceil(kw / sw): taps per kernel row in a phase
 const int WIN = TX + NTX - 1;
+const uint SLOTS = OB > 4u ? OB : 4u;  // weights per tap and input channel, whole texels
 
 layout(std430, binding = 0) writeonly buffer Out { store_t y[]; };
 // Per-lane reads through texel buffers: branch-free gathers on CPU drivers (see conv2d.comp).
 layout(binding = 1) uniform samplerBuffer x;
-layout(std430, binding = 2) readonly buffer Weights { store_t w[]; };  // [block][ky][kx][ci][OB]
+layout(binding = 2) uniform samplerBuffer w4;  // RGBA texels: [block][ky][kx][ci][SLOTS]
 layout(std430, binding = 3) readonly buffer Bias { store_t bias[]; };
 
 layout(push_constant) uniform Params {
-  uint off_y, off_x, off_w, off_b;  // element offsets
+  uint off_y, off_x, off_w, off_b;  // element offsets (off_w a multiple of 4)
   uint cin, H, W;
   uint cout, OH, OW;
   uint kh, kw;
@@ -73,17 +77,19 @@ void main() {
   for (uint ky = ky0; ky < p.kh; ky += sh, --iy) {
     if (iy < 0 || iy >= H) continue;
     uint xr = xb + uint(iy * W);
-    const uint wrow = p.off_w + (block * p.kh + ky) * p.kw * p.cin * OB;
+    const uint wrow = p.off_w / 4u + (block * p.kh + ky) * p.kw * p.cin * (SLOTS / 4u);  // in texels
     for (uint ci = 0; ci < p.cin; ++ci, xr += plane) {
       float win[WIN];
       for (int m = 0; m < WIN; ++m) win[m] = uintBitsToFloat(floatBitsToUint(texelFetch(x, int(xr + wcol[m])).x) & keep[m]);
       for (int b = 0; b < NTX; ++b) {
         const uint kx = kx0 + uint(b) * sw;
         if (kx >= p.kw) break;
-        const uint wi = wrow + (kx * p.cin + ci) * OB;
-        for (uint o = 0; o < OB; ++o) {
-          const float wv = float(w[wi + o]);
-          for (int j = 0; j < TX; ++j) acc[j * int(OB) + int(o)] = fma(win[j + NTX - 1 - b], wv, acc[j * int(OB) + int(o)]);
+        const uint wi = wrow + (kx * p.cin + ci) * (SLOTS / 4u);
+        for (uint q = 0; q < SLOTS / 4u; ++q) {
+          const vec4 wv = texelFetch(w4, int(wi + q));
+          for (uint o = q * 4u; o < min(OB, q * 4u + 4u); ++o)
+            for (int j = 0; j < TX; ++j)
+              acc[j * int(OB) + int(o)] = fma(win[j + NTX - 1 - b], wv[o - q * 4u], acc[j * int(OB) + int(o)]);
         }
       }
     }

@@ -5,15 +5,24 @@
 // Q = M[k][co][t] (the grouped 1x1 products summed over input channels, k over the N x N
 // positions, N = M + 2), then + bias, + residual, activation, written into the output view
 // (partial tiles at the borders are clipped). One invocation per (tile, output channel).
+// Q_QUADS: Q is stored in channel quads, [k*cout/4][t][4] (cout a multiple of 4), as the GEMM
+// writes it then (see conv2d.comp's OUTPUT_QUADS).
 layout(local_size_x_id = 0, local_size_y_id = 1, local_size_z_id = 2) in;
 layout(constant_id = 3) const uint M = 2;  // output tile size
+layout(constant_id = 4) const bool Q_QUADS = false;
+// True: each tile row is written as one 4-wide store (and the residual read so): F(4x4,3x3)
+// without dilation, with output (and residual) offsets and width multiples of 4. On lavapipe
+// every store at per-lane addresses is a loop over the lanes, so this is a quarter of them.
+layout(constant_id = 5) const bool ROW_STORES = false;
 const uint N = M + 2u;
 const uint kMaxN = 6, kMaxM = 4;
 
 layout(std430, binding = 0) writeonly buffer Out { store_t y[]; };
+layout(std430, binding = 0) writeonly buffer Out4 { store_t4 y4[]; };  // ROW_STORES
 layout(binding = 1) uniform samplerBuffer m;
 layout(std430, binding = 2) readonly buffer Bias { store_t bias[]; };
 layout(std430, binding = 3) readonly buffer Residual { store_t res[]; };
+layout(std430, binding = 3) readonly buffer Residual4 { store_t4 res4[]; };  // ROW_STORES
 
 layout(push_constant) uniform Params {
   uint off_y, off_m, off_b, off_r;
@@ -49,12 +58,15 @@ float[kMaxM] transform(const float q[kMaxN]) {
 void main() {
   const uint t = gl_GlobalInvocationID.x, co = gl_GlobalInvocationID.y;
   if (t >= p.tiles || co >= p.cout) return;
-  const uint stride = p.cout * p.tiles;
   float cols[kMaxN][kMaxM];  // cols[j] = Aᵀ applied to column j of Q
   for (uint j = 0; j < N; ++j) {
     float column[kMaxN];
     for (uint i = 0; i < kMaxN; ++i) column[i] = 0.0;
-    for (uint i = 0; i < N; ++i) column[i] = texelFetch(m, int(p.off_m + (i * N + j) * stride + co * p.tiles + t)).x;
+    for (uint i = 0; i < N; ++i) {
+      const uint row = (i * N + j) * p.cout + co;  // of Q: position, output channel
+      const uint at = Q_QUADS ? ((row / 4u) * p.tiles + t) * 4u + row % 4u : row * p.tiles + t;
+      column[i] = texelFetch(m, int(p.off_m + at)).x;
+    }
     cols[j] = transform(column);
   }
   const uint d = p.dilation;
@@ -65,6 +77,17 @@ void main() {
     float row[kMaxN];
     for (uint j = 0; j < kMaxN; ++j) row[j] = j < N ? cols[j][i] : 0.0;
     const float tile_row[kMaxM] = transform(row);  // (Aᵀ Q A) row i
+    if (ROW_STORES) {
+      const uint yy = oy + i;
+      if (yy >= p.OH) break;
+      const uint index = co * p.OH * p.OW + yy * p.OW + ox;  // a multiple of 4
+      vec4 v = vec4(tile_row[0], tile_row[1], tile_row[2], tile_row[3]) + b;
+      if ((p.flags & 2u) != 0u) v += vec4(res4[(p.off_r + index) / 4u]);
+      if (act == 1u) v = mix(v, vec4(0.0), lessThan(v, vec4(0.0)));
+      else if (act == 2u) v = mix(v, v * p.slope, lessThan(v, vec4(0.0)));
+      y4[(p.off_y + index) / 4u] = store_t4(v);
+      continue;
+    }
     for (uint j = 0; j < M; ++j) {
       const uint yy = oy + i * d, xx = ox + j * d;
       if (yy >= p.OH || xx >= p.OW) continue;

@@ -98,10 +98,10 @@ double conv2d_macs(const Shape& in, const Conv2dWeights& w) {
 }
 
 void conv2d(Program& program, const std::string& name, const Tensor& x, const Conv2dWeights& w, const Tensor& out,
-            Epilogue epilogue, const Tensor* residual, InputLayout layout, int group_stride) {
+            Epilogue epilogue, const Tensor* residual, const Conv2dLayout& layout) {
   const auto& g = w.geometry;
   const int cin_g = w.cin / g.groups, cout_g = w.cout / g.groups;
-  if (group_stride == 0) group_stride = cin_g;
+  const int group_stride = layout.group_stride == 0 ? cin_g : layout.group_stride;
   if (group_stride < cin_g)
     throw RuntimeError(name + ": input group stride " + std::to_string(group_stride) + " is less than the " +
                        std::to_string(cin_g) + " input channels per group");
@@ -118,12 +118,17 @@ void conv2d(Program& program, const std::string& name, const Tensor& x, const Co
   const WorkShape shape = work_shape(program.context(), uint64_t(want.h) * want.w);
   d.local_size = {shape.local, 1, 1};
   const bool padded = g.pad_h > 0 || g.pad_w > 0;  // without padding every tap is inside the input
-  const bool quads = layout == InputLayout::ChannelQuads;
+  const bool quads = layout.input == ChannelLayout::ChannelQuads;
   if (quads && (padded || cin_g % 4 != 0 || group_stride % 4 != 0 || x.batch_stride() % 4 != 0))
     throw RuntimeError(name + ": channel-quad input needs no padding and input channels per group (" +
                        std::to_string(cin_g) + "), group stride and batch stride in multiples of 4");
+  const bool out_quads = layout.output == ChannelLayout::ChannelQuads;
+  auto whole_quads = [](const Tensor& t) { return t.offset_in_slot() % 4 == 0 && t.batch_stride() % 4 == 0; };
+  if (out_quads && (cout_g % 4 != 0 || !whole_quads(out) || (residual && !whole_quads(*residual))))
+    throw RuntimeError(name + ": channel-quad output needs output channels per group (" + std::to_string(cout_g) +
+                       ") in multiples of 4, and output and residual starting on a quad");
   const uint32_t ob = output_blocks(program.context(), cout_g);
-  d.constants = {shape.pixels, padded ? 1u : 0u, quads ? 1u : 0u, ob};
+  d.constants = {shape.pixels, padded ? 1u : 0u, quads ? 1u : 0u, ob, out_quads ? 1u : 0u};
   d.bindings = {{out, true}, {x, false, true, quads ? 4 : 1}, {w.packed, false, true, 4}, {w.bias ? *w.bias : w.packed, false},
                 {residual ? *residual : x, false}};
   const uint32_t flags = (w.bias ? 1u : 0u) | (residual ? 2u : 0u) | (uint32_t(epilogue.act) << 2);

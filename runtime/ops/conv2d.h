@@ -36,19 +36,26 @@ Conv2dWeights conv2d_weights(Program& program, const std::string& name, std::spa
 
 Shape conv2d_output_shape(const Shape& input, const Conv2dWeights& w);
 
-// How the input's elements are ordered. Planar: NCHW. ChannelQuads: each group of 4 channels
-// interleaved per pixel, [n][c/4][h][w][4]; only without padding and with input channels per
-// group a multiple of 4 (the Winograd GEMMs' input, written so by their input transform).
-enum class InputLayout { Planar, ChannelQuads };
+// How a tensor's elements are ordered. Planar: NCHW. ChannelQuads: each group of 4 channels
+// interleaved per pixel, [n][c/4][h][w][4]. Written and read by the Winograd stages: the GEMM reads
+// its input so (no padding, input channels per group a multiple of 4), and writes its products
+// so (output channels per group a multiple of 4), one 4-channel store per pixel.
+enum class ChannelLayout { Planar, ChannelQuads };
+
+// Where conv2d's input and output are, beyond plain NCHW.
+struct Conv2dLayout {
+  ChannelLayout input = ChannelLayout::Planar;
+  // Channels from one group's first input channel to the next's, when the groups' inputs are
+  // not adjacent (0: cin / groups, adjacent); x then spans from the first group's first channel
+  // to the last group's last, (groups - 1) * group_stride + cin / groups channels. The Winograd
+  // GEMMs use it to read a suffix of each position's channels of a shared transform.
+  int group_stride = 0;
+  ChannelLayout output = ChannelLayout::Planar;  // also the residual's
+};
 
 // out = act(conv(x) + bias + residual). `out` must have conv2d_output_shape(x) and may be a view.
-// `group_stride`: channels from one group's first input channel to the next's, when the groups'
-// inputs are not adjacent (0: cin / groups, adjacent); x then spans from the first group's first
-// channel to the last group's last, (groups - 1) * group_stride + cin / groups channels. The
-// Winograd GEMMs use it to read a suffix of each position's channels of a shared transform.
 void conv2d(Program& program, const std::string& name, const Tensor& x, const Conv2dWeights& w, const Tensor& out,
-            Epilogue epilogue = {}, const Tensor* residual = nullptr, InputLayout layout = InputLayout::Planar,
-            int group_stride = 0);
+            Epilogue epilogue = {}, const Tensor* residual = nullptr, const Conv2dLayout& layout = {});
 
 // Multiply-accumulates of one conv2d call, for GFLOP/s reports.
 double conv2d_macs(const Shape& input, const Conv2dWeights& w);

@@ -19,6 +19,9 @@ int block_for(int cout) {
   return 8;
 }
 
+// Weight slots per (tap, input channel): the block's lanes rounded up to whole RGBA texels.
+int lane_slots(int block) { return std::max(block, 4); }
+
 }  // namespace
 
 ConvTranspose2dWeights conv_transpose2d_weights(Program& program, const std::string& name, std::span<const float> weight,
@@ -34,13 +37,13 @@ ConvTranspose2dWeights conv_transpose2d_weights(Program& program, const std::str
   expect_size(name + ".weight", weight.size(), size_t(cin) * cout * taps);
   if (!bias.empty()) expect_size(name + ".bias", bias.size(), size_t(cout));
 
-  const int ob = block_for(cout);
+  const int ob = block_for(cout), slots = lane_slots(ob);
   const int blocks = (cout + ob - 1) / ob;
-  std::vector<float> packed(size_t(blocks) * taps * cin * ob, 0.0f);
+  std::vector<float> packed(size_t(blocks) * taps * cin * slots, 0.0f);
   for (int ci = 0; ci < cin; ++ci)
     for (int co = 0; co < cout; ++co)
       for (size_t k = 0; k < taps; ++k)
-        packed[((size_t(co / ob) * taps + k) * cin + ci) * ob + co % ob] = weight[(size_t(ci) * cout + co) * taps + k];
+        packed[((size_t(co / ob) * taps + k) * cin + ci) * slots + co % ob] = weight[(size_t(ci) * cout + co) * taps + k];
   ConvTranspose2dWeights w;
   w.packed = program.constant({1, 1, 1, int(packed.size())}, name + ".weight", std::move(packed));
   w.bias = bias_constant(program, name, bias);
@@ -79,7 +82,7 @@ void conv_transpose2d(Program& program, const std::string& name, const Tensor& x
   const int tx = std::min(8, std::max(1, 16 / w.block));
   const int ntx = (g.kw + g.stride_w - 1) / g.stride_w;
   d.constants = {uint32_t(w.block), uint32_t(tx), uint32_t(ntx)};
-  d.bindings = {{out, true}, {x, false, true}, {w.packed, false}, {w.bias ? *w.bias : w.packed, false}};
+  d.bindings = {{out, true}, {x, false, true}, {w.packed, false, true, 4}, {w.bias ? *w.bias : w.packed, false}};
   const uint32_t flags = (w.bias ? 1u : 0u) | (uint32_t(epilogue.act) << 1);
   d.push = {uint32_t(w.cin), uint32_t(x.h()), uint32_t(x.w()),
             uint32_t(w.cout), uint32_t(want.h), uint32_t(want.w),

@@ -28,7 +28,8 @@ struct ConvTranspose2dGeometry {
 };
 
 // Weights packed for the kernel: PyTorch layout [cin, cout, kh, kw] in; out, blocks of
-// `block` output channels laid out [block][ky][kx][ci][block lanes] (zero padded).
+// `block` output channels laid out [block][ky][kx][ci][block lanes, at least 4] (zero padded),
+// read as RGBA texels.
 struct ConvTranspose2dWeights {
   Tensor packed;
   std::optional<Tensor> bias;

@@ -161,14 +161,30 @@ void record_input_transform(Program& program, const std::string& name, const Ten
   program.add(std::move(in));
 }
 
+// Products in channel quads (one 4-channel store per pixel, see conv2d.comp) when the output
+// channels fill whole quads; the 2-output flow predictors keep them planar.
+bool products_in_quads(const WinogradWeights& w) { return w.cout % 4 == 0; }
+
 // The products of every position: `gemm` (one chunk of padded channels) times V's channels
 // [first_v, first_v + padded) of each position, `stride` channels apart; summed into m when
 // `accumulate` (a later chunk).
 void record_products(Program& program, const std::string& name, const Tensor& v, int first_v, int stride,
-                     const WinogradWeights::Chunk& chunk, const Tensor& m, bool accumulate, const Tiling& t) {
+                     const WinogradWeights::Chunk& chunk, const Tensor& m, bool accumulate, bool quads,
+                     const Tiling& t) {
   const Tensor x = flat_view(v, uint64_t(first_v) * t.tiles,
                              {1, (t.positions - 1) * stride + chunk.padded, 1, int(t.tiles)}, "transformed input");
-  conv2d(program, name, x, chunk.gemm, m, {}, accumulate ? &m : nullptr, InputLayout::ChannelQuads, stride);
+  const Conv2dLayout layout{ChannelLayout::ChannelQuads, stride,
+                            quads ? ChannelLayout::ChannelQuads : ChannelLayout::Planar};
+  conv2d(program, name, x, chunk.gemm, m, {}, accumulate ? &m : nullptr, layout);
+}
+
+// Whether the output transform may write each F(4x4) tile row with one 4-wide store: rows of 4
+// adjacent outputs (no dilation) starting on a multiple of 4, in output and residual alike. The
+// element offsets are known only after finalize(); slots start 64-byte aligned, so the views'
+// offsets in their slots decide.
+bool row_stores(const Tensor& out, const Tensor* residual, const Tiling& t) {
+  auto aligned = [](const Tensor& v) { return v.offset_in_slot() % 4 == 0 && v.w() % 4 == 0; };
+  return t.tile == 4 && t.dilation == 1 && aligned(out) && (!residual || aligned(*residual));
 }
 
 // out = act(Aᵀ M A + bias + residual).
@@ -178,7 +194,7 @@ void record_output_transform(Program& program, const std::string& name, const Te
   o.name = name;
   o.shader = "winograd_output";
   o.local_size = {kLocal, 1, 1};
-  o.constants = {uint32_t(t.tile)};
+  o.constants = {uint32_t(t.tile), products_in_quads(w) ? 1u : 0u, row_stores(out, residual, t) ? 1u : 0u};
   o.bindings = {{out, true}, {m, false, true}, {w.bias ? *w.bias : m, false}, {residual ? *residual : m, false}};
   o.push = {uint32_t(out.h()), uint32_t(out.w()), t.tiles_w, uint32_t(t.tiles), uint32_t(w.cout),
             (w.bias ? 1u : 0u) | (residual ? 2u : 0u) | (uint32_t(epilogue.act) << 2), f32_bits(epilogue.slope),
@@ -209,7 +225,8 @@ void conv2d_winograd(Program& program, const std::string& name, const Tensor& x,
     record_input_transform(program, name + ".winograd_in" + index, x.channels(chunk.begin, chunk.channels), scratch.v,
                            0, chunk.padded, chunk.padded, t);
     // The N² products, summed over this chunk's channels and added to the earlier chunks'.
-    record_products(program, name + ".winograd_gemm" + index, scratch.v, 0, chunk.padded, chunk, m, c > 0, t);
+    record_products(program, name + ".winograd_gemm" + index, scratch.v, 0, chunk.padded, chunk, m, c > 0,
+                    products_in_quads(w), t);
   }
   record_output_transform(program, name + ".winograd_out", m, w, out, epilogue, residual, t);
 }
@@ -262,7 +279,8 @@ void conv2d_winograd_transformed(Program& program, const std::string& name, cons
                        std::to_string(in.source.c()) + ") for this convolution");
   const Tiling t = tiling_of(x.h(), x.w(), w.tile, w.dilation);
   const Tensor m = flat_view(scratch.m, 0, {1, t.positions * w.cout, 1, int(t.tiles)}, "products");
-  record_products(program, name + ".winograd_gemm", in.v, first - in.begin, in.padded(), w.chunks[0], m, false, t);
+  record_products(program, name + ".winograd_gemm", in.v, first - in.begin, in.padded(), w.chunks[0], m, false,
+                  products_in_quads(w), t);
   record_output_transform(program, name + ".winograd_out", m, w, out, epilogue, residual, t);
 }
 

@@ -114,6 +114,86 @@ INSTANTIATE_TEST_SUITE_P(Fixtures, WinogradTest,
                            return std::get<0>(info.param) + "_F" + std::to_string(std::get<1>(info.param));
                          });
 
+// F(4x4,3x3) into whole, aligned tensors: the output transform then writes each tile row with
+// one 4-wide store where the width allows (the guarded outputs above start off a multiple of 4,
+// which keeps it to one store per value).
+TEST_P(WinogradTest, AlignedOutputMatchesPyTorch) {
+  const auto& [name, tile] = GetParam();
+  const FixtureCase c = load_case("conv2d", name);
+  const rt::Shape ys = c.shape("expected");
+  rt::Program program(context(), "winograd_aligned");
+  const RecordConv record = winograd_conv(program, c, tile);
+  rt::Tensor x = program.persistent(c.shape("x"), "x");
+  rt::Tensor y = program.persistent(ys, "y");
+  rt::Tensor residual;
+  if (c.has("residual")) residual = program.persistent(ys, "residual");
+  record(program, x, y, {activation(c.params["act"]), c.params["slope"]}, residual.valid() ? &residual : nullptr);
+  program.finalize();
+  program.write(x, c.floats("x"));
+  if (residual.valid()) program.write(residual, c.floats("residual"));
+  program.run();
+  expect_close(program.read(y), c.floats("expected"), kRtol, name + " (Winograd, aligned output)");
+}
+
+// Output and residual in channel quads ([n][c/4][h][w][4], conv2d's ChannelLayout::ChannelQuads
+// output, which the Winograd GEMMs write), on every fixture whose output channels per group fill
+// quads: the planar results, reordered, with bias, residual and each activation.
+std::vector<float> planar_to_quads(const std::vector<float>& planar, rt::Shape s) {
+  std::vector<float> quads(planar.size());
+  const size_t plane = size_t(s.h) * s.w;
+  for (int n = 0; n < s.n; ++n)
+    for (int c = 0; c < s.c; ++c)
+      for (size_t i = 0; i < plane; ++i)
+        quads[(size_t(n) * s.c + c / 4 * 4) * plane + i * 4 + c % 4] = planar[(size_t(n) * s.c + c) * plane + i];
+  return quads;
+}
+
+std::vector<float> quads_to_planar(const std::vector<float>& quads, rt::Shape s) {
+  std::vector<float> planar(quads.size());
+  const size_t plane = size_t(s.h) * s.w;
+  for (int n = 0; n < s.n; ++n)
+    for (int c = 0; c < s.c; ++c)
+      for (size_t i = 0; i < plane; ++i)
+        planar[(size_t(n) * s.c + c) * plane + i] = quads[(size_t(n) * s.c + c / 4 * 4) * plane + i * 4 + c % 4];
+  return planar;
+}
+
+std::vector<std::string> quad_output_cases() {
+  std::vector<std::string> names;
+  for (const auto& n : case_names("conv2d")) {
+    if (n == "MISSING_FIXTURES") return {n};
+    const FixtureCase c = load_case("conv2d", n);
+    if ((c.shape("weight").n / int(c.params["groups"])) % 4 == 0) names.push_back(n);
+  }
+  return names;
+}
+
+class Conv2dQuadOutputTest : public GpuTest, public ::testing::WithParamInterface<std::string> {};
+
+TEST_P(Conv2dQuadOutputTest, MatchesPyTorch) {
+  const FixtureCase c = load_case("conv2d", GetParam());
+  const auto& p = c.params;
+  const rt::Shape xs = c.shape("x"), ys = c.shape("expected");
+  rt::Program program(context(), "conv2d_quads");
+  auto w = rt::ops::conv2d_weights(program, "conv", c.floats("weight"), bias_of(c), ys.c, xs.c, geometry_of(p));
+  rt::Tensor x = program.persistent(xs, "x");
+  rt::Tensor y = program.persistent(ys, "y");
+  rt::Tensor residual;
+  if (c.has("residual")) residual = program.persistent(ys, "residual");
+  rt::ops::Conv2dLayout layout;
+  layout.output = rt::ops::ChannelLayout::ChannelQuads;
+  rt::ops::conv2d(program, "conv", x, w, y, {activation(p["act"]), p["slope"]}, residual.valid() ? &residual : nullptr,
+                  layout);
+  program.finalize();
+  program.write(x, c.floats("x"));
+  if (residual.valid()) program.write(residual, planar_to_quads(c.floats("residual"), ys));
+  program.run();
+  expect_close(quads_to_planar(program.read(y), ys), c.floats("expected"), kRtol, GetParam() + " (quad output)");
+}
+
+INSTANTIATE_TEST_SUITE_P(Fixtures, Conv2dQuadOutputTest, ::testing::ValuesIn(quad_output_cases()),
+                         [](const auto& info) { return info.param; });
+
 // fp16 storage: input, weights, bias, residual, Winograd scratch and output are rounded to fp16
 // (relative error up to 2^-11 each), sums stay fp32. Tolerance: kFp16Rtol of the output's
 // largest magnitude; measured worst: 0.93e-3 direct, 1.14e-3 with F(2x2,3x3). The fixture with
@@ -173,22 +253,31 @@ TEST_F(GpuTest, Conv2dRejectsWrongShapes) {
   EXPECT_THROW(rt::ops::conv2d(program, "conv", x3, w, wrong), rt::RuntimeError);
   EXPECT_THROW(rt::ops::conv2d_weights(program, "bad", weight, {}, 4, 3, rt::ops::Conv2dGeometry::square(3, 1, 1, 1, 2)),
                rt::RuntimeError);
+  // Channel-quad output: only with output channels per group in multiples of 4.
+  rt::Tensor y6 = program.persistent({1, 6, 5, 5}, "y6");
+  std::vector<float> six(6 * 3 * 9, 0.0f);
+  auto w6 = rt::ops::conv2d_weights(program, "six", six, {}, 6, 3, rt::ops::Conv2dGeometry::square(3, 1, 1));
+  EXPECT_THROW(rt::ops::conv2d(program, "six", x3, w6, y6, {}, nullptr, {.output = rt::ops::ChannelLayout::ChannelQuads}),
+               rt::RuntimeError);
+  EXPECT_THROW(rt::ops::conv2d(program, "conv", x3, w, y6.channels(1, 4), {}, nullptr,
+                               {.output = rt::ops::ChannelLayout::ChannelQuads}),
+               rt::RuntimeError);
   // Channel quads: only without padding and with a multiple of 4 input channels.
-  EXPECT_THROW(rt::ops::conv2d(program, "conv", x3, w, y, {}, nullptr, rt::ops::InputLayout::ChannelQuads),
+  EXPECT_THROW(rt::ops::conv2d(program, "conv", x3, w, y, {}, nullptr, {rt::ops::ChannelLayout::ChannelQuads}),
                rt::RuntimeError);
   std::vector<float> pointwise(4 * 3, 0.0f);
   auto w1 = rt::ops::conv2d_weights(program, "pw", pointwise, {}, 4, 3, rt::ops::Conv2dGeometry::square(1));
-  EXPECT_THROW(rt::ops::conv2d(program, "pw", x3, w1, y, {}, nullptr, rt::ops::InputLayout::ChannelQuads),
+  EXPECT_THROW(rt::ops::conv2d(program, "pw", x3, w1, y, {}, nullptr, {rt::ops::ChannelLayout::ChannelQuads}),
                rt::RuntimeError);
   // Group stride: at least the channels per group, and the input spans exactly the groups.
   std::vector<float> grouped(4 * 2 * 9, 0.0f);
   auto w2 = rt::ops::conv2d_weights(program, "grouped", grouped, {}, 4, 4, rt::ops::Conv2dGeometry::square(3, 1, 1, 1, 2));
   rt::Tensor x5 = program.persistent({1, 5, 5, 5}, "x5");
-  EXPECT_THROW(rt::ops::conv2d(program, "grouped", x5, w2, y, {}, nullptr, rt::ops::InputLayout::Planar, 1),
+  EXPECT_THROW(rt::ops::conv2d(program, "grouped", x5, w2, y, {}, nullptr, {rt::ops::ChannelLayout::Planar, 1}),
                rt::RuntimeError);
-  EXPECT_THROW(rt::ops::conv2d(program, "grouped", x5, w2, y, {}, nullptr, rt::ops::InputLayout::Planar, 2),
+  EXPECT_THROW(rt::ops::conv2d(program, "grouped", x5, w2, y, {}, nullptr, {rt::ops::ChannelLayout::Planar, 2}),
                rt::RuntimeError);
-  EXPECT_NO_THROW(rt::ops::conv2d(program, "grouped", x5, w2, y, {}, nullptr, rt::ops::InputLayout::Planar, 3));
+  EXPECT_NO_THROW(rt::ops::conv2d(program, "grouped", x5, w2, y, {}, nullptr, {rt::ops::ChannelLayout::Planar, 3}));
 }
 
 // A shared Winograd input serves only channel suffixes it can hold, transforms only aligned

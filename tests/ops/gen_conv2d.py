@@ -16,6 +16,10 @@ SMALL = [
     ("rect_k5x3_s2x1", 1, 7, 11, 13, 8, (5, 3), (2, 1), (2, 1), (1, 1), 1, "leaky", True, False),
     ("stem_k7_s2", 1, 5, 9, 17, 19, (7, 7), (2, 2), (3, 3), (1, 1), 1, "relu", True, False),
     ("batch2_residual_relu", 2, 9, 9, 6, 5, (3, 3), (1, 1), (1, 1), (1, 1), 1, "relu", True, True),
+    # 12 outputs (whole channel quads): the quad-output epilogue with batch, residual and ReLU.
+    ("batch2_residual_relu_12", 2, 9, 12, 6, 5, (3, 3), (1, 1), (1, 1), (1, 1), 1, "relu", True, True),
+    # Width a multiple of 4, with a residual: Winograd F(4x4)'s 4-wide row stores and residual reads.
+    ("residual_leaky_w12", 1, 8, 12, 9, 12, (3, 3), (1, 1), (1, 1), (1, 1), 1, "leaky", True, True),
     ("nobias_leaky", 1, 4, 3, 3, 3, (3, 3), (1, 1), (0, 0), (1, 1), 1, "leaky", False, False),
     ("residual_stride2", 1, 6, 20, 9, 9, (3, 3), (2, 2), (1, 1), (1, 1), 1, "none", True, True),
     ("pad_larger_than_kernel", 1, 2, 3, 4, 4, (3, 3), (1, 1), (3, 3), (1, 1), 1, "none", True, False),
