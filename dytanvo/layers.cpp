@@ -75,19 +75,20 @@ ConvLayer ConvLoader::load(const weights::WeightStore& store, const std::string&
                  ? winograd_tile_for(int(w.shape[1]), int(w.shape[0]), out_h * out_w, program_.storage() == rt::Element::F16)
                  : 0;
   if (tile && forced_tile_) tile = forced_tile_;
-  return load_with_tile(store, key, out_h, out_w, g, tile);
+  return load_with_tile(store, w, key, out_h, out_w, g, tile);
 }
 
 ConvLayer ConvLoader::load_like(const weights::WeightStore& store, const std::string& key, int out_h, int out_w,
                                 const ConvLayer& peer) {
   const int dilation = peer.winograd ? peer.winograd->dilation : 1;
   const auto g = rt::ops::Conv2dGeometry::square(3, 1, dilation, dilation);
-  return load_with_tile(store, key, out_h, out_w, g, peer.winograd ? peer.winograd->tile : 0);
+  return load_with_tile(store, weight_of_rank(store, key, 4), key, out_h, out_w, g,
+                        peer.winograd ? peer.winograd->tile : 0);
 }
 
-ConvLayer ConvLoader::load_with_tile(const weights::WeightStore& store, const std::string& key, int out_h, int out_w,
-                                     const rt::ops::Conv2dGeometry& g, int tile) {
-  const auto& w = weight_of_rank(store, key, 4);
+ConvLayer ConvLoader::load_with_tile(const weights::WeightStore& store, const weights::WeightEntry& w,
+                                     const std::string& key, int out_h, int out_w, const rt::ops::Conv2dGeometry& g,
+                                     int tile) {
   ConvLayer layer;
   layer.cout = int(w.shape[0]);
   layer.cin = int(w.shape[1]);

@@ -58,8 +58,9 @@ class ConvLoader {
   double macs(const rt::Shape& input, const ConvLayer& layer) const;
 
  private:
-  ConvLayer load_with_tile(const weights::WeightStore& store, const std::string& key, int out_h, int out_w,
-                           const rt::ops::Conv2dGeometry& g, int tile);
+  // `w`: store's `<key>.weight`; tile 0 for the direct kernel.
+  ConvLayer load_with_tile(const weights::WeightStore& store, const weights::WeightEntry& w, const std::string& key,
+                           int out_h, int out_w, const rt::ops::Conv2dGeometry& g, int tile);
 
   rt::Program& program_;
   bool winograd_enabled_;

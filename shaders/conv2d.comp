@@ -1,6 +1,7 @@
 #version 450
 #extension GL_GOOGLE_include_directive : require
 #include "storage.glsl"
+#include "activation.glsl"
 // Direct convolution as an implicit GEMM, register-blocked: each invocation computes OB blocks of
 // 8 output channels (blocks of the packed weights) for PIX output pixels. Output pixels run across
 // lanes, so the only per-lane loads are input pixels; the weights an invocation reads depend only
@@ -183,8 +184,7 @@ void main() {
                   float(bias[p.off_b + oc + 3u]));
       const uint quad = (oc / 4u) * npix + pix;
       if ((p.flags & 2u) != 0u) v += vec4(res4[r4b + quad]);
-      if (act == 1u) v = mix(v, vec4(0.0), lessThan(v, vec4(0.0)));  // as the scalar path: NaN stays
-      else if (act == 2u) v = mix(v, v * p.slope, lessThan(v, vec4(0.0)));
+      v = activate(v, act, p.slope);
       y4[y4b + quad] = store_t4(v);
     }
     return;
@@ -200,8 +200,7 @@ void main() {
       if ((p.flags & 1u) != 0u) v += float(bias[p.off_b + oc]);
       const uint plane_index = oc * npix + pix;
       if ((p.flags & 2u) != 0u) v += float(res[p.off_r + n * p.bstride_r + plane_index]);
-      if (act == 1u) v = v < 0.0 ? 0.0 : v;
-      else if (act == 2u) v = v < 0.0 ? v * p.slope : v;
+      v = activate(v, act, p.slope);
       y[p.off_y + n * p.bstride_y + plane_index] = store_t(v);
     }
   }

@@ -1,6 +1,7 @@
 #version 450
 #extension GL_GOOGLE_include_directive : require
 #include "storage.glsl"
+#include "activation.glsl"
 // Transposed convolution (PyTorch ConvTranspose2d, dilation 1, groups 1) as a gather: each
 // invocation computes OB output channels of TX output pixels of one phase row, summing only the
 // taps that land on them. The dispatch's z axis runs over (batch, phase), phase = (Y mod sh,
@@ -107,8 +108,7 @@ void main() {
       if (oc >= p.cout) break;
       float v = acc[j * int(OB) + int(o)];
       if ((p.flags & 1u) != 0u) v += float(bias[p.off_b + oc]);
-      if (act == 1u) v = v < 0.0 ? 0.0 : v;
-      else if (act == 2u) v = v < 0.0 ? v * p.slope : v;
+      v = activate(v, act, p.slope);
       y[yb + oc * out_plane] = store_t(v);
     }
   }

@@ -1,6 +1,7 @@
 #version 450
 #extension GL_GOOGLE_include_directive : require
 #include "storage.glsl"
+#include "activation.glsl"
 // PWC-Net cost volume (matching-pwc.md §4), kernel 1, stride 1, max displacement D:
 //   out[n, (dy+D)*K + (dx+D), y, x] = (1/C) * sum_k a[n,k,y,x] * b[n,k,y+dy,x+dx],  K = 2D+1,
 // b taken as zero outside the map (the product is still formed, so Inf*0 gives NaN as in
@@ -72,8 +73,7 @@ void main() {
     if (x0 + j >= W) break;
     for (int i = 0; i < K; ++i) {
       float v = acc[j * K + i] / cf;
-      if (act == 1u) v = v < 0.0 ? 0.0 : v;
-      else if (act == 2u) v = v < 0.0 ? v * p.slope : v;
+      v = activate(v, act, p.slope);
       y[yb + uint(i) * plane + uint(x0 + j)] = store_t(v);
     }
   }

@@ -1,6 +1,7 @@
 #version 450
 #extension GL_GOOGLE_include_directive : require
 #include "storage.glsl"
+#include "activation.glsl"
 // linear: y[n, o] = act(sum_k x[n, k] * W[o, k] + b[o]). A workgroup owns OPG consecutive
 // outputs of one batch item; its OPG x KS lanes are (output o_local = lane % OPG, K split
 // ks = lane / OPG). Lane (o, ks) sums the k-quads kq = ks, ks + KS, ... with one vec4 weight
@@ -59,7 +60,6 @@ void main() {
   }
   if (o >= p.OUT) return;
   float v = s + float(bias[p.off_b + o]);
-  if (p.act == 1u) v = v < 0.0 ? 0.0 : v;
-  else if (p.act == 2u) v = v < 0.0 ? v * p.slope : v;
+  v = activate(v, p.act, p.slope);
   y[p.off_y + n * p.bstride_y + o] = store_t(v);
 }

@@ -1,6 +1,7 @@
 #version 450
 #extension GL_GOOGLE_include_directive : require
 #include "storage.glsl"
+#include "activation.glsl"
 // Winograd F(MxM, 3x3) output transform (M = 2 or 4): Y = Aᵀ Q A for every tile, from
 // Q = M[k][co][t] (the grouped 1x1 products summed over input channels, k over the N x N
 // positions, N = M + 2), then + bias, + residual, activation, written into the output view
@@ -83,8 +84,7 @@ void main() {
       const uint index = co * p.OH * p.OW + yy * p.OW + ox;  // a multiple of 4
       vec4 v = vec4(tile_row[0], tile_row[1], tile_row[2], tile_row[3]) + b;
       if ((p.flags & 2u) != 0u) v += vec4(res4[(p.off_r + index) / 4u]);
-      if (act == 1u) v = mix(v, vec4(0.0), lessThan(v, vec4(0.0)));
-      else if (act == 2u) v = mix(v, v * p.slope, lessThan(v, vec4(0.0)));
+      v = activate(v, act, p.slope);
       y4[(p.off_y + index) / 4u] = store_t4(v);
       continue;
     }
@@ -94,8 +94,7 @@ void main() {
       const uint index = co * p.OH * p.OW + yy * p.OW + xx;
       float v = tile_row[j] + b;
       if ((p.flags & 2u) != 0u) v += float(res[p.off_r + index]);
-      if (act == 1u) v = v < 0.0 ? 0.0 : v;
-      else if (act == 2u) v = v < 0.0 ? v * p.slope : v;
+      v = activate(v, act, p.slope);
       y[p.off_y + index] = store_t(v);
     }
   }

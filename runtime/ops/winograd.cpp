@@ -111,7 +111,7 @@ WinogradWeights winograd_weights(Program& program, const std::string& name, std:
   w.dilation = dilation;
   w.tile = tile;
   for (int begin = 0; begin < cin; begin += chunk_channels) {
-    const int n = std::min(chunk_channels, cin - begin), padded = (n + 3) / 4 * 4;
+    const int n = std::min(chunk_channels, cin - begin), padded = quad_padded(n);
     // Group k of the 1x1 convolution multiplies position k: weight[(k*cout + co)][ci], zero for
     // the padding channels.
     std::vector<float> gemm(size_t(positions) * cout * padded, 0.0f);
@@ -163,16 +163,16 @@ void record_input_transform(Program& program, const std::string& name, const Ten
 
 // Products in channel quads (one 4-channel store per pixel, see conv2d.comp) when the output
 // channels fill whole quads; the 2-output flow predictors keep them planar.
-bool products_in_quads(const WinogradWeights& w) { return w.cout % 4 == 0; }
+bool products_in_quads(int cout) { return cout % 4 == 0; }
 
 // The products of every position: `gemm` (one chunk of padded channels) times V's channels
 // [first_v, first_v + padded) of each position, `stride` channels apart; summed into m when
 // `accumulate` (a later chunk).
 void record_products(Program& program, const std::string& name, const Tensor& v, int first_v, int stride,
-                     const WinogradWeights::Chunk& chunk, const Tensor& m, bool accumulate, bool quads,
-                     const Tiling& t) {
+                     const WinogradWeights::Chunk& chunk, const Tensor& m, bool accumulate, const Tiling& t) {
   const Tensor x = flat_view(v, uint64_t(first_v) * t.tiles,
                              {1, (t.positions - 1) * stride + chunk.padded, 1, int(t.tiles)}, "transformed input");
+  const bool quads = products_in_quads(chunk.gemm.cout / t.positions);
   const Conv2dLayout layout{ChannelLayout::ChannelQuads, stride,
                             quads ? ChannelLayout::ChannelQuads : ChannelLayout::Planar};
   conv2d(program, name, x, chunk.gemm, m, {}, accumulate ? &m : nullptr, layout);
@@ -194,7 +194,7 @@ void record_output_transform(Program& program, const std::string& name, const Te
   o.name = name;
   o.shader = "winograd_output";
   o.local_size = {kLocal, 1, 1};
-  o.constants = {uint32_t(t.tile), products_in_quads(w) ? 1u : 0u, row_stores(out, residual, t) ? 1u : 0u};
+  o.constants = {uint32_t(t.tile), products_in_quads(w.cout) ? 1u : 0u, row_stores(out, residual, t) ? 1u : 0u};
   o.bindings = {{out, true}, {m, false, true}, {w.bias ? *w.bias : m, false}, {residual ? *residual : m, false}};
   o.push = {uint32_t(out.h()), uint32_t(out.w()), t.tiles_w, uint32_t(t.tiles), uint32_t(w.cout),
             (w.bias ? 1u : 0u) | (residual ? 2u : 0u) | (uint32_t(epilogue.act) << 2), f32_bits(epilogue.slope),
@@ -225,8 +225,7 @@ void conv2d_winograd(Program& program, const std::string& name, const Tensor& x,
     record_input_transform(program, name + ".winograd_in" + index, x.channels(chunk.begin, chunk.channels), scratch.v,
                            0, chunk.padded, chunk.padded, t);
     // The N² products, summed over this chunk's channels and added to the earlier chunks'.
-    record_products(program, name + ".winograd_gemm" + index, scratch.v, 0, chunk.padded, chunk, m, c > 0,
-                    products_in_quads(w), t);
+    record_products(program, name + ".winograd_gemm" + index, scratch.v, 0, chunk.padded, chunk, m, c > 0, t);
   }
   record_output_transform(program, name + ".winograd_out", m, w, out, epilogue, residual, t);
 }
@@ -265,7 +264,7 @@ void winograd_transform(Program& program, const std::string& name, const Winogra
                        std::to_string(in.source.c()));
   const Tiling t = tiling_of(in.source.h(), in.source.w(), in.tile, in.dilation);
   record_input_transform(program, name, in.source.channels(first, count), in.v, first - in.begin, in.padded(),
-                         (count + 3) / 4 * 4, t);
+                         quad_padded(count), t);
 }
 
 void conv2d_winograd_transformed(Program& program, const std::string& name, const WinogradInput& in, int first,
@@ -279,8 +278,7 @@ void conv2d_winograd_transformed(Program& program, const std::string& name, cons
                        std::to_string(in.source.c()) + ") for this convolution");
   const Tiling t = tiling_of(x.h(), x.w(), w.tile, w.dilation);
   const Tensor m = flat_view(scratch.m, 0, {1, t.positions * w.cout, 1, int(t.tiles)}, "products");
-  record_products(program, name + ".winograd_gemm", in.v, first - in.begin, in.padded(), w.chunks[0], m, false,
-                  products_in_quads(w), t);
+  record_products(program, name + ".winograd_gemm", in.v, first - in.begin, in.padded(), w.chunks[0], m, false, t);
   record_output_transform(program, name + ".winograd_out", m, w, out, epilogue, residual, t);
 }
 

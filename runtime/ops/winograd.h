@@ -18,6 +18,9 @@ namespace dytanvo::rt::ops {
 
 bool winograd_applies(const Conv2dGeometry& g);
 
+// Channels rounded up to whole quads of 4: what the GEMM's channel-quad input reads.
+inline int quad_padded(int channels) { return (channels + 3) / 4 * 4; }
+
 struct WinogradWeights {
   struct Chunk {
     int begin = 0, channels = 0;  // input channels [begin, begin + channels)
@@ -77,7 +80,7 @@ struct WinogradInput {
   int begin = 0;  // the lowest channel any convolution reads
   int tile = 2, dilation = 1;
   Tensor v;       // the scratch's V
-  int padded() const { return (source.c() - begin + 3) / 4 * 4; }
+  int padded() const { return quad_padded(source.c() - begin); }
 };
 // The shared input of source channels [begin, c), or none when their transform does not fit the
 // scratch's V (the convolutions then go on one by one).
