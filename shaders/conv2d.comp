@@ -16,7 +16,7 @@
 //    address, while an RGBA32F texel fetch is four plain loads and a transpose, so the weights
 //    come as RGBA32F texels;
 //  - a per-lane R32F texel fetch is one hardware gather, the cheapest per-lane read there is.
-// Epilogue: + bias, + residual, then activation (none / ReLU / LeakyReLU).
+// Epilogue: + bias, + residual (each where present), then activation (none / ReLU / LeakyReLU).
 layout(local_size_x_id = 0, local_size_y_id = 1, local_size_z_id = 2) in;
 layout(constant_id = 3) const uint PIX = 4;
 // False when no tap can fall outside the input (no padding: the Winograd GEMMs and the 1x1
@@ -33,6 +33,11 @@ layout(constant_id = 6) const uint OB = 1;
 // as one 4-channel store per pixel: on lavapipe every store at per-lane addresses is a loop over
 // the lanes, so one loop stores 4 values instead of 1 (the Winograd GEMMs' products).
 layout(constant_id = 7) const bool OUTPUT_QUADS = false;
+// The optional epilogue inputs are specialization constants, not push-constant flags: lavapipe
+// runs both sides of every branch under a lane mask, so a skipped `if (flag) v += bias[i]` would
+// still run its loop over the lanes for each load (a fifth of a 128-channel Winograd GEMM).
+layout(constant_id = 8) const bool HAS_BIAS = false;
+layout(constant_id = 9) const bool HAS_RESIDUAL = false;
 const uint kMaxOB = 4;
 
 layout(std430, binding = 0) writeonly buffer Out { store_t y[]; };
@@ -54,7 +59,7 @@ layout(push_constant) uniform Params {
   uint groups;
   uint gstride_x;  // input elements from one group's first channel to the next's
   uint bstride_x, bstride_y, bstride_r;
-  uint flags;     // bit0 bias, bit1 residual, bits 2-3 activation (0 none, 1 relu, 2 leaky)
+  uint act;       // activation: 0 none, 1 ReLU, 2 LeakyReLU
   float slope;
 } p;
 
@@ -168,7 +173,6 @@ void main() {
     }
   }
 
-  const uint act = (p.flags >> 2) & 3u;
   if (OUTPUT_QUADS) {
     const uint y4b = (p.off_y + n * p.bstride_y) / 4u, r4b = (p.off_r + n * p.bstride_r) / 4u;
     for (uint b = 0; b < OB; ++b)
@@ -179,12 +183,12 @@ void main() {
       if (pix >= npix || co >= p.cout_g) continue;
       const uint oc = g * p.cout_g + co;
       vec4 v = h == 0u ? acc_lo[b][j] : acc_hi[b][j];
-      if ((p.flags & 1u) != 0u)
+      if (HAS_BIAS)
         v += vec4(float(bias[p.off_b + oc]), float(bias[p.off_b + oc + 1u]), float(bias[p.off_b + oc + 2u]),
                   float(bias[p.off_b + oc + 3u]));
       const uint quad = (oc / 4u) * npix + pix;
-      if ((p.flags & 2u) != 0u) v += vec4(res4[r4b + quad]);
-      v = activate(v, act, p.slope);
+      if (HAS_RESIDUAL) v += vec4(res4[r4b + quad]);
+      v = activate(v, p.act, p.slope);
       y4[y4b + quad] = store_t4(v);
     }
     return;
@@ -197,10 +201,10 @@ void main() {
       if (pix >= npix || co >= p.cout_g) continue;
       const uint oc = g * p.cout_g + co;
       float v = c < 4u ? acc_lo[b][j][c] : acc_hi[b][j][c - 4u];
-      if ((p.flags & 1u) != 0u) v += float(bias[p.off_b + oc]);
+      if (HAS_BIAS) v += float(bias[p.off_b + oc]);
       const uint plane_index = oc * npix + pix;
-      if ((p.flags & 2u) != 0u) v += float(res[p.off_r + n * p.bstride_r + plane_index]);
-      v = activate(v, act, p.slope);
+      if (HAS_RESIDUAL) v += float(res[p.off_r + n * p.bstride_r + plane_index]);
+      v = activate(v, p.act, p.slope);
       y[p.off_y + n * p.bstride_y + plane_index] = store_t(v);
     }
   }

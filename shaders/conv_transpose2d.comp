@@ -17,6 +17,7 @@ layout(local_size_x_id = 0, local_size_y_id = 1, local_size_z_id = 2) in;
 layout(constant_id = 3) const uint OB = 8;   // output channels per invocation (1, 2, 4, 8)
 layout(constant_id = 4) const int TX = 4;    // phase pixels per invocation along x
 layout(constant_id = 5) const int NTX = 2;   // ceil(kw / sw): taps per kernel row in a phase
+layout(constant_id = 6) const bool HAS_BIAS = false;  // see conv2d.comp's HAS_BIAS
 const int WIN = TX + NTX - 1;
 const uint SLOTS = OB > 4u ? OB : 4u;  // weights per tap and input channel, whole texels
 
@@ -34,7 +35,7 @@ layout(push_constant) uniform Params {
   uint stride;  // sh | sw << 16
   uint pad;     // ph | pw << 16
   uint bstride_x, bstride_y;
-  uint flags;   // bit0 bias, bits 1-2 activation (0 none, 1 relu, 2 leaky)
+  uint act;     // activation: 0 none, 1 ReLU, 2 LeakyReLU
   float slope;
 } p;
 
@@ -96,7 +97,6 @@ void main() {
     }
   }
 
-  const uint act = (p.flags >> 1) & 3u;
   const uint out_plane = p.OH * p.OW;
   const uint Y = py + sh * qy;
   for (int j = 0; j < TX; ++j) {
@@ -107,8 +107,8 @@ void main() {
       const uint oc = block * OB + o;
       if (oc >= p.cout) break;
       float v = acc[j * int(OB) + int(o)];
-      if ((p.flags & 1u) != 0u) v += float(bias[p.off_b + oc]);
-      v = activate(v, act, p.slope);
+      if (HAS_BIAS) v += float(bias[p.off_b + oc]);
+      v = activate(v, p.act, p.slope);
       y[yb + oc * out_plane] = store_t(v);
     }
   }

@@ -10,6 +10,7 @@
 // multiplied even at weight 0 (so NaN/Inf spread as they do in PyTorch).
 layout(local_size_x_id = 0, local_size_y_id = 1, local_size_z_id = 2) in;
 layout(constant_id = 3) const uint MODE = 1;  // 0 nearest, 1 bilinear
+layout(constant_id = 4) const bool ADD = false;  // + the add input (a constant: see conv2d.comp's HAS_BIAS)
 
 layout(std430, binding = 0) writeonly buffer Out { store_t y[]; };
 layout(std430, binding = 1) readonly buffer In { store_t x[]; };
@@ -20,7 +21,6 @@ layout(push_constant) uniform Params {
   uint off_y, off_x, off_t, off_r;
   uint C, CB, H, W, OH, OW;
   uint bstride_x, bstride_y, bstride_r;
-  uint flags;  // bit0: add
   float mul;
 } p;
 
@@ -52,7 +52,7 @@ void main() {
       v = ty.z * a + ty.w * b;
     }
     v *= p.mul;
-    if ((p.flags & 1u) != 0u) v += float(r[ri]);
+    if (ADD) v += float(r[ri]);
     y[yi] = store_t(v);
   }
 }

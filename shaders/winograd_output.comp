@@ -15,6 +15,9 @@ layout(constant_id = 4) const bool Q_QUADS = false;
 // without dilation, with output (and residual) offsets and width multiples of 4. On lavapipe
 // every store at per-lane addresses is a loop over the lanes, so this is a quarter of them.
 layout(constant_id = 5) const bool ROW_STORES = false;
+// Bias and residual where present (specialization constants: see conv2d.comp's HAS_BIAS).
+layout(constant_id = 6) const bool HAS_BIAS = false;
+layout(constant_id = 7) const bool HAS_RESIDUAL = false;
 const uint N = M + 2u;
 const uint kMaxN = 6, kMaxM = 4;
 
@@ -30,7 +33,7 @@ layout(push_constant) uniform Params {
   uint OH, OW;
   uint tiles_w, tiles;
   uint cout;
-  uint flags;  // bit0 bias, bit1 residual, bits 2-3 activation (0 none, 1 relu, 2 leaky)
+  uint act;  // activation: 0 none, 1 ReLU, 2 LeakyReLU
   float slope;
   uint dilation;  // tiles hold outputs `dilation` apart (see winograd_input.comp)
 } p;
@@ -72,8 +75,7 @@ void main() {
   }
   const uint d = p.dilation;
   const uint oy = tile_origin(t / p.tiles_w, d), ox = tile_origin(t % p.tiles_w, d);
-  const uint act = (p.flags >> 2) & 3u;
-  const float b = (p.flags & 1u) != 0u ? float(bias[p.off_b + co]) : 0.0;
+  const float b = HAS_BIAS ? float(bias[p.off_b + co]) : 0.0;
   for (uint i = 0; i < M; ++i) {
     float row[kMaxN];
     for (uint j = 0; j < kMaxN; ++j) row[j] = j < N ? cols[j][i] : 0.0;
@@ -83,8 +85,8 @@ void main() {
       if (yy >= p.OH) break;
       const uint index = co * p.OH * p.OW + yy * p.OW + ox;  // a multiple of 4
       vec4 v = vec4(tile_row[0], tile_row[1], tile_row[2], tile_row[3]) + b;
-      if ((p.flags & 2u) != 0u) v += vec4(res4[(p.off_r + index) / 4u]);
-      v = activate(v, act, p.slope);
+      if (HAS_RESIDUAL) v += vec4(res4[(p.off_r + index) / 4u]);
+      v = activate(v, p.act, p.slope);
       y4[(p.off_y + index) / 4u] = store_t4(v);
       continue;
     }
@@ -93,8 +95,8 @@ void main() {
       if (yy >= p.OH || xx >= p.OW) continue;
       const uint index = co * p.OH * p.OW + yy * p.OW + xx;
       float v = tile_row[j] + b;
-      if ((p.flags & 2u) != 0u) v += float(res[p.off_r + index]);
-      v = activate(v, act, p.slope);
+      if (HAS_RESIDUAL) v += float(res[p.off_r + index]);
+      v = activate(v, p.act, p.slope);
       y[p.off_y + index] = store_t(v);
     }
   }

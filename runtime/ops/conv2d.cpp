@@ -128,17 +128,17 @@ void conv2d(Program& program, const std::string& name, const Tensor& x, const Co
     throw RuntimeError(name + ": channel-quad output needs output channels per group (" + std::to_string(cout_g) +
                        ") in multiples of 4, and output and residual starting on a quad");
   const uint32_t ob = output_blocks(program.context(), cout_g);
-  d.constants = {shape.pixels, padded ? 1u : 0u, quads ? 1u : 0u, ob, out_quads ? 1u : 0u};
+  d.constants = {shape.pixels, padded ? 1u : 0u, quads ? 1u : 0u, ob, out_quads ? 1u : 0u, w.bias ? 1u : 0u,
+                 residual ? 1u : 0u};
   d.bindings = {{out, true}, {x, false, true, quads ? 4 : 1}, {w.packed, false, true, 4}, {w.bias ? *w.bias : w.packed, false},
                 {residual ? *residual : x, false}};
-  const uint32_t flags = (w.bias ? 1u : 0u) | (residual ? 2u : 0u) | (uint32_t(epilogue.act) << 2);
   d.push = {uint32_t(cin_g), uint32_t(x.h()), uint32_t(x.w()),
             uint32_t(cout_g), uint32_t(want.h), uint32_t(want.w),
             uint32_t(g.kh), uint32_t(g.kw),
             pack2(g.stride_h, g.stride_w), pack2(g.pad_h, g.pad_w), pack2(g.dil_h, g.dil_w),
             uint32_t(g.groups), uint32_t(uint64_t(group_stride) * x.h() * x.w()),
             uint32_t(x.batch_stride()), uint32_t(out.batch_stride()), uint32_t(residual ? residual->batch_stride() : 0),
-            flags, f32_bits(epilogue.slope)};
+            uint32_t(epilogue.act), f32_bits(epilogue.slope)};
   const uint64_t pixels = uint64_t(want.h) * want.w;
   const uint64_t per_group = uint64_t(shape.local) * shape.pixels;
   // Output-channel blocks are the fastest-varying workgroup index, so consecutive workgroups

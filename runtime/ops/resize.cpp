@@ -90,11 +90,11 @@ void resize(Program& program, const std::string& name, const Tensor& x, const Te
   d.name = name;
   d.shader = "resize";
   d.local_size = {kLocalSize, 1, 1};
-  d.constants = {uint32_t(o.mode)};
+  d.constants = {uint32_t(o.mode), add ? 1u : 0u};
   d.bindings = {{out, true}, {x, false}, {.tensor = t, .always_f32 = true}, {add ? *add : x, false}};
   d.push = {uint32_t(want.c), kChannelsPerInvocation, uint32_t(x.h()), uint32_t(x.w()), uint32_t(want.h), uint32_t(want.w),
             uint32_t(x.batch_stride()), uint32_t(out.batch_stride()), uint32_t(add ? add->batch_stride() : 0),
-            add ? 1u : 0u, f32_bits(o.multiply)};
+            f32_bits(o.multiply)};
   d.groups = {uint32_t(pixel_groups), (uint32_t(want.c) + kChannelsPerInvocation - 1) / kChannelsPerInvocation,
               uint32_t(x.n())};
   program.add(std::move(d));
