@@ -58,21 +58,21 @@ void main() {
   if (t >= p.tiles || c >= p.padded) return;
   const uint stride = p.stride * p.tiles;  // between transform positions
   uint at = p.off_v + ((c / 4u) * p.tiles + t) * 4u + c % 4u;
-  if (c >= p.channels) {  // padding channel: zeros, so the GEMM's zero weights meet no NaN
-    for (uint k = 0; k < N * N; ++k, at += stride) v[at] = store_t(0.0);
-    return;
-  }
+  // A padding channel transforms an all-zero tile, so the GEMM's zero weights meet no NaN. Not a
+  // separate branch that stores zeros: lavapipe runs every branch under a lane mask, so its 36
+  // store loops over the lanes would run for every invocation.
+  const bool real_channel = c < p.channels;
   const int d = int(p.dilation);
   const int y0 = tile_origin(t / p.tiles_w, d) - d, x0 = tile_origin(t % p.tiles_w, d) - d;
   const int H = int(p.H), W = int(p.W);
-  const uint plane = p.off_x + c * uint(H * W);
+  const uint plane = p.off_x + min(c, p.channels - 1u) * uint(H * W);
   float cols[kMaxN][kMaxN];  // cols[j] = Bᵀ applied to column j of the tile
   for (uint j = 0; j < N; ++j) {
     float column[kMaxN];
     for (uint i = 0; i < kMaxN; ++i) column[i] = 0.0;
     for (uint i = 0; i < N; ++i) {
       const int yy = y0 + int(i) * d, xx = x0 + int(j) * d;
-      const bool inside = yy >= 0 && yy < H && xx >= 0 && xx < W;
+      const bool inside = real_channel && yy >= 0 && yy < H && xx >= 0 && xx < W;
       const float loaded = texelFetch(x, int(plane + uint(clamp(yy, 0, H - 1) * W + clamp(xx, 0, W - 1)))).x;
       column[i] = inside ? loaded : 0.0;
     }
