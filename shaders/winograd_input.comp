@@ -6,7 +6,9 @@
 // (k = 0..N²-1 the transform position, c the channel in the chunk, t the output tile) so that the
 // N² products U[k]·V[k] are one grouped 1x1 convolution reading 4 channels per texel (conv2d's
 // channel-quad input). The chunk is padded to a multiple of 4 channels; the padding is written
-// as zeros. One invocation per (tile, channel).
+// as zeros. One invocation per (tile, channel quad), each position's quad written as one 4-wide
+// store: on lavapipe every store at per-lane addresses is a loop over the lanes, and the 36
+// stores per tile and channel were most of this kernel's time.
 // A dilated convolution (pad = dilation = d) is a plain 3x3 convolution on each of the d x d
 // sub-lattices of the image, so a tile holds outputs d apart: tile row ty covers output rows
 // (ty / d) * M * d + ty % d and the M - 1 rows d, 2d, ... below it (likewise for columns).
@@ -15,33 +17,33 @@ layout(constant_id = 3) const uint M = 2;  // output tile size
 const uint N = M + 2u;                     // input tile size
 const uint kMaxN = 6;
 
-layout(std430, binding = 0) writeonly buffer V { store_t v[]; };
+layout(std430, binding = 0) writeonly buffer V { store_t4 v4[]; };
 layout(binding = 1) uniform samplerBuffer x;  // texel reads: branch-free gathers on CPU drivers
 
 layout(push_constant) uniform Params {
-  uint off_v, off_x;
+  uint off_v, off_x;  // off_v a multiple of 4
   uint H, W;
   uint tiles_w, tiles;
   uint channels;  // in this chunk
   uint padded;    // channels rounded up to a multiple of 4
-  uint stride;    // channels of V per transform position (at least padded; more for a shared input)
+  uint stride;    // channels of V per transform position (a multiple of 4; more than padded for a shared input)
   uint dilation;
 } p;
 
 int tile_origin(uint t, int d) { return int(t / uint(d)) * int(M) * d + int(t % uint(d)); }
 
-// Bᵀ d for one column of the tile. F(2x2,3x3): Bᵀ = [1 0 -1 0; 0 1 1 0; 0 -1 1 0; 0 1 0 -1].
-// F(4x4,3x3) (interpolation points 0, ±1, ±2, ∞):
+// Bᵀ d for one column of the tile, for 4 channels at once. F(2x2,3x3):
+// Bᵀ = [1 0 -1 0; 0 1 1 0; 0 -1 1 0; 0 1 0 -1]. F(4x4,3x3) (interpolation points 0, ±1, ±2, ∞):
 //   Bᵀ = [4 0 -5 0 1 0; 0 -4 -4 1 1 0; 0 4 -4 -1 1 0; 0 -2 -1 2 1 0; 0 2 -1 -2 1 0; 0 4 0 -5 0 1].
-float[kMaxN] transform(const float d[kMaxN]) {
-  float r[kMaxN];
+vec4[kMaxN] transform(const vec4 d[kMaxN]) {
+  vec4 r[kMaxN];
   if (M == 2u) {
     r[0] = d[0] - d[2];
     r[1] = d[1] + d[2];
     r[2] = d[2] - d[1];
     r[3] = d[1] - d[3];
-    r[4] = 0.0;
-    r[5] = 0.0;
+    r[4] = vec4(0.0);
+    r[5] = vec4(0.0);
   } else {
     r[0] = 4.0 * d[0] - 5.0 * d[2] + d[4];
     r[1] = d[3] + d[4] - 4.0 * (d[1] + d[2]);
@@ -54,34 +56,42 @@ float[kMaxN] transform(const float d[kMaxN]) {
 }
 
 void main() {
-  const uint t = gl_GlobalInvocationID.x, c = gl_GlobalInvocationID.y;
-  if (t >= p.tiles || c >= p.padded) return;
-  const uint stride = p.stride * p.tiles;  // between transform positions
-  uint at = p.off_v + ((c / 4u) * p.tiles + t) * 4u + c % 4u;
-  // A padding channel transforms an all-zero tile, so the GEMM's zero weights meet no NaN. Not a
-  // separate branch that stores zeros: lavapipe runs every branch under a lane mask, so its 36
-  // store loops over the lanes would run for every invocation.
-  const bool real_channel = c < p.channels;
+  const uint t = gl_GlobalInvocationID.x, q = gl_GlobalInvocationID.y;  // tile, channel quad
+  if (t >= p.tiles || 4u * q >= p.padded) return;
+  const uint stride = p.stride / 4u * p.tiles;  // texels between transform positions
+  uint at = p.off_v / 4u + q * p.tiles + t;
   const int d = int(p.dilation);
   const int y0 = tile_origin(t / p.tiles_w, d) - d, x0 = tile_origin(t % p.tiles_w, d) - d;
   const int H = int(p.H), W = int(p.W);
-  const uint plane = p.off_x + min(c, p.channels - 1u) * uint(H * W);
-  float cols[kMaxN][kMaxN];  // cols[j] = Bᵀ applied to column j of the tile
+  // A padding channel (past the chunk's) reads as zeros, so the GEMM's zero weights meet no
+  // NaN; its address is clamped to the last channel.
+  bool real[4];
+  uint plane[4];
+  for (uint i = 0; i < 4u; ++i) {
+    const uint c = 4u * q + i;
+    real[i] = c < p.channels;
+    plane[i] = p.off_x + min(c, p.channels - 1u) * uint(H * W);
+  }
+  vec4 cols[kMaxN][kMaxN];  // cols[j] = Bᵀ applied to column j of the tile
   for (uint j = 0; j < N; ++j) {
-    float column[kMaxN];
-    for (uint i = 0; i < kMaxN; ++i) column[i] = 0.0;
+    vec4 column[kMaxN];
+    for (uint i = 0; i < kMaxN; ++i) column[i] = vec4(0.0);
     for (uint i = 0; i < N; ++i) {
       const int yy = y0 + int(i) * d, xx = x0 + int(j) * d;
-      const bool inside = real_channel && yy >= 0 && yy < H && xx >= 0 && xx < W;
-      const float loaded = texelFetch(x, int(plane + uint(clamp(yy, 0, H - 1) * W + clamp(xx, 0, W - 1)))).x;
-      column[i] = inside ? loaded : 0.0;
+      const bool inside = yy >= 0 && yy < H && xx >= 0 && xx < W;
+      const uint pixel = uint(clamp(yy, 0, H - 1) * W + clamp(xx, 0, W - 1));
+      // Load first, then select: a NaN or Inf at the clamped border pixel stays out of the padding.
+      for (uint c = 0; c < 4u; ++c) {
+        const float loaded = texelFetch(x, int(plane[c] + pixel)).x;
+        column[i][c] = inside && real[c] ? loaded : 0.0;
+      }
     }
     cols[j] = transform(column);
   }
   for (uint i = 0; i < N; ++i) {
-    float row[kMaxN];
-    for (uint j = 0; j < kMaxN; ++j) row[j] = j < N ? cols[j][i] : 0.0;
-    const float r[kMaxN] = transform(row);  // (Bᵀ d B) row i
-    for (uint j = 0; j < N; ++j, at += stride) v[at] = store_t(r[j]);
+    vec4 row[kMaxN];
+    for (uint j = 0; j < kMaxN; ++j) row[j] = j < N ? cols[j][i] : vec4(0.0);
+    const vec4 r[kMaxN] = transform(row);  // (Bᵀ d B) row i
+    for (uint j = 0; j < N; ++j, at += stride) v4[at] = store_t4(r[j]);
   }
 }

@@ -157,7 +157,11 @@ void record_input_transform(Program& program, const std::string& name, const Ten
   in.bindings = {{at, true}, {src, false, true}};
   in.push = {uint32_t(src.h()), uint32_t(src.w()), t.tiles_w, uint32_t(t.tiles), uint32_t(src.c()), uint32_t(padded),
              uint32_t(stride), uint32_t(t.dilation)};
-  in.groups = {groups_for(t.tiles, kLocal), uint32_t(padded), 1};
+  if (at.offset_in_slot() % 4 != 0 || stride % 4 != 0 || padded % 4 != 0)
+    throw RuntimeError(name + ": the transformed input is written in channel quads, so its offset (" +
+                       std::to_string(at.offset_in_slot()) + "), stride (" + std::to_string(stride) +
+                       ") and padded channel count (" + std::to_string(padded) + ") must be multiples of 4");
+  in.groups = {groups_for(t.tiles, kLocal), uint32_t(padded / 4), 1};
   program.add(std::move(in));
 }
 
