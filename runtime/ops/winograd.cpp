@@ -198,13 +198,15 @@ void record_output_transform(Program& program, const std::string& name, const Te
   o.name = name;
   o.shader = "winograd_output";
   o.local_size = {kLocal, 1, 1};
-  o.constants = {uint32_t(t.tile), products_in_quads(w.cout) ? 1u : 0u, row_stores(out, residual, t) ? 1u : 0u,
+  const bool quads = products_in_quads(w.cout);  // then 4 output channels per invocation
+  o.constants = {uint32_t(t.tile), quads ? 1u : 0u, row_stores(out, residual, t) ? 1u : 0u,
                  w.bias ? 1u : 0u, residual ? 1u : 0u};
-  o.bindings = {{out, true}, {m, false, true}, {w.bias ? *w.bias : m, false}, {residual ? *residual : m, false}};
+  o.bindings = {{out, true}, {m, false, true, quads ? 4 : 1}, {w.bias ? *w.bias : m, false},
+                {residual ? *residual : m, false}};
   o.push = {uint32_t(out.h()), uint32_t(out.w()), t.tiles_w, uint32_t(t.tiles), uint32_t(w.cout),
             uint32_t(epilogue.act), f32_bits(epilogue.slope),
             uint32_t(t.dilation)};
-  o.groups = {groups_for(t.tiles, kLocal), uint32_t(w.cout), 1};
+  o.groups = {groups_for(t.tiles, kLocal), uint32_t(quads ? w.cout / 4 : w.cout), 1};
   program.add(std::move(o));
 }
 
