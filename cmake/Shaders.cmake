@@ -3,8 +3,11 @@
 #   dytanvo_add_shaders(TARGET name SOURCES a.comp b.comp ... INCLUDES common.glsl ...)
 # produces a static library `name`; `dytanvo::shaders::find("a")` returns the words of a.comp, and
 # `find("a_fp16")` those of a.comp compiled with DYTANVO_FP16 (fp16 storage, see shaders/storage.glsl).
+# Shaders also listed in SHUFFLE_VARIANTS get `a_shuffle` and `a_shuffle_fp16`, compiled with
+# DYTANVO_SUBGROUP_SHUFFLE: their SPIR-V declares the subgroup-shuffle capability, which only
+# devices that support it may load, so the plain variants stay free of it.
 function(dytanvo_add_shaders)
-  cmake_parse_arguments(ARG "" "TARGET" "SOURCES;INCLUDES" ${ARGN})
+  cmake_parse_arguments(ARG "" "TARGET" "SOURCES;INCLUDES;SHUFFLE_VARIANTS" ${ARGN})
   set(gen_dir ${CMAKE_CURRENT_BINARY_DIR}/spirv)
   file(MAKE_DIRECTORY ${gen_dir})
   set(glslang_flags -V --target-env vulkan1.1 -Os -I${CMAKE_CURRENT_SOURCE_DIR})
@@ -13,12 +16,20 @@ function(dytanvo_add_shaders)
   set(rows "")
   foreach(src ${ARG_SOURCES})
     get_filename_component(base ${src} NAME_WE)
-    # Two variants per shader: fp32 storage (`name`) and fp16 storage (`name_fp16`).
-    foreach(variant "" "_fp16")
+    # Two variants per shader: fp32 storage (`name`) and fp16 storage (`name_fp16`); two more
+    # with subgroup shuffles where asked for.
+    set(variants "" "_fp16")
+    if(src IN_LIST ARG_SHUFFLE_VARIANTS)
+      list(APPEND variants "_shuffle" "_shuffle_fp16")
+    endif()
+    foreach(variant IN LISTS variants)
       set(name ${base}${variant})
       set(defines)
-      if(variant STREQUAL "_fp16")
-        set(defines -DDYTANVO_FP16)
+      if(variant MATCHES "_fp16$")
+        list(APPEND defines -DDYTANVO_FP16)
+      endif()
+      if(variant MATCHES "^_shuffle")
+        list(APPEND defines -DDYTANVO_SUBGROUP_SHUFFLE)
       endif()
       set(spv ${gen_dir}/${name}.spv)
       set(words ${gen_dir}/${name}.spv.inc)

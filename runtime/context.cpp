@@ -208,6 +208,8 @@ void Context::choose_device(const std::string& wanted, bool verbose) {
   info_.vendor_id = p.vendorID;
   info_.device_id = p.deviceID;
   info_.subgroup_size = subgroup.subgroupSize;
+  info_.subgroup_shuffle = (subgroup.supportedStages & VK_SHADER_STAGE_COMPUTE_BIT) != 0 &&
+                           (subgroup.supportedOperations & VK_SUBGROUP_FEATURE_SHUFFLE_BIT) != 0;
   info_.max_workgroup_invocations = p.limits.maxComputeWorkGroupInvocations;
   info_.max_storage_buffer_range = p.limits.maxStorageBufferRange;
   info_.max_texel_buffer_elements = p.limits.maxTexelBufferElements;

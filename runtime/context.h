@@ -39,6 +39,7 @@ struct DeviceInfo {
   std::string type;  // "discrete GPU", "integrated GPU", "CPU", ...
   uint32_t vendor_id = 0, device_id = 0;
   uint32_t subgroup_size = 0;
+  bool subgroup_shuffle = false;  // subgroupShuffle in compute shaders
   uint32_t max_workgroup_invocations = 0;
   uint64_t max_storage_buffer_range = 0;
   uint64_t max_texel_buffer_elements = 0;

@@ -1,5 +1,8 @@
 #version 450
 #extension GL_GOOGLE_include_directive : require
+#ifdef DYTANVO_SUBGROUP_SHUFFLE  // the conv2d_shuffle variant
+#extension GL_KHR_shader_subgroup_shuffle : require
+#endif
 #include "storage.glsl"
 #include "activation.glsl"
 // Direct convolution as an implicit GEMM, register-blocked: each invocation computes OB blocks of
@@ -15,7 +18,12 @@
 //  - a storage-buffer load inside a loop is a branchy loop over the lanes even at a uniform
 //    address, while an RGBA32F texel fetch is four plain loads and a transpose, so the weights
 //    come as RGBA32F texels;
-//  - a per-lane R32F texel fetch is one hardware gather, the cheapest per-lane read there is.
+//  - a per-lane R32F texel fetch is one hardware gather, the cheapest per-lane read there is;
+//  - a texel fetch costs the same whether the lanes read one texel or eight, and a
+//    subgroupShuffle from a constant lane is a register broadcast: so the conv2d_shuffle variant
+//    (subgroups of at least 8 lanes) has each lane fetch a different weight texel of the step and
+//    shuffles each to every lane, 2 fetches instead of 16 per block and step (the matcher took
+//    0.89-0.93x the time, the pose network 0.79-0.80x).
 // Epilogue: + bias, + residual (each where present), then activation (none / ReLU / LeakyReLU).
 layout(local_size_x_id = 0, local_size_y_id = 1, local_size_z_id = 2) in;
 layout(constant_id = 3) const uint PIX = 4;
@@ -65,6 +73,25 @@ layout(push_constant) uniform Params {
 
 const uint kMaxPix = 16;  // array bound; the loops run to PIX and are unrolled after specialization
 const uint kUnroll = 8;
+
+// The weights of one block for the kUnroll input channels of a step, from texel `base` on: the
+// low and high 4 output channels of each channel, texels base + 2u and base + 2u + 1.
+void step_weights(uint base, out vec4 lo[kUnroll], out vec4 hi[kUnroll]) {
+#ifdef DYTANVO_SUBGROUP_SHUFFLE
+  // Lane l fetches texels l and 8 + l; texel k is then lane k % 8 of the first or second fetch.
+  const uint lane = gl_SubgroupInvocationID & 7u;
+  const vec4 first = texelFetch(w4, int(base + lane)), second = texelFetch(w4, int(base + 8u + lane));
+  for (uint u = 0; u < kUnroll; ++u) {
+    lo[u] = subgroupShuffle(u < 4u ? first : second, (2u * u) & 7u);
+    hi[u] = subgroupShuffle(u < 4u ? first : second, (2u * u + 1u) & 7u);
+  }
+#else
+  for (uint u = 0; u < kUnroll; ++u) {
+    lo[u] = texelFetch(w4, int(base + 2u * u));
+    hi[u] = texelFetch(w4, int(base + 2u * u + 1u));
+  }
+#endif
+}
 
 // Input at a clamped address, zero outside the image: loading first and then selecting keeps a
 // NaN or Inf of the border pixel out of the zero padding.
@@ -116,12 +143,7 @@ void main() {
       uint ci = 0;
       for (; ci + kUnroll <= p.cin_g; ci += kUnroll) {
         vec4 wlo[kMaxOB][kUnroll], whi[kMaxOB][kUnroll];
-        for (uint b = 0; b < OB; ++b)
-          for (uint u = 0; u < kUnroll; ++u) {
-            const uint wu = wq[b] + (ci + u) * 2u;
-            wlo[b][u] = texelFetch(w4, int(wu));
-            whi[b][u] = texelFetch(w4, int(wu + 1u));
-          }
+        for (uint b = 0; b < OB; ++b) step_weights(wq[b] + ci * 2u, wlo[b], whi[b]);
         // Each pixel's loads sit next to its multiply-adds, so only kUnroll loaded values are
         // live at a time.
         for (uint j = 0; j < PIX; ++j) {

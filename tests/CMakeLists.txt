@@ -40,6 +40,11 @@ foreach(blocks 1 2)
   set_tests_properties(conv2d_fixtures_with_${blocks}_output_blocks PROPERTIES
                        ENVIRONMENT "DYTANVO_CONV_OB=${blocks}" LABELS gpu TIMEOUT 600)
 endforeach()
+# On CPU drivers conv2d runs its conv2d_shuffle variant (weights spread by subgroup shuffles); the
+# plain variant, which devices without subgroup shuffles get, on every fixture once more.
+add_test(NAME conv2d_fixtures_without_subgroup_shuffles COMMAND op_tests --gtest_filter=*Conv2d*:*Winograd*)
+set_tests_properties(conv2d_fixtures_without_subgroup_shuffles PROPERTIES
+                     ENVIRONMENT "DYTANVO_CONV_SHUFFLE=0" LABELS gpu TIMEOUT 600)
 
 add_subdirectory(weights)
 add_subdirectory(networks)

@@ -46,6 +46,23 @@ uint32_t output_blocks(const Context& ctx, int cout_g) {
   return forced;
 }
 
+// The conv2d_shuffle variant (see conv2d.comp) on CPU drivers: it needs compute-stage subgroup
+// shuffles and subgroups of 8 lanes or more that a workgroup fills (lanes 0-7 fetch a step's
+// weights for the others). GPUs keep the plain variant until measured.
+// DYTANVO_CONV_SHUFFLE=0|1 overrides.
+bool shuffle_weights(const Context& ctx, uint32_t local) {
+  const auto& info = ctx.info();
+  const bool supported = info.subgroup_shuffle && info.subgroup_size >= 8 && local >= 8 && local % 8 == 0;
+  const char* v = std::getenv("DYTANVO_CONV_SHUFFLE");
+  if (!v || !*v) return supported && info.is_cpu();
+  const std::string forced = v;
+  if (forced != "0" && forced != "1") throw RuntimeError("DYTANVO_CONV_SHUFFLE must be 0 or 1, not '" + forced + "'");
+  if (forced == "1" && !supported)
+    throw RuntimeError("DYTANVO_CONV_SHUFFLE=1: device " + info.name + " lacks compute subgroup shuffles in " +
+                       "subgroups of 8 or more lanes filled by the " + std::to_string(local) + "-invocation workgroups");
+  return forced == "1";
+}
+
 uint32_t pack2(int lo, int hi) { return uint32_t(lo) | (uint32_t(hi) << 16); }
 
 }  // namespace
@@ -114,8 +131,8 @@ void conv2d(Program& program, const std::string& name, const Tensor& x, const Co
 
   Dispatch d;
   d.name = name;
-  d.shader = "conv2d";
   const WorkShape shape = work_shape(program.context(), uint64_t(want.h) * want.w);
+  d.shader = shuffle_weights(program.context(), shape.local) ? "conv2d_shuffle" : "conv2d";
   d.local_size = {shape.local, 1, 1};
   const bool padded = g.pad_h > 0 || g.pad_w > 0;  // without padding every tap is inside the input
   const bool quads = layout.input == ChannelLayout::ChannelQuads;
