@@ -36,11 +36,13 @@ WorkShape work_shape(const Context& ctx, uint64_t output_pixels) {
 // Blocks of 8 output channels per invocation (1, 2 or 4): each input load feeds 8 per block.
 // Measured on lavapipe, paired runs of all 55 PWC-Net convolutions (direct): 2 blocks took
 // 0.73-0.81x the time of 1, and 4 blocks 0.79-0.87x the time of 2 (8 were 1.2-1.5x slower than
-// 4); the Winograd GEMMs gain likewise. The 16-output layers lost with 2 blocks (1.3-1.6x), so
-// 4 blocks from 32 outputs per group, else 1. GPUs keep 1 until measured.
+// 4); the Winograd GEMMs gain likewise. The 16-output layers lost with 2 blocks (1.3-1.6x)
+// while every block fetched its own weights; with the weights shuffled (conv2d_shuffle) 2 blocks
+// take 0.82-0.85x the time of 1 there (the matcher 0.98-0.99x). So 4 blocks from 32 outputs per
+// group, 2 from 9, else 1. GPUs keep 1 until measured.
 // DYTANVO_CONV_OB=1..4 overrides, for tuning.
 uint32_t output_blocks(const Context& ctx, int cout_g) {
-  const uint32_t chosen = ctx.info().is_cpu() && cout_g >= 4 * kBlock ? 4 : 1;
+  const uint32_t chosen = !ctx.info().is_cpu() ? 1 : cout_g >= 4 * kBlock ? 4 : cout_g > kBlock ? 2 : 1;
   const uint32_t forced = tuning("DYTANVO_CONV_OB", chosen);
   if (forced > 4) throw RuntimeError("DYTANVO_CONV_OB must be 1 to 4, not " + std::to_string(forced));
   return forced;
