@@ -56,10 +56,15 @@ int forced_winograd_tile() {
 // with fewer outputs and for the 2-channel flow predictors, where the transforms dominate.
 // fp16 programs get F(2x2,3x3) where F(4x4,3x3) would be chosen: F(4x4)'s transformed values
 // lose too much in fp16 (see winograd_weights).
+// Remeasured once conv2d shuffled its weights and the transforms stored channel quads (1 thread,
+// same core, alternating): F(4x4,3x3) also wins on the pyramid's 16- and 32-channel layers at
+// 224x320 and 112x160 (conv1aa/b 0.75-0.80x, conv2aa/b 0.60x the direct time) and on dc_conv6
+// (64 to 32, 0.92x); in fp16 F(2x2,3x3) loses there (1.1-1.3x), so those stay direct.
 int winograd_tile_for(int cin, int cout, int out_pixels, bool fp16) {
-  if (cin < 64) return 0;
-  if (out_pixels >= 1024 && (cout >= 64 || (cout >= 32 && cin >= 256))) return fp16 ? 2 : 4;
-  if (out_pixels >= 256 && cout >= 64) return 2;
+  const bool wide = cin >= 64 && (cout >= 64 || (cout >= 32 && cin >= 256));
+  if (out_pixels >= 1024 && wide) return fp16 ? 2 : 4;
+  if (out_pixels >= 1024 && cin >= 16 && cout >= 16 && !fp16) return 4;
+  if (cin >= 64 && out_pixels >= 256 && cout >= 64) return 2;
   return 0;
 }
 }  // namespace
