@@ -83,28 +83,65 @@ ConvLayer ConvLoader::load(const weights::WeightStore& store, const std::string&
   return load_with_tile(store, w, key, out_h, out_w, g, tile);
 }
 
+rt::ops::Conv2dGeometry ConvLoader::geometry_like(const ConvLayer& peer, int& tile) {
+  const int dilation = peer.winograd ? peer.winograd->dilation : 1;
+  tile = peer.winograd ? peer.winograd->tile : 0;
+  return rt::ops::Conv2dGeometry::square(3, 1, dilation, dilation);
+}
+
 ConvLayer ConvLoader::load_like(const weights::WeightStore& store, const std::string& key, int out_h, int out_w,
                                 const ConvLayer& peer) {
-  const int dilation = peer.winograd ? peer.winograd->dilation : 1;
-  const auto g = rt::ops::Conv2dGeometry::square(3, 1, dilation, dilation);
-  return load_with_tile(store, weight_of_rank(store, key, 4), key, out_h, out_w, g,
-                        peer.winograd ? peer.winograd->tile : 0);
+  int tile = 0;
+  const auto g = geometry_like(peer, tile);
+  return load_with_tile(store, weight_of_rank(store, key, 4), key, out_h, out_w, g, tile);
+}
+
+ConvLayer ConvLoader::load_upsampler_like(const weights::WeightStore& store, const std::string& key, int in_h, int in_w,
+                                          const ConvLayer& peer) {
+  const auto& w = weight_of_rank(store, key, 4);
+  if (w.shape[2] != 4 || w.shape[3] != 4)
+    throw weights::WeightError(store.source_name() + ": '" + w.name + "' has shape " + weights::shape_to_string(w.shape) +
+                               ", expected a 4x4 transposed-convolution kernel [in, out, 4, 4]");
+  const int cin = int(w.shape[0]), cout = int(w.shape[1]);
+  // Output row 2y + py takes input rows y + r - 1 through kernel row py + 3 - 2r (r = 0, 1, 2;
+  // kept where 0..3), and likewise for columns.
+  std::vector<float> phases(size_t(4) * cout * cin * 9, 0.0f);
+  for (int o = 0; o < cout; ++o)
+    for (int py = 0; py < 2; ++py)
+      for (int px = 0; px < 2; ++px)
+        for (int ci = 0; ci < cin; ++ci)
+          for (int r = 0; r < 3; ++r)
+            for (int s = 0; s < 3; ++s) {
+              const int ky = py + 3 - 2 * r, kx = px + 3 - 2 * s;
+              if (ky < 0 || ky > 3 || kx < 0 || kx > 3) continue;
+              const size_t out_channel = size_t(o) * 4 + py * 2 + px;
+              phases[((out_channel * cin + ci) * 3 + r) * 3 + s] = w.data[((size_t(ci) * cout + o) * 4 + ky) * 4 + kx];
+            }
+  std::vector<float> bias;
+  for (float b : optional_bias(store, key)) bias.insert(bias.end(), 4, b);
+  int tile = 0;
+  const auto g = geometry_like(peer, tile);
+  return load_with_tile(key, phases, bias, 4 * cout, cin, in_h, in_w, g, tile);
 }
 
 ConvLayer ConvLoader::load_with_tile(const weights::WeightStore& store, const weights::WeightEntry& w,
                                      const std::string& key, int out_h, int out_w, const rt::ops::Conv2dGeometry& g,
                                      int tile) {
+  return load_with_tile(key, w.data, optional_bias(store, key), int(w.shape[0]), int(w.shape[1]), out_h, out_w, g, tile);
+}
+
+ConvLayer ConvLoader::load_with_tile(const std::string& key, std::span<const float> weight, std::span<const float> bias,
+                                     int cout, int cin, int out_h, int out_w, const rt::ops::Conv2dGeometry& g, int tile) {
   ConvLayer layer;
-  layer.cout = int(w.shape[0]);
-  layer.cin = int(w.shape[1]);
+  layer.cout = cout;
+  layer.cin = cin;
   if (tile) {
     const int chunk = rt::ops::winograd_chunk_channels(out_h, out_w, layer.cin, g.dil_h, tile,
                                                        rt::ops::kWinogradMaxChunkBytes / rt::element_bytes(program_.storage()));
-    layer.winograd = rt::ops::winograd_weights(program_, key, w.data, optional_bias(store, key), layer.cout, layer.cin,
-                                               chunk, g.dil_h, tile);
+    layer.winograd = rt::ops::winograd_weights(program_, key, weight, bias, layer.cout, layer.cin, chunk, g.dil_h, tile);
     scratch_size_.cover(rt::ops::winograd_scratch_size(*layer.winograd, out_h, out_w));
   } else {
-    layer.direct = rt::ops::conv2d_weights(program_, key, w.data, optional_bias(store, key), layer.cout, layer.cin, g);
+    layer.direct = rt::ops::conv2d_weights(program_, key, weight, bias, layer.cout, layer.cin, g);
   }
   return layer;
 }

@@ -2,6 +2,7 @@
 // constants. Shapes come from the file; the network's manifest check has already vouched for them.
 #pragma once
 
+#include <span>
 #include <string>
 
 #include "runtime/ops/conv2d.h"
@@ -44,6 +45,14 @@ class ConvLoader {
   // when peer is direct.
   ConvLayer load_like(const weights::WeightStore& store, const std::string& key, int out_h, int out_w,
                       const ConvLayer& peer);
+  // A transposed convolution with kernel 4, stride 2 and padding 1 (PWC-Net's upsamplers,
+  // `<key>.weight` [in, out, 4, 4]) as a 3x3 convolution of its `in_h` x `in_w` input with 4
+  // outputs per output channel o: channel 4 o + 2 py + px holds output pixel (2y + py, 2x + px)
+  // at input pixel (y, x), so rt::ops::pixel_shuffle(2) of the result is the transposed
+  // convolution. Loaded like `peer` (see load_like): an upsampler that reads a dense block's
+  // tensor then runs only a GEMM and an output transform.
+  ConvLayer load_upsampler_like(const weights::WeightStore& store, const std::string& key, int in_h, int in_w,
+                                const ConvLayer& peer);
   // Records one convolution; call after the last load().
   void record(const std::string& name, const rt::Tensor& x, const ConvLayer& layer, const rt::Tensor& out,
               rt::ops::Epilogue epilogue, const rt::Tensor* residual = nullptr);
@@ -58,9 +67,13 @@ class ConvLoader {
   double macs(const rt::Shape& input, const ConvLayer& layer) const;
 
  private:
-  // `w`: store's `<key>.weight`; tile 0 for the direct kernel.
+  // `weight` [cout, cin, kh, kw]; tile 0 for the direct kernel.
+  ConvLayer load_with_tile(const std::string& key, std::span<const float> weight, std::span<const float> bias, int cout,
+                           int cin, int out_h, int out_w, const rt::ops::Conv2dGeometry& g, int tile);
   ConvLayer load_with_tile(const weights::WeightStore& store, const weights::WeightEntry& w, const std::string& key,
                            int out_h, int out_w, const rt::ops::Conv2dGeometry& g, int tile);
+  // The Winograd tile and dilation of a layer reading peer's input, 0 tile for direct.
+  static rt::ops::Conv2dGeometry geometry_like(const ConvLayer& peer, int& tile);
 
   rt::Program& program_;
   bool winograd_enabled_;

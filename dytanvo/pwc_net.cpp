@@ -5,6 +5,7 @@
 #include "runtime/ops/checks.h"
 #include "runtime/ops/correlation.h"
 #include "runtime/ops/eltwise.h"
+#include "runtime/ops/pixel_shuffle.h"
 #include "runtime/ops/warp.h"
 
 namespace dytanvo {
@@ -52,7 +53,9 @@ PwcNet::PwcNet(rt::Program& program, const weights::WeightStore& store, int heig
     levels_[l].predict = convs_.load_like(store, "predict_flow" + n, h, w, levels_[l].dense[0]);
     if (l > 2) {
       levels_[l].deconv = load_deconv(program, store, "deconv" + n);
-      levels_[l].upfeat = load_deconv(program, store, "upfeat" + n);
+      // The feature upsampler reads D too: a 3x3 convolution with one output per (channel,
+      // phase) from the shared transform, then a pixel shuffle (see load_upsampler_like).
+      levels_[l].upfeat = convs_.load_upsampler_like(store, "upfeat" + n, h, w, levels_[l].dense[0]);
     }
   }
   for (int k = 0; k < 7; ++k) {
@@ -131,9 +134,12 @@ Tensor PwcNet::level_input(int level, const Pyramid& f1, const Pyramid& f2, cons
   keep("up_flow_" + n, up);
   keep("up_feat_" + n, uf);
   rt::ops::conv_transpose2d(program_, "deconv" + np, flow, prev.deconv, up);
-  rt::ops::conv_transpose2d(program_, "upfeat" + np, d_prev, prev.upfeat, uf);
+  Tensor phases = program_.intermediate({1, prev.upfeat.cout, h / 2, w / 2}, "upfeat" + np + ".phases");
+  convs_.record("upfeat" + np + ".phases", d_prev, prev.upfeat, phases, {});
+  rt::ops::pixel_shuffle(program_, "upfeat" + np, phases, 2, uf);
+  // MACs of the transposed convolution itself (in x out x 4x4 per input pixel), for comparable GFLOP/s.
   macs_ += rt::ops::conv_transpose2d_macs(flow.shape(), prev.deconv) +
-           rt::ops::conv_transpose2d_macs(d_prev.shape(), prev.upfeat);
+           double(d_prev.h()) * d_prev.w() * prev.upfeat.cin * (prev.upfeat.cout / 4) * 16;
   Tensor warped = make({1, c, h, w}, "warp_" + n);
   Tensor mask = keep_ ? make({1, 1, h, w}, "warp_mask_" + n) : Tensor();
   rt::ops::WarpOptions wo;

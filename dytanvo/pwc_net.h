@@ -42,7 +42,8 @@ class PwcNet {
   struct Level {  // decoder weights of level l
     std::array<ConvLayer, 5> dense;
     ConvLayer predict;
-    rt::ops::ConvTranspose2dWeights deconv, upfeat;  // unused at level 2
+    rt::ops::ConvTranspose2dWeights deconv;  // unused at level 2
+    ConvLayer upfeat;  // as a phase convolution (ConvLoader::load_upsampler_like); unused at level 2
   };
   rt::Tensor make(rt::Shape shape, const std::string& name);
   void keep(const std::string& name, const rt::Tensor& view);  // a view of a kept tensor
