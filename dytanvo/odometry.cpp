@@ -46,8 +46,9 @@ void Odometry::record() {
   matching_segment_ = program_.begin_segment("matching");
   pwc_.pyramid(frame_, current_, "pyramid");
   pwc_.decode(previous_, current_, flow_);
-  // Frame t+1's features become frame t's for the next pair.
-  for (int l = 1; l <= 6; ++l)
+  // Frame t+1's features become frame t's for the next pair: levels 2-6, the ones the decoder
+  // reads (level 1 only feeds level 2 of its own pyramid).
+  for (int l = 2; l <= 6; ++l)
     rt::ops::copy(program_, "keep_features_" + std::to_string(l), current_.level[l], previous_.level[l]);
 
   const auto thresholds = threshold_schedule(config_.seg_thresh, config_.iterations);
