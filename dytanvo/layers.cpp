@@ -83,17 +83,14 @@ ConvLayer ConvLoader::load(const weights::WeightStore& store, const std::string&
   return load_with_tile(store, w, key, out_h, out_w, g, tile);
 }
 
-rt::ops::Conv2dGeometry ConvLoader::geometry_like(const ConvLayer& peer, int& tile) {
+rt::ops::Conv2dGeometry ConvLoader::geometry_like(const ConvLayer& peer) {
   const int dilation = peer.winograd ? peer.winograd->dilation : 1;
-  tile = peer.winograd ? peer.winograd->tile : 0;
   return rt::ops::Conv2dGeometry::square(3, 1, dilation, dilation);
 }
 
 ConvLayer ConvLoader::load_like(const weights::WeightStore& store, const std::string& key, int out_h, int out_w,
                                 const ConvLayer& peer) {
-  int tile = 0;
-  const auto g = geometry_like(peer, tile);
-  return load_with_tile(store, weight_of_rank(store, key, 4), key, out_h, out_w, g, tile);
+  return load_with_tile(store, weight_of_rank(store, key, 4), key, out_h, out_w, geometry_like(peer), tile_like(peer));
 }
 
 ConvLayer ConvLoader::load_upsampler_like(const weights::WeightStore& store, const std::string& key, int in_h, int in_w,
@@ -119,9 +116,7 @@ ConvLayer ConvLoader::load_upsampler_like(const weights::WeightStore& store, con
             }
   std::vector<float> bias;
   for (float b : optional_bias(store, key)) bias.insert(bias.end(), 4, b);
-  int tile = 0;
-  const auto g = geometry_like(peer, tile);
-  return load_with_tile(key, phases, bias, 4 * cout, cin, in_h, in_w, g, tile);
+  return load_with_tile(key, phases, bias, 4 * cout, cin, in_h, in_w, geometry_like(peer), tile_like(peer));
 }
 
 ConvLayer ConvLoader::load_with_tile(const weights::WeightStore& store, const weights::WeightEntry& w,

@@ -53,6 +53,11 @@ class ConvLoader {
   // tensor then runs only a GEMM and an output transform.
   ConvLayer load_upsampler_like(const weights::WeightStore& store, const std::string& key, int in_h, int in_w,
                                 const ConvLayer& peer);
+  // The transposed convolution's own multiply-adds (in x out x 4x4 per input pixel), for GFLOP/s
+  // comparable with the spec's counts.
+  static double upsampler_macs(const rt::Shape& input, const ConvLayer& phases) {
+    return double(input.n) * input.h * input.w * phases.cin * (phases.cout / 4) * 16;
+  }
   // Records one convolution; call after the last load().
   void record(const std::string& name, const rt::Tensor& x, const ConvLayer& layer, const rt::Tensor& out,
               rt::ops::Epilogue epilogue, const rt::Tensor* residual = nullptr);
@@ -72,8 +77,9 @@ class ConvLoader {
                            int cin, int out_h, int out_w, const rt::ops::Conv2dGeometry& g, int tile);
   ConvLayer load_with_tile(const weights::WeightStore& store, const weights::WeightEntry& w, const std::string& key,
                            int out_h, int out_w, const rt::ops::Conv2dGeometry& g, int tile);
-  // The Winograd tile and dilation of a layer reading peer's input, 0 tile for direct.
-  static rt::ops::Conv2dGeometry geometry_like(const ConvLayer& peer, int& tile);
+  // A 3x3 stride-1 layer reading peer's input: peer's Winograd tile (0: direct) and dilation.
+  static int tile_like(const ConvLayer& peer) { return peer.winograd ? peer.winograd->tile : 0; }
+  static rt::ops::Conv2dGeometry geometry_like(const ConvLayer& peer);
 
   rt::Program& program_;
   bool winograd_enabled_;

@@ -137,9 +137,8 @@ Tensor PwcNet::level_input(int level, const Pyramid& f1, const Pyramid& f2, cons
   Tensor phases = program_.intermediate({1, prev.upfeat.cout, h / 2, w / 2}, "upfeat" + np + ".phases");
   convs_.record("upfeat" + np + ".phases", d_prev, prev.upfeat, phases, {});
   rt::ops::pixel_shuffle(program_, "upfeat" + np, phases, 2, uf);
-  // MACs of the transposed convolution itself (in x out x 4x4 per input pixel), for comparable GFLOP/s.
   macs_ += rt::ops::conv_transpose2d_macs(flow.shape(), prev.deconv) +
-           double(d_prev.h()) * d_prev.w() * prev.upfeat.cin * (prev.upfeat.cout / 4) * 16;
+           ConvLoader::upsampler_macs(d_prev.shape(), prev.upfeat);
   Tensor warped = make({1, c, h, w}, "warp_" + n);
   Tensor mask = keep_ ? make({1, 1, h, w}, "warp_mask_" + n) : Tensor();
   rt::ops::WarpOptions wo;

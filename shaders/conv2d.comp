@@ -43,7 +43,7 @@ layout(constant_id = 6) const uint OB = 1;
 layout(constant_id = 7) const bool OUTPUT_QUADS = false;
 // The optional epilogue inputs are specialization constants, not push-constant flags: lavapipe
 // runs both sides of every branch under a lane mask, so a skipped `if (flag) v += bias[i]` would
-// still run its loop over the lanes for each load (a fifth of a 128-channel Winograd GEMM).
+// still run its loop over the lanes for each load (the matcher took 0.94-0.95x the time without).
 layout(constant_id = 8) const bool HAS_BIAS = false;
 layout(constant_id = 9) const bool HAS_RESIDUAL = false;
 const uint kMaxOB = 4;

@@ -25,7 +25,6 @@ layout(push_constant) uniform Params {
   uint H, W;
   uint tiles_w, tiles;
   uint channels;  // in this chunk
-  uint padded;    // channels rounded up to a multiple of 4
   uint stride;    // channels of V per transform position (a multiple of 4; more than padded for a shared input)
   uint dilation;
 } p;
@@ -57,7 +56,7 @@ vec4[kMaxN] transform(const vec4 d[kMaxN]) {
 
 void main() {
   const uint t = gl_GlobalInvocationID.x, q = gl_GlobalInvocationID.y;  // tile, channel quad
-  if (t >= p.tiles || 4u * q >= p.padded) return;
+  if (t >= p.tiles) return;  // the grid's y covers the padded quads exactly
   const uint stride = p.stride / 4u * p.tiles;  // texels between transform positions
   uint at = p.off_v / 4u + q * p.tiles + t;
   const int d = int(p.dilation);

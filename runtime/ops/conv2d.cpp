@@ -54,7 +54,7 @@ uint32_t output_blocks(const Context& ctx, int cout_g) {
 // DYTANVO_CONV_SHUFFLE=0|1 overrides.
 bool shuffle_weights(const Context& ctx, uint32_t local) {
   const auto& info = ctx.info();
-  const bool supported = info.subgroup_shuffle && info.subgroup_size >= 8 && local >= 8 && local % 8 == 0;
+  const bool supported = info.subgroup_shuffle && info.subgroup_size >= 8 && local % 8 == 0;
   const char* v = std::getenv("DYTANVO_CONV_SHUFFLE");
   if (!v || !*v) return supported && info.is_cpu();
   const std::string forced = v;

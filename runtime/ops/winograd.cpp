@@ -155,7 +155,7 @@ void record_input_transform(Program& program, const std::string& name, const Ten
   in.local_size = {kLocal, 1, 1};
   in.constants = {uint32_t(t.tile)};
   in.bindings = {{at, true}, {src, false, true}};
-  in.push = {uint32_t(src.h()), uint32_t(src.w()), t.tiles_w, uint32_t(t.tiles), uint32_t(src.c()), uint32_t(padded),
+  in.push = {uint32_t(src.h()), uint32_t(src.w()), t.tiles_w, uint32_t(t.tiles), uint32_t(src.c()),
              uint32_t(stride), uint32_t(t.dilation)};
   if (at.offset_in_slot() % 4 != 0 || stride % 4 != 0 || padded % 4 != 0)
     throw RuntimeError(name + ": the transformed input is written in channel quads, so its offset (" +
