@@ -81,13 +81,23 @@ class Profile {
     if (v.empty()) order_.push_back(stage);
     v.push_back(ms);
   }
-  void add_dispatch(const std::string& name, double ms) { dispatch_total_[name] += ms; }
+  // One pair's device time per dispatch. The table shows medians over the pairs: the first pair's
+  // times include one-time costs (lavapipe compiles a shader variant on its first dispatch), which
+  // a sum over a short run would charge to whichever dispatches came first.
+  void add_pair_dispatches(const std::vector<rt::DispatchTiming>& times) {
+    std::map<std::string, double> pair;
+    for (const auto& d : times) pair[d.name] += d.ms;
+    for (const auto& [name, ms] : pair) dispatch_ms_[name].push_back(ms);
+  }
   void print_top_dispatches(size_t count) const {
     std::vector<std::pair<double, std::string>> rows;
     double total = 0;
-    for (const auto& [name, ms] : dispatch_total_) rows.push_back({ms, name}), total += ms;
+    for (const auto& [name, times] : dispatch_ms_) {
+      const double ms = median(times);
+      rows.push_back({ms, name}), total += ms;
+    }
     std::sort(rows.rbegin(), rows.rend());
-    std::fprintf(stderr, "\n%-40s %12s %7s   (device time summed over the run)\n", "dispatch", "total ms", "share");
+    std::fprintf(stderr, "\n%-40s %12s %7s   (median device time per frame pair)\n", "dispatch", "ms", "share");
     for (size_t i = 0; i < std::min(count, rows.size()); ++i)
       std::fprintf(stderr, "%-40s %12.1f %6.1f%%\n", rows[i].second.c_str(), rows[i].first, 100 * rows[i].first / total);
   }
@@ -95,15 +105,18 @@ class Profile {
   void print() const {
     std::fprintf(stderr, "\n%-28s %10s %10s %10s %6s\n", "stage", "median ms", "min ms", "max ms", "n");
     for (const auto& name : order_) {
-      auto v = stages_.at(name);
-      std::sort(v.begin(), v.end());
-      std::fprintf(stderr, "%-28s %10.2f %10.2f %10.2f %6zu\n", name.c_str(), v[v.size() / 2], v.front(), v.back(),
-                   v.size());
+      const auto& v = stages_.at(name);
+      std::fprintf(stderr, "%-28s %10.2f %10.2f %10.2f %6zu\n", name.c_str(), median(v),
+                   *std::min_element(v.begin(), v.end()), *std::max_element(v.begin(), v.end()), v.size());
     }
   }
 
  private:
-  std::map<std::string, double> dispatch_total_;
+  static double median(std::vector<double> v) {
+    std::sort(v.begin(), v.end());
+    return v[v.size() / 2];
+  }
+  std::map<std::string, std::vector<double>> dispatch_ms_;
   std::map<std::string, std::vector<double>> stages_;
   std::vector<std::string> order_;
 };
@@ -245,7 +258,7 @@ int run_sequence(const RunOptions& o) {
       const PairResult r = vo.step(input, mask_plane);
       profile.add("device pair (wall)", ms_since(t0));
       for (const auto& s : vo.stage_times()) profile.add("device: " + s.name, s.ms);
-      for (const auto& d : vo.dispatch_times()) profile.add_dispatch(d.name, d.ms);
+      profile.add_pair_dispatches(vo.dispatch_times());
       motions.push_back(Motion(Eigen::Map<const Eigen::Matrix<float, 6, 1>>(r.motion.data())));
       write_motion_line(out.motions, r.motion);
       save_pair_files(out, motions.size() - 1, r, mask, h, wd);

@@ -1,12 +1,14 @@
 """End-to-end check of `dytanvo run` against the PyTorch reference (tests/reference) on the
 network fixtures: the legacy-format bare-key flownet.pkl and the zip-format `module.` posenet.pkl
 must reproduce the reference motion and flow; the combined vonet file must give the same result;
---fp16 must stay within fp16's accuracy;
+--fp16 must stay within fp16's accuracy; --profile must report per-pair medians;
 bad input must fail with a clear message and a non-zero exit.
 
 Usage: check_run.py DYTANVO_BINARY FIXTURE_DIR WORK_DIR"""
 import json
 import os
+import re
+import shutil
 import subprocess
 import sys
 
@@ -81,6 +83,8 @@ def main():
         rel16 = np.abs(m16[0] - want_motion) / np.abs(want_motion).max()
         check(rel16.max() < 1e-2, "--fp16 motion within %.2e of max|motion| of the reference (bound 1e-2)" % rel16.max())
 
+    check_profile(binary, fixture, frames, intr, work)
+
     bad = os.path.join(work, "bad")
     cases = [
         (["--flow-weights", os.path.join(fixture, "missing.pkl"), "--pose-weights",
@@ -96,6 +100,29 @@ def main():
     code, log = run(binary, ["--images", os.path.join(work, "no_such_dir"), "--intrinsics", intr, "--vo-weights",
                              os.path.join(fixture, "vonet.safetensors"), "--out", bad])
     check(code != 0 and "no_such_dir" in log, "missing frame folder fails naming it: " + log.strip()[:200])
+
+
+def check_profile(binary, fixture, frames, intr, work):
+    """--profile's dispatch table holds per-pair medians: over 3 pairs it adds up to about one pair,
+    not to the run (whose first pair also pays for compiling each shader variant)."""
+    looped = os.path.join(work, "profile_frames")
+    os.makedirs(looped, exist_ok=True)
+    for i in range(4):
+        shutil.copy(os.path.join(frames, "%06d.png" % (i % 2)), os.path.join(looped, "%06d.png" % i))
+    code, log = run(binary, ["--images", looped, "--intrinsics", intr, "--vo-weights",
+                             os.path.join(fixture, "vonet.safetensors"), "--init-mask", "none", "--profile",
+                             "--out", os.path.join(work, "run_profile")])
+    check(code == 0, "dytanvo run --profile exits 0\n" + log)
+    wall = re.search(r"^device pair \(wall\)\s+([\d.]+)\s+[\d.]+\s+[\d.]+\s+(\d+)$", log, re.M)
+    timed = wall is not None and wall.group(2) == "3"
+    check(timed, "--profile times 3 pairs" + ("" if timed else ":\n" + log[-2000:]))
+    check("(median device time per frame pair)" in log, "--profile's dispatch table is per frame pair")
+    rows = [float(m.group(1)) for m in re.finditer(r"^\S+\s+([\d.]+)\s+[\d.]+%$", log, re.M)]
+    check(len(rows) == 25, "--profile lists the 25 costliest dispatches (%d rows)" % len(rows))
+    if wall:
+        check(0 < sum(rows) <= float(wall.group(1)),
+              "the 25 dispatches' medians sum to %.1f ms, within one pair's median wall time %s ms"
+              % (sum(rows), wall.group(1)))
 
 
 if __name__ == "__main__":
