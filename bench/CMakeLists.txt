@@ -1,6 +1,8 @@
 find_package(CLI11 QUIET)
 
-add_library(dytanvo_bench_util STATIC bench_util.cpp)
+add_library(dytanvo_bench_util STATIC bench_util.cpp cpu_peak.cpp)
+# The multiply-then-add peak kernel must stay unfused (see cpu_peak.cpp).
+set_source_files_properties(cpu_peak.cpp PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
 target_include_directories(dytanvo_bench_util PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(dytanvo_bench_util PUBLIC nlohmann_json::nlohmann_json)
 target_compile_definitions(dytanvo_bench_util PRIVATE DYTANVO_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

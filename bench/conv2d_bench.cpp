@@ -1,6 +1,6 @@
 // conv2d micro-benchmark: every convolution PWC-Net runs at 448x640, timed on the chosen
-// Vulkan device (device timestamps), reported as GFLOP/s, as a fraction of the CPU's nominal
-// fp32 peak, and, with --peers, next to PyTorch's CPU time for the same convolution with the
+// Vulkan device (device timestamps), reported as GFLOP/s, as a fraction of the CPU's fp32 peak
+// (measured on CPU devices, with lavapipe's own multiply-then-add ceiling beside it), and, with --peers, next to PyTorch's CPU time for the same convolution with the
 // same thread count, measured in the same run.
 #include <CLI/CLI.hpp>
 
@@ -11,6 +11,7 @@
 #include <random>
 
 #include "bench_util.h"
+#include "cpu_peak.h"
 #include "runtime/context.h"
 #include "runtime/ops/conv2d.h"
 #include "runtime/ops/winograd.h"
@@ -131,10 +132,19 @@ int main(int argc, char** argv) {
     threads = bench::configure_lavapipe_threads(threads);
     rt::Context ctx({.verbose = false});
     std::string how;
-    const double peak = bench::nominal_cpu_peak_gflops(threads, &how);
+    const double nominal = bench::nominal_cpu_peak_gflops(threads, &how);
     std::printf("device: %s (%s), driver %s\nthreads: %d   commit: %s\n", ctx.info().name.c_str(), ctx.info().type.c_str(),
                 ctx.info().driver.c_str(), threads, bench::git_commit().c_str());
-    if (ctx.info().is_cpu() && peak > 0) std::printf("CPU nominal fp32 peak: %.0f GFLOP/s (%s)\n", peak, how.c_str());
+    // %peak is of the measured peak where there is one: the nominal figure assumes the base clock.
+    const bench::CpuPeak measured = ctx.info().is_cpu() ? bench::measure_cpu_peak(threads) : bench::CpuPeak{};
+    const double peak = measured.fma_gflops > 0 ? measured.fma_gflops : nominal;
+    if (ctx.info().is_cpu()) {
+      if (nominal > 0) std::printf("CPU nominal fp32 peak: %.0f GFLOP/s (%s)\n", nominal, how.c_str());
+      if (measured.fma_gflops > 0)
+        std::printf("CPU fp32 peak, measured: %.0f GFLOP/s on %d threads (%s); 8-lane multiply, then add (what "
+                    "lavapipe emits): %.0f GFLOP/s\n",
+                    measured.fma_gflops, threads, measured.fma_kind.c_str(), measured.mul_add8_gflops);
+    }
 
     std::vector<ConvShape> shapes;
     for (const auto& s : pwc_shapes())
@@ -155,6 +165,9 @@ int main(int argc, char** argv) {
     std::printf("\n");
     nlohmann::json out = {{"device", ctx.info().name}, {"driver", ctx.info().driver}, {"threads", threads},
                           {"commit", bench::git_commit()}, {"layers", nlohmann::json::array()}};
+    if (nominal > 0) out["cpu_nominal_gflops"] = nominal;
+    if (measured.fma_gflops > 0) out["cpu_peak_gflops"] = {{"fma", measured.fma_gflops}, {"fma_kind", measured.fma_kind},
+                                                           {"mul_add_8_lanes", measured.mul_add8_gflops}};
     double total_ms = 0, total_macs = 0, total_peer = 0;
     for (const auto& s : shapes) {
       const Result r = time_conv(ctx, s, iterations, winograd_tile);
