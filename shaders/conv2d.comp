@@ -46,6 +46,9 @@ layout(constant_id = 7) const bool OUTPUT_QUADS = false;
 // still run its loop over the lanes for each load (the matcher took 0.94-0.95x the time without).
 layout(constant_id = 8) const bool HAS_BIAS = false;
 layout(constant_id = 9) const bool HAS_RESIDUAL = false;
+// True when a group has at most 4 output channels (the 2-output flow predictors): only the low
+// half of each block of 8 is multiplied (the high half's weights and products are dead code).
+layout(constant_id = 10) const bool LOW_HALF = false;
 const uint kMaxOB = 4;
 
 layout(std430, binding = 0) writeonly buffer Out { store_t y[]; };
@@ -162,7 +165,7 @@ void main() {
               hi = fma(vec4(v[u]), whi[b][u], hi);
             }
             acc_lo[b][j] += lo;
-            acc_hi[b][j] += hi;
+            if (!LOW_HALF) acc_hi[b][j] += hi;
           }
         }
       }
@@ -176,7 +179,7 @@ void main() {
           for (uint b = 0; b < OB; ++b)
             for (uint u = 0; u < 4u; ++u) {
               acc_lo[b][j] = fma(vec4(q[u]), wlo[b][u], acc_lo[b][j]);
-              acc_hi[b][j] = fma(vec4(q[u]), whi[b][u], acc_hi[b][j]);
+              if (!LOW_HALF) acc_hi[b][j] = fma(vec4(q[u]), whi[b][u], acc_hi[b][j]);
             }
         }
       }
@@ -187,7 +190,7 @@ void main() {
           const float v = padded_input(addr[j] + ci * plane, inside[j]);
           for (uint b = 0; b < OB; ++b) {
             acc_lo[b][j] = fma(vec4(v), wlo[b], acc_lo[b][j]);
-            acc_hi[b][j] = fma(vec4(v), whi[b], acc_hi[b][j]);
+            if (!LOW_HALF) acc_hi[b][j] = fma(vec4(v), whi[b], acc_hi[b][j]);
           }
         }
       }

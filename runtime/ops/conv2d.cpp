@@ -148,7 +148,7 @@ void conv2d(Program& program, const std::string& name, const Tensor& x, const Co
                        ") in multiples of 4, and output and residual starting on a quad");
   const uint32_t ob = output_blocks(program.context(), cout_g);
   d.constants = {shape.pixels, padded ? 1u : 0u, quads ? 1u : 0u, ob, out_quads ? 1u : 0u, w.bias ? 1u : 0u,
-                 residual ? 1u : 0u};
+                 residual ? 1u : 0u, cout_g <= kBlock / 2 ? 1u : 0u};
   d.bindings = {{out, true}, {x, false, true, quads ? 4 : 1}, {w.packed, false, true, 4}, {w.bias ? *w.bias : w.packed, false},
                 {residual ? *residual : x, false}};
   d.push = {uint32_t(cin_g), uint32_t(x.h()), uint32_t(x.w()),
