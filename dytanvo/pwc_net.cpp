@@ -139,13 +139,19 @@ Tensor PwcNet::level_input(int level, const Pyramid& f1, const Pyramid& f2, cons
   rt::ops::pixel_shuffle(program_, "upfeat" + np, phases, 2, uf);
   macs_ += rt::ops::conv_transpose2d_macs(flow.shape(), prev.deconv) +
            ConvLoader::upsampler_macs(d_prev.shape(), prev.upfeat);
-  Tensor warped = make({1, c, h, w}, "warp_" + n);
+  // The warped features feed only the correlation, which reads them in channel quads (one RGBA
+  // fetch per pixel and 4 channels; the stage took about half the time). Kept under a name that
+  // says so (see kQuadsSuffix).
+  Tensor warped = make({1, c, h, w}, "warp_" + n + kQuadsSuffix);
   Tensor mask = keep_ ? make({1, 1, h, w}, "warp_mask_" + n) : Tensor();
   rt::ops::WarpOptions wo;
   wo.scale = warp_scale(level);
   wo.mask_out = keep_ ? &mask : nullptr;
+  wo.output = rt::ops::ChannelLayout::ChannelQuads;
   rt::ops::warp(program_, "warp" + n, f2.level[level], up, warped, wo);
-  rt::ops::correlation(program_, "corr" + n, f1.level[level], warped, x.channels(0, kCorrChannels));
+  rt::ops::CorrelationOptions co;
+  co.f2_layout = rt::ops::ChannelLayout::ChannelQuads;
+  rt::ops::correlation(program_, "corr" + n, f1.level[level], warped, x.channels(0, kCorrChannels), co);
   rt::ops::copy(program_, "c1_" + n + "_into_x", f1.level[level], x.channels(kCorrChannels, c));
   return d;
 }

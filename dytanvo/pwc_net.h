@@ -32,8 +32,10 @@ class PwcNet {
   // Flow of frame t -> t+1 at level 2, [1,2,H/4,W/4], in input pixels / 20.
   void decode(const Pyramid& f1, const Pyramid& f2, const rt::Tensor& flow);
 
-  // Intermediates by the names the PyTorch reference uses (only with keep_intermediates).
+  // Intermediates by the names the PyTorch reference uses (only with keep_intermediates); a name
+  // ending in kQuadsSuffix holds that intermediate in channel quads ([n][c/4][h][w][4]).
   const NamedTensors& intermediates() const { return kept_; }
+  static constexpr const char* kQuadsSuffix = "@quads";
   double macs_per_pair() const { return macs_; }  // with one pyramid per pair (features reused)
 
   static void check_size(int height, int width);

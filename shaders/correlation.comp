@@ -11,13 +11,17 @@
 layout(local_size_x_id = 0, local_size_y_id = 1, local_size_z_id = 2) in;
 layout(constant_id = 3) const int D = 4;
 layout(constant_id = 4) const int PX = 4;
+// True: b (f2) is stored in channel quads, [n][c/4][h][w][4] (C a multiple of 4), as the warp
+// writes it then: its window is one RGBA fetch per pixel and quad instead of 4 gathers, and the
+// sums are carried (written back through a masked blend on lavapipe) once per quad.
+layout(constant_id = 5) const bool B_QUADS = false;
 const int K = 2 * D + 1;
 const int WIN = PX + 2 * D;
 
 layout(std430, binding = 0) writeonly buffer Out { store_t y[]; };
 // Per-lane reads through texel buffers: branch-free gathers on CPU drivers (see conv2d.comp).
 layout(binding = 1) uniform samplerBuffer a;
-layout(binding = 2) uniform samplerBuffer b;
+layout(binding = 2) uniform samplerBuffer b;  // R32F, or RGBA with B_QUADS
 
 layout(push_constant) uniform Params {
   uint off_y, off_a, off_b;  // element offsets
@@ -58,7 +62,18 @@ void main() {
 
   uint ia = p.off_a + n * p.bstride_a;
   uint ib = p.off_b + n * p.bstride_b;
-  for (uint k = 0; k < p.C; ++k, ia += plane, ib += plane) {
+  if (B_QUADS) {
+    ib /= 4u;  // a texel index
+    for (uint k = 0; k < p.C; k += 4u, ia += 4u * plane, ib += plane) {
+      vec4 va[PX], vb[WIN];
+      for (int j = 0; j < PX; ++j)
+        for (uint c = 0; c < 4u; ++c) va[j][c] = texelFetch(a, int(ia + c * plane + oa[j])).x;
+      for (int j = 0; j < WIN; ++j) vb[j] = uintBitsToFloat(floatBitsToUint(texelFetch(b, int(ib + ob[j]))) & uvec4(keep[j]));
+      for (int j = 0; j < PX; ++j)
+        for (int i = 0; i < K; ++i) acc[j * K + i] += dot(va[j], vb[j + i]);
+    }
+  }
+  for (uint k = 0; !B_QUADS && k < p.C; ++k, ia += plane, ib += plane) {
     float va[PX], vb[WIN];
     for (int j = 0; j < PX; ++j) va[j] = texelFetch(a, int(ia + oa[j])).x;
     for (int j = 0; j < WIN; ++j) vb[j] = uintBitsToFloat(floatBitsToUint(texelFetch(b, int(ib + ob[j])).x) & keep[j]);

@@ -17,7 +17,13 @@
 // Each invocation handles one pixel and a chunk of channels (workgroup y).
 layout(local_size_x_id = 0, local_size_y_id = 1, local_size_z_id = 2) in;
 
+// True: the output in channel quads, [n][c/4][h][w][4] (C and the chunk multiples of 4), one
+// 4-wide store per pixel and quad (on lavapipe each store at per-lane addresses is a loop over
+// the lanes); the correlation reads it so (CorrelationOptions::f2_layout).
+layout(constant_id = 3) const bool OUT_QUADS = false;
+
 layout(std430, binding = 0) writeonly buffer Out { store_t y[]; };
+layout(std430, binding = 0) writeonly buffer Out4 { store_t4 y4[]; };  // OUT_QUADS
 layout(std430, binding = 1) readonly buffer In { store_t x[]; };
 layout(std430, binding = 2) readonly buffer Flow { store_t f[]; };
 layout(std430, binding = 3) writeonly buffer Mask { store_t mask[]; };
@@ -30,6 +36,20 @@ layout(push_constant) uniform Params {
   uint flags;  // bit0 rigidmask mode, bit1 write the mask
   float scale; // flow multiplier s
 } p;
+
+// One channel (from element xi) sampled bilinearly at the four corners, zero where a corner is
+// outside the map.
+float sample_channel(uint xi, uint onw, uint one, uint osw, uint ose, bool vnw, bool vne, bool vsw, bool vse,
+                     float nw, float ne, float sw, float se) {
+  const float a = vnw ? float(x[xi + onw]) : 0.0;
+  const float b = vne ? float(x[xi + one]) : 0.0;
+  const float d = vsw ? float(x[xi + osw]) : 0.0;
+  const float e = vse ? float(x[xi + ose]) : 0.0;
+  precise float r = a * nw + b * ne;
+  r = r + d * sw;
+  r = r + e * se;
+  return r;
+}
 
 void main() {
   const uint plane = p.H * p.W;
@@ -83,14 +103,16 @@ void main() {
   if ((p.flags & 2u) != 0u && c0 == 0u) mask[p.off_m + n * p.bstride_m + pix] = store_t(m);
   uint xi = p.off_x + n * p.bstride_x + c0 * plane;
   uint yi = p.off_y + n * p.bstride_y + c0 * plane + pix;
-  for (uint c = c0; c < c1; ++c, xi += plane, yi += plane) {
-    const float a = vnw ? float(x[xi + onw]) : 0.0;
-    const float b = vne ? float(x[xi + one]) : 0.0;
-    const float d = vsw ? float(x[xi + osw]) : 0.0;
-    const float e = vse ? float(x[xi + ose]) : 0.0;
-    precise float r = a * nw + b * ne;
-    r = r + d * sw;
-    r = r + e * se;
-    y[yi] = store_t(r * m);
+  if (OUT_QUADS) {
+    uint y4i = (p.off_y + n * p.bstride_y) / 4u + (c0 / 4u) * plane + pix;
+    for (uint c = c0; c < c1; c += 4u, y4i += plane) {
+      vec4 q;
+      for (uint k = 0; k < 4u; ++k, xi += plane) q[k] = sample_channel(xi, onw, one, osw, ose, vnw, vne, vsw, vse,
+                                                                       nw, ne, sw, se) * m;
+      y4[y4i] = store_t4(q);
+    }
+    return;
   }
+  for (uint c = c0; c < c1; ++c, xi += plane, yi += plane)
+    y[yi] = store_t(sample_channel(xi, onw, one, osw, ose, vnw, vne, vsw, vse, nw, ne, sw, se) * m);
 }

@@ -29,8 +29,12 @@ void correlation(Program& program, const std::string& name, const Tensor& f1, co
   disp.name = name;
   disp.shader = "correlation";
   disp.local_size = {kLocalSize, 1, 1};
-  disp.constants = {uint32_t(d), uint32_t(kPixelsPerInvocation)};
-  disp.bindings = {{out, true}, {f1, false, true}, {f2, false, true}};
+  const bool quads = o.f2_layout == ChannelLayout::ChannelQuads;
+  if (quads && (f1.c() % 4 != 0 || f2.offset_in_slot() % 4 != 0 || f2.batch_stride() % 4 != 0 || !f2.contiguous()))
+    throw RuntimeError(name + ": f2 '" + f2.name() + "' in channel quads needs a multiple of 4 channels (not " +
+                       std::to_string(f1.c()) + ") and a whole tensor starting on a quad");
+  disp.constants = {uint32_t(d), uint32_t(kPixelsPerInvocation), quads ? 1u : 0u};
+  disp.bindings = {{out, true}, {f1, false, true}, {f2, false, true, quads ? 4 : 1}};
   disp.push = {uint32_t(f1.c()), uint32_t(f1.h()), uint32_t(f1.w()), tiles,
                uint32_t(out.batch_stride()), uint32_t(f1.batch_stride()), uint32_t(f2.batch_stride()),
                uint32_t(o.epilogue.act), f32_bits(o.epilogue.slope)};

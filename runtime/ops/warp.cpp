@@ -23,6 +23,11 @@ void warp(Program& program, const std::string& name, const Tensor& features, con
   d.name = name;
   d.shader = "warp";
   d.local_size = {kLocalSize, 1, 1};
+  const bool quads = o.output == ChannelLayout::ChannelQuads;
+  if (quads && (s.c % 4 != 0 || out.offset_in_slot() % 4 != 0 || out.batch_stride() % 4 != 0))
+    throw RuntimeError(name + ": output '" + out.name() + "' in channel quads needs a multiple of 4 channels (not " +
+                       std::to_string(s.c) + ") and a tensor starting on a quad");
+  d.constants = {quads ? 1u : 0u};
   d.bindings = {{out, true}, {features, false}, {flow, false}, {o.mask_out ? *o.mask_out : out, true}};
   const uint32_t flags = (o.mode == WarpMode::Rigidmask ? 1u : 0u) | (o.mask_out ? 2u : 0u);
   d.push = {uint32_t(s.c), uint32_t(s.h), uint32_t(s.w), kChunk,

@@ -13,6 +13,7 @@
 
 #include <string>
 
+#include "runtime/ops/conv2d.h"  // ChannelLayout
 #include "runtime/program.h"
 
 namespace dytanvo::rt::ops {
@@ -23,6 +24,9 @@ struct WarpOptions {
   float scale = 1.0f;  // s: the flow is used as flow*s (PWC: 0.625 / 1.25 / 2.5 / 5.0)
   WarpMode mode = WarpMode::Pwc;
   const Tensor* mask_out = nullptr;
+  // The output in channel quads (C a multiple of 4, a whole tensor starting on a quad), for the
+  // correlation's f2 (CorrelationOptions::f2_layout).
+  ChannelLayout output = ChannelLayout::Planar;
 };
 
 void warp(Program& program, const std::string& name, const Tensor& features, const Tensor& flow, const Tensor& out,

@@ -89,10 +89,15 @@ TEST_P(PwcParity, IntermediatesMatchReference) {
   }
 
   size_t compared = 0;
-  for (const auto& [name, tensor] : net.intermediates()) {
+  const std::string quads = PwcNet::kQuadsSuffix;
+  for (const auto& [kept_name, tensor] : net.intermediates()) {
+    const bool in_quads = kept_name.size() > quads.size() && kept_name.ends_with(quads);
+    const std::string name = in_quads ? kept_name.substr(0, kept_name.size() - quads.size()) : kept_name;
     if (!ref.has(name)) continue;
     ++compared;
-    expect_close(program.read(tensor), ref.floats(name), tolerance_for(name), set + "/" + name);
+    const auto got = program.read(tensor);
+    expect_close(in_quads ? quads_to_planar(got, tensor.shape()) : got, ref.floats(name), tolerance_for(name),
+                 set + "/" + name);
   }
   EXPECT_GE(compared, 40u) << "too few intermediates matched reference names";
   const auto got = program.read(flow), want = ref.floats("flow");

@@ -48,6 +48,29 @@ TEST_P(CorrelationTest, MatchesPyTorch) {
   if (timed) print_best_time(program, "correlation " + GetParam() + " " + fs.str() + " -> " + ys.str());
 }
 
+// The same cases with f2 in channel quads (as the decoder's warp writes it), where C allows.
+TEST_P(CorrelationTest, MatchesPyTorchWithF2InQuads) {
+  const FixtureCase c = load_case("correlation", GetParam());
+  const auto& p = c.params;
+  const rt::Shape fs = c.shape("f1"), ys = c.shape("expected");
+  if (fs.c % 4 != 0) GTEST_SKIP() << fs.c << " channels do not fill quads";
+  rt::Program program(context(), "correlation_quads_test");
+  rt::Tensor f1 = program.persistent(fs, "f1");
+  rt::Tensor f2 = program.persistent(fs, "f2_quads");
+  GuardedOutput out = guarded_output(program, ys, "cost", p["slice_before"], p["slice_after"]);
+  rt::ops::CorrelationOptions options;
+  options.max_displacement = p["d"];
+  options.epilogue = {activation(p["act"]), p["slope"]};
+  options.f2_layout = rt::ops::ChannelLayout::ChannelQuads;
+  rt::ops::correlation(program, "corr", f1, f2, out.view, options);
+  program.finalize();
+  program.write(f1, c.floats("f1"));
+  program.write(f2, planar_to_quads(c.floats("f2"), fs));
+  plant_sentinels(program, out);
+  program.run();
+  expect_close(read_checked(program, out), c.floats("expected"), kRtol, GetParam() + " (f2 in quads)");
+}
+
 INSTANTIATE_TEST_SUITE_P(Fixtures, CorrelationTest, ::testing::ValuesIn(case_names("correlation")),
                          [](const auto& info) { return info.param; });
 

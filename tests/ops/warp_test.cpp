@@ -62,6 +62,29 @@ TEST_P(WarpTest, MatchesPyTorch) {
   if (timed) print_best_time(program, "warp " + GetParam() + " " + xs.str());
 }
 
+// The same cases with the output in channel quads (the decoder's f2 for the correlation), where
+// the channels allow: the same values, bit for bit, in the other layout.
+TEST_P(WarpTest, WritesChannelQuads) {
+  const FixtureCase c = load_case("warp", GetParam());
+  const auto& p = c.params;
+  const rt::Shape xs = c.shape("x");
+  if (xs.c % 4 != 0) GTEST_SKIP() << xs.c << " channels do not fill quads";
+  rt::Program program(context(), "warp_quads_test");
+  rt::Tensor x = program.persistent(xs, "x");
+  rt::Tensor flow = program.persistent({xs.n, 2, xs.h, xs.w}, "flow");
+  rt::Tensor out = program.persistent(xs, "warped_quads");
+  rt::ops::WarpOptions options;
+  options.scale = p["scale"];
+  options.mode = p["mode"] == "rigid" ? rt::ops::WarpMode::Rigidmask : rt::ops::WarpMode::Pwc;
+  options.output = rt::ops::ChannelLayout::ChannelQuads;
+  rt::ops::warp(program, "warp", x, flow, out, options);
+  program.finalize();
+  program.write(x, c.floats("x"));
+  program.write(flow, c.floats("flow"));
+  program.run();
+  expect_close(quads_to_planar(program.read(out), xs), c.floats("expected"), kRtol, GetParam() + " (quads)");
+}
+
 INSTANTIATE_TEST_SUITE_P(Fixtures, WarpTest, ::testing::ValuesIn(case_names("warp")),
                          [](const auto& info) { return info.param; });
 

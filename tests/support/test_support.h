@@ -60,6 +60,11 @@ std::vector<float> read_checked(rt::Program& program, const GuardedOutput& out);
 // bench/, never asserted in tests). The program must be finalized with timestamps.
 void print_best_time(rt::Program& program, const std::string& label);
 
+// NCHW values of `shape` to and from channel quads, [n][c/4][h][w][4] (c a multiple of 4):
+// the layout of ChannelLayout::ChannelQuads.
+std::vector<float> planar_to_quads(const std::vector<float>& planar, rt::Shape shape);
+std::vector<float> quads_to_planar(const std::vector<float>& quads, rt::Shape shape);
+
 // Per element |gpu - ref| <= rtol * max|ref| (relative to the tensor's largest finite magnitude),
 // and NaN / +Inf / -Inf in exactly the same places.
 void expect_close(const std::vector<float>& gpu, const std::vector<float>& ref, double rtol, const std::string& what);
