@@ -7,6 +7,7 @@
 #include <string>
 
 #include "runtime/ops/activation.h"
+#include "runtime/ops/layout.h"
 #include "runtime/program.h"
 
 namespace dytanvo::rt::ops {
@@ -36,13 +37,9 @@ Conv2dWeights conv2d_weights(Program& program, const std::string& name, std::spa
 
 Shape conv2d_output_shape(const Shape& input, const Conv2dWeights& w);
 
-// How a tensor's elements are ordered. Planar: NCHW. ChannelQuads: each group of 4 channels
-// interleaved per pixel, [n][c/4][h][w][4]. Written and read by the Winograd stages: the GEMM reads
-// its input so (no padding, input channels per group a multiple of 4), and writes its products
-// so (output channels per group a multiple of 4), one 4-channel store per pixel.
-enum class ChannelLayout { Planar, ChannelQuads };
-
-// Where conv2d's input and output are, beyond plain NCHW.
+// Where conv2d's input and output are, beyond plain NCHW. Channel-quad input needs no padding
+// and input channels per group in multiples of 4; channel-quad output (and residual) needs output
+// channels per group in multiples of 4.
 struct Conv2dLayout {
   ChannelLayout input = ChannelLayout::Planar;
   // Channels from one group's first input channel to the next's, when the groups' inputs are

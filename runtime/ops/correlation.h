@@ -11,7 +11,7 @@
 #include <string>
 
 #include "runtime/ops/activation.h"
-#include "runtime/ops/conv2d.h"
+#include "runtime/ops/layout.h"
 #include "runtime/program.h"
 
 namespace dytanvo::rt::ops {

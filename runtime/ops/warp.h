@@ -13,7 +13,7 @@
 
 #include <string>
 
-#include "runtime/ops/conv2d.h"  // ChannelLayout
+#include "runtime/ops/layout.h"
 #include "runtime/program.h"
 
 namespace dytanvo::rt::ops {

@@ -1,0 +1,13 @@
+// How a tensor's elements are ordered, for the ops that can read or write more than NCHW.
+#pragma once
+
+namespace dytanvo::rt::ops {
+
+// Planar: NCHW. ChannelQuads: each group of 4 channels interleaved per pixel, [n][c/4][h][w][4],
+// so that one RGBA texel fetch or one 4-wide store moves 4 channels of a pixel (on lavapipe each
+// per-lane fetch or store costs the same for 1 value as for 4). Used between the Winograd
+// stages (the GEMM reads its input so and writes its products so) and from the decoder's warp
+// to its correlation.
+enum class ChannelLayout { Planar, ChannelQuads };
+
+}  // namespace dytanvo::rt::ops
