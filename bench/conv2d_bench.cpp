@@ -1,7 +1,8 @@
 // conv2d micro-benchmark: every convolution PWC-Net runs at 448x640, timed on the chosen
 // Vulkan device (device timestamps), reported as GFLOP/s, as a fraction of the CPU's fp32 peak
-// (measured on CPU devices, with lavapipe's own multiply-then-add ceiling beside it), and, with --peers, next to PyTorch's CPU time for the same convolution with the
-// same thread count, measured in the same run.
+// (measured on CPU devices, with lavapipe's own multiply-then-add ceiling beside it), and, with
+// --peers, next to PyTorch's CPU time for the same convolution with the same thread count,
+// measured in the same run.
 #include <CLI/CLI.hpp>
 
 #include <chrono>

@@ -100,7 +100,13 @@ class ConvLoader {
   std::optional<InputSharing> sharing_;
 };
 
-// Tensors a network exposes by name (its intermediates when kept, for parity tests).
-using NamedTensors = std::vector<std::pair<std::string, rt::Tensor>>;
+// A tensor a network exposes by name (its intermediates when kept, for parity tests), and the
+// order of its elements.
+struct NamedTensor {
+  std::string name;
+  rt::Tensor tensor;
+  rt::ops::ChannelLayout layout = rt::ops::ChannelLayout::Planar;
+};
+using NamedTensors = std::vector<NamedTensor>;
 
 }  // namespace dytanvo

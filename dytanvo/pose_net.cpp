@@ -50,13 +50,13 @@ PoseNet::PoseNet(rt::Program& program, const weights::WeightStore& store, int h,
     rot_[k] = load_linear(program, store, std::string("voflow_rot.") + keys[k]);
   }
   input_ = program.persistent({1, 5, h, w}, "pose_input");
-  if (keep_) kept_.emplace_back("input", input_);
+  if (keep_) kept_.push_back({"input", input_});
 }
 
 Tensor PoseNet::make(Shape shape, const std::string& name) {
   if (!keep_) return program_.intermediate(shape, name);
   Tensor t = program_.persistent(shape, name);
-  kept_.emplace_back(name, t);
+  kept_.push_back({name, t});
   return t;
 }
 

@@ -64,15 +64,15 @@ PwcNet::PwcNet(rt::Program& program, const weights::WeightStore& store, int heig
   }
 }
 
-Tensor PwcNet::make(Shape shape, const std::string& name) {
+Tensor PwcNet::make(Shape shape, const std::string& name, rt::ops::ChannelLayout layout) {
   if (!keep_) return program_.intermediate(shape, name);
   Tensor t = program_.persistent(shape, name);
-  kept_.emplace_back(name, t);
+  kept_.push_back({name, t, layout});
   return t;
 }
 
 void PwcNet::keep(const std::string& name, const Tensor& view) {
-  if (keep_) kept_.emplace_back(name, view);
+  if (keep_) kept_.push_back({name, view});
 }
 
 void PwcNet::conv(const std::string& name, const Tensor& x, const ConvLayer& w, const Tensor& out, bool leaky,
@@ -85,7 +85,7 @@ PwcNet::Pyramid PwcNet::make_pyramid(const std::string& tag) {
   Pyramid p;
   for (int l = 1; l <= 6; ++l) {
     p.level[l] = program_.persistent({1, kChannels[l], height_ >> l, width_ >> l}, tag + "_" + std::to_string(l));
-    if (keep_) kept_.emplace_back(p.level[l].name(), p.level[l]);
+    if (keep_) kept_.push_back({p.level[l].name(), p.level[l]});
   }
   return p;
 }
@@ -140,9 +140,8 @@ Tensor PwcNet::level_input(int level, const Pyramid& f1, const Pyramid& f2, cons
   macs_ += rt::ops::conv_transpose2d_macs(flow.shape(), prev.deconv) +
            ConvLoader::upsampler_macs(d_prev.shape(), prev.upfeat);
   // The warped features feed only the correlation, which reads them in channel quads (one RGBA
-  // fetch per pixel and 4 channels; the stage took about half the time). Kept under a name that
-  // says so (see kQuadsSuffix).
-  Tensor warped = make({1, c, h, w}, "warp_" + n + kQuadsSuffix);
+  // fetch per pixel and 4 channels; the stage took about half the time).
+  Tensor warped = make({1, c, h, w}, "warp_" + n, rt::ops::ChannelLayout::ChannelQuads);
   Tensor mask = keep_ ? make({1, 1, h, w}, "warp_mask_" + n) : Tensor();
   rt::ops::WarpOptions wo;
   wo.scale = warp_scale(level);

@@ -32,10 +32,8 @@ class PwcNet {
   // Flow of frame t -> t+1 at level 2, [1,2,H/4,W/4], in input pixels / 20.
   void decode(const Pyramid& f1, const Pyramid& f2, const rt::Tensor& flow);
 
-  // Intermediates by the names the PyTorch reference uses (only with keep_intermediates); a name
-  // ending in kQuadsSuffix holds that intermediate in channel quads ([n][c/4][h][w][4]).
+  // Intermediates by the names the PyTorch reference uses (only with keep_intermediates).
   const NamedTensors& intermediates() const { return kept_; }
-  static constexpr const char* kQuadsSuffix = "@quads";
   double macs_per_pair() const { return macs_; }  // with one pyramid per pair (features reused)
 
   static void check_size(int height, int width);
@@ -47,7 +45,8 @@ class PwcNet {
     rt::ops::ConvTranspose2dWeights deconv;  // unused at level 2
     ConvLayer upfeat;  // as a phase convolution (ConvLoader::load_upsampler_like); unused at level 2
   };
-  rt::Tensor make(rt::Shape shape, const std::string& name);
+  rt::Tensor make(rt::Shape shape, const std::string& name,
+                  rt::ops::ChannelLayout layout = rt::ops::ChannelLayout::Planar);
   void keep(const std::string& name, const rt::Tensor& view);  // a view of a kept tensor
   void conv(const std::string& name, const rt::Tensor& x, const ConvLayer& w, const rt::Tensor& out,
             bool leaky, const rt::Tensor* residual = nullptr);

@@ -37,17 +37,21 @@ layout(push_constant) uniform Params {
   float scale; // flow multiplier s
 } p;
 
-// One channel (from element xi) sampled bilinearly at the four corners, zero where a corner is
-// outside the map.
-float sample_channel(uint xi, uint onw, uint one, uint osw, uint ose, bool vnw, bool vne, bool vsw, bool vse,
-                     float nw, float ne, float sw, float se) {
-  const float a = vnw ? float(x[xi + onw]) : 0.0;
-  const float b = vne ? float(x[xi + one]) : 0.0;
-  const float d = vsw ? float(x[xi + osw]) : 0.0;
-  const float e = vse ? float(x[xi + ose]) : 0.0;
-  precise float r = a * nw + b * ne;
-  r = r + d * sw;
-  r = r + e * se;
+// The four bilinear corners of one output pixel, in the order nw, ne, sw, se: offsets in the
+// plane (clamped into it), whether each is inside the map, and their weights.
+struct Corners {
+  uint offset[4];
+  bool inside[4];
+  float weight[4];
+};
+
+// One channel (from element xi) sampled at the corners, zero where a corner is outside the map.
+float sample_channel(uint xi, const Corners k) {
+  float v[4];
+  for (uint i = 0; i < 4u; ++i) v[i] = k.inside[i] ? float(x[xi + k.offset[i]]) : 0.0;
+  precise float r = v[0] * k.weight[0] + v[1] * k.weight[1];
+  r = r + v[2] * k.weight[2];
+  r = r + v[3] * k.weight[3];
   return r;
 }
 
@@ -98,6 +102,7 @@ void main() {
     if (m > 0.0) m = 1.0;
   }
 
+  const Corners k = Corners(uint[4](onw, one, osw, ose), bool[4](vnw, vne, vsw, vse), float[4](nw, ne, sw, se));
   const uint c0 = gl_WorkGroupID.y * p.chunk;
   const uint c1 = min(c0 + p.chunk, p.C);
   if ((p.flags & 2u) != 0u && c0 == 0u) mask[p.off_m + n * p.bstride_m + pix] = store_t(m);
@@ -107,12 +112,11 @@ void main() {
     uint y4i = (p.off_y + n * p.bstride_y) / 4u + (c0 / 4u) * plane + pix;
     for (uint c = c0; c < c1; c += 4u, y4i += plane) {
       vec4 q;
-      for (uint k = 0; k < 4u; ++k, xi += plane) q[k] = sample_channel(xi, onw, one, osw, ose, vnw, vne, vsw, vse,
-                                                                       nw, ne, sw, se) * m;
+      for (uint i = 0; i < 4u; ++i, xi += plane) q[i] = sample_channel(xi, k) * m;
       y4[y4i] = store_t4(q);
     }
     return;
   }
   for (uint c = c0; c < c1; ++c, xi += plane, yi += plane)
-    y[yi] = store_t(sample_channel(xi, onw, one, osw, ose, vnw, vne, vsw, vse, nw, ne, sw, se) * m);
+    y[yi] = store_t(sample_channel(xi, k) * m);
 }

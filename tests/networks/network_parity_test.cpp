@@ -89,15 +89,12 @@ TEST_P(PwcParity, IntermediatesMatchReference) {
   }
 
   size_t compared = 0;
-  const std::string quads = PwcNet::kQuadsSuffix;
-  for (const auto& [kept_name, tensor] : net.intermediates()) {
-    const bool in_quads = kept_name.size() > quads.size() && kept_name.ends_with(quads);
-    const std::string name = in_quads ? kept_name.substr(0, kept_name.size() - quads.size()) : kept_name;
+  for (const auto& [name, tensor, layout] : net.intermediates()) {
     if (!ref.has(name)) continue;
     ++compared;
     const auto got = program.read(tensor);
-    expect_close(in_quads ? quads_to_planar(got, tensor.shape()) : got, ref.floats(name), tolerance_for(name),
-                 set + "/" + name);
+    expect_close(layout == rt::ops::ChannelLayout::ChannelQuads ? quads_to_planar(got, tensor.shape()) : got,
+                 ref.floats(name), tolerance_for(name), set + "/" + name);
   }
   EXPECT_GE(compared, 40u) << "too few intermediates matched reference names";
   const auto got = program.read(flow), want = ref.floats("flow");
@@ -136,8 +133,8 @@ TEST_P(PoseParity, IntermediatesMatchReference) {
     return;
   }
 
-  for (const auto& [name, tensor] : net.intermediates())
-    if (ref.has(name)) expect_close(program.read(tensor), ref.floats(name), 1e-5, set + "/" + name);
+  for (const auto& kept : net.intermediates())  // all planar
+    if (ref.has(kept.name)) expect_close(program.read(kept.tensor), ref.floats(kept.name), 1e-5, set + "/" + kept.name);
   expect_close(program.read(net.input().channels(0, 2)), ref.floats("flow_masked"), 1e-6, set + "/flow_masked");
   const auto raw_out = program.read(raw);
   expect_close(raw_out, ref.floats("raw"), 1e-5, set + "/raw");

@@ -138,20 +138,6 @@ TEST_P(WinogradTest, AlignedOutputMatchesPyTorch) {
 // Output and residual in channel quads ([n][c/4][h][w][4], conv2d's ChannelLayout::ChannelQuads
 // output, which the Winograd GEMMs write), on every fixture whose output channels per group fill
 // quads: the planar results, reordered, with bias, residual and each activation.
-// Planar NCHW to channel quads (to_quads) or back.
-std::vector<float> reorder_quads(const std::vector<float>& from, rt::Shape s, bool to_quads) {
-  std::vector<float> to(from.size());
-  const size_t plane = size_t(s.h) * s.w;
-  for (int n = 0; n < s.n; ++n)
-    for (int c = 0; c < s.c; ++c)
-      for (size_t i = 0; i < plane; ++i) {
-        const size_t planar = (size_t(n) * s.c + c) * plane + i;
-        const size_t quad = (size_t(n) * s.c + c / 4 * 4) * plane + i * 4 + c % 4;
-        to[to_quads ? quad : planar] = from[to_quads ? planar : quad];
-      }
-  return to;
-}
-
 std::vector<std::string> quad_output_cases() {
   std::vector<std::string> names;
   for (const auto& n : case_names("conv2d")) {
@@ -180,9 +166,9 @@ TEST_P(Conv2dQuadOutputTest, MatchesPyTorch) {
                   layout);
   program.finalize();
   program.write(x, c.floats("x"));
-  if (residual.valid()) program.write(residual, reorder_quads(c.floats("residual"), ys, true));
+  if (residual.valid()) program.write(residual, planar_to_quads(c.floats("residual"), ys));
   program.run();
-  expect_close(reorder_quads(program.read(y), ys, false), c.floats("expected"), kRtol, GetParam() + " (quad output)");
+  expect_close(quads_to_planar(program.read(y), ys), c.floats("expected"), kRtol, GetParam() + " (quad output)");
 }
 
 INSTANTIATE_TEST_SUITE_P(Fixtures, Conv2dQuadOutputTest, ::testing::ValuesIn(quad_output_cases()),

@@ -107,30 +107,23 @@ void print_best_time(rt::Program& program, const std::string& label) {
 }
 
 namespace {
-// Element index in channel quads of the NCHW element (n, c, pixel).
-size_t quad_index(rt::Shape s, int n, int c, int pixel) {
+// NCHW values to channel quads (to_quads) or back.
+std::vector<float> reorder_quads(const std::vector<float>& from, rt::Shape s, bool to_quads) {
+  std::vector<float> to(from.size());
   const size_t plane = size_t(s.h) * s.w;
-  return ((size_t(n) * s.c + c / 4 * 4) * plane) + size_t(pixel) * 4 + c % 4;
+  for (int n = 0; n < s.n; ++n)
+    for (int c = 0; c < s.c; ++c)
+      for (size_t i = 0; i < plane; ++i) {
+        const size_t planar = (size_t(n) * s.c + c) * plane + i;
+        const size_t quad = (size_t(n) * s.c + c / 4 * 4) * plane + i * 4 + c % 4;
+        to[to_quads ? quad : planar] = from[to_quads ? planar : quad];
+      }
+  return to;
 }
 }  // namespace
 
-std::vector<float> planar_to_quads(const std::vector<float>& planar, rt::Shape s) {
-  std::vector<float> quads(planar.size());
-  const int plane = s.h * s.w;
-  for (int n = 0; n < s.n; ++n)
-    for (int c = 0; c < s.c; ++c)
-      for (int i = 0; i < plane; ++i) quads[quad_index(s, n, c, i)] = planar[(size_t(n) * s.c + c) * plane + i];
-  return quads;
-}
-
-std::vector<float> quads_to_planar(const std::vector<float>& quads, rt::Shape s) {
-  std::vector<float> planar(quads.size());
-  const int plane = s.h * s.w;
-  for (int n = 0; n < s.n; ++n)
-    for (int c = 0; c < s.c; ++c)
-      for (int i = 0; i < plane; ++i) planar[(size_t(n) * s.c + c) * plane + i] = quads[quad_index(s, n, c, i)];
-  return planar;
-}
+std::vector<float> planar_to_quads(const std::vector<float>& planar, rt::Shape s) { return reorder_quads(planar, s, true); }
+std::vector<float> quads_to_planar(const std::vector<float>& quads, rt::Shape s) { return reorder_quads(quads, s, false); }
 
 void expect_close(const std::vector<float>& gpu, const std::vector<float>& ref, double rtol, const std::string& what) {
   ASSERT_EQ(gpu.size(), ref.size()) << what;
