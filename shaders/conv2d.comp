@@ -49,6 +49,12 @@ layout(constant_id = 9) const bool HAS_RESIDUAL = false;
 // True when a group has at most 4 output channels (the 2-output flow predictors): only the low
 // half of each block of 8 is multiplied (the high half's weights and products are dead code).
 layout(constant_id = 10) const bool LOW_HALF = false;
+// True when a group has fewer than kUnroll input channels (the first layers of the pyramid and of
+// the pose network, depthwise convolutions): taps and channels run as one index
+// k = (ky * kw + kx) * cin_g + ci, the packed weights' order, kUnroll of them per step. Walking
+// taps outside and channels inside, only the one-channel remainder loop would run, writing every
+// accumulator back after each product (pyramid_1.conv_a, 3 input channels, ran at ~3 GMAC/s).
+layout(constant_id = 11) const bool FLAT_K = false;
 const uint kMaxOB = 4;
 
 layout(std430, binding = 0) writeonly buffer Out { store_t y[]; };
@@ -103,6 +109,24 @@ float padded_input(uint address, bool inside) {
   return !PADDED || inside ? loaded : 0.0;
 }
 
+// The input of channel plane `channel` (an element index) at (iy, ix), zero outside the image.
+float input_at(uint channel, int iy, int ix) {
+  const int H = int(p.H), W = int(p.W);
+  const bool inside = iy >= 0 && iy < H && ix >= 0 && ix < W;
+  return padded_input(channel + uint(PADDED ? clamp(iy, 0, H - 1) * W + clamp(ix, 0, W - 1) : iy * W + ix), inside);
+}
+
+// FLAT_K: the next element of k = (ky * kw + kx) * cin_g + ci.
+void next_element(inout int ky, inout int kx, inout uint ci) {
+  ci += 1u;
+  const bool next_tap = ci == p.cin_g;
+  ci = next_tap ? 0u : ci;
+  kx += next_tap ? 1 : 0;
+  const bool next_row = kx == int(p.kw);
+  kx = next_row ? 0 : kx;
+  ky += next_row ? 1 : 0;
+}
+
 void main() {
   const uint block0 = gl_WorkGroupID.x * OB;  // output-channel blocks vary fastest (see conv2d.cpp)
   const uint g = gl_WorkGroupID.z % p.groups;
@@ -131,7 +155,48 @@ void main() {
   // Element index of this group's first input channel; with INPUT_QUADS a texel index.
   const uint xg = INPUT_QUADS ? (p.off_x + n * p.bstride_x + g * p.gstride_x) / 4u
                               : p.off_x + n * p.bstride_x + g * p.gstride_x;
-  for (int ky = 0; ky < int(p.kh); ++ky) {
+  if (FLAT_K) {
+    // (ky, kx, ci) of element k, advanced without divisions (a vector division is a loop over
+    // the lanes on CPU drivers).
+    int ky = 0, kx = 0;
+    uint ci = 0, k = 0;
+    for (; k + kUnroll <= K; k += kUnroll) {
+      vec4 wlo[kMaxOB][kUnroll], whi[kMaxOB][kUnroll];
+      for (uint b = 0; b < OB; ++b) step_weights(wq[b] + k * 2u, wlo[b], whi[b]);
+      int dy[kUnroll], dx[kUnroll];
+      uint channel[kUnroll];
+      for (uint u = 0; u < kUnroll; ++u) {
+        dy[u] = ky * dh, dx[u] = kx * dw, channel[u] = xg + ci * plane;
+        next_element(ky, kx, ci);
+      }
+      for (uint j = 0; j < PIX; ++j) {
+        float v[kUnroll];
+        for (uint u = 0; u < kUnroll; ++u) v[u] = input_at(channel[u], iy0[j] + dy[u], ix0[j] + dx[u]);
+        for (uint b = 0; b < OB; ++b) {  // as in the channel loop below
+          vec4 lo = vec4(v[0]) * wlo[b][0], hi = vec4(v[0]) * whi[b][0];
+          for (uint u = 1; u < kUnroll; ++u) {
+            lo = fma(vec4(v[u]), wlo[b][u], lo);
+            hi = fma(vec4(v[u]), whi[b][u], hi);
+          }
+          acc_lo[b][j] += lo;
+          if (!LOW_HALF) acc_hi[b][j] += hi;
+        }
+      }
+    }
+    for (; k < K; ++k) {
+      vec4 wlo[kMaxOB], whi[kMaxOB];
+      for (uint b = 0; b < OB; ++b) wlo[b] = texelFetch(w4, int(wq[b] + k * 2u)), whi[b] = texelFetch(w4, int(wq[b] + k * 2u + 1u));
+      for (uint j = 0; j < PIX; ++j) {
+        const float v = input_at(xg + ci * plane, iy0[j] + ky * dh, ix0[j] + kx * dw);
+        for (uint b = 0; b < OB; ++b) {
+          acc_lo[b][j] = fma(vec4(v), wlo[b], acc_lo[b][j]);
+          if (!LOW_HALF) acc_hi[b][j] = fma(vec4(v), whi[b], acc_hi[b][j]);
+        }
+      }
+      next_element(ky, kx, ci);
+    }
+  }
+  for (int ky = 0; !FLAT_K && ky < int(p.kh); ++ky) {  // taps outside, channels inside
     for (int kx = 0; kx < int(p.kw); ++kx) {
       uint addr[kMaxPix];
       bool inside[kMaxPix];
@@ -234,3 +299,4 @@ void main() {
     }
   }
 }
+

@@ -11,6 +11,7 @@ namespace dytanvo::rt::ops {
 namespace {
 
 constexpr int kBlock = 8;  // output channels per invocation (two vec4s)
+constexpr int kUnroll = 8;  // input channels per step (conv2d.comp's kUnroll)
 
 // Work shape per device: on CPU drivers (lavapipe) a workgroup is one SIMD batch of 8 lanes
 // running on one thread, so small groups balance best and more pixels per lane amortise the
@@ -147,8 +148,9 @@ void conv2d(Program& program, const std::string& name, const Tensor& x, const Co
     throw RuntimeError(name + ": channel-quad output needs output channels per group (" + std::to_string(cout_g) +
                        ") in multiples of 4, and output and residual starting on a quad");
   const uint32_t ob = output_blocks(program.context(), cout_g);
+  const bool flat_k = !quads && cin_g < kUnroll;  // taps and channels as one index (see conv2d.comp)
   d.constants = {shape.pixels, padded ? 1u : 0u, quads ? 1u : 0u, ob, out_quads ? 1u : 0u, w.bias ? 1u : 0u,
-                 residual ? 1u : 0u, cout_g <= kBlock / 2 ? 1u : 0u};
+                 residual ? 1u : 0u, cout_g <= kBlock / 2 ? 1u : 0u, flat_k ? 1u : 0u};
   d.bindings = {{out, true}, {x, false, true, quads ? 4 : 1}, {w.packed, false, true, 4}, {w.bias ? *w.bias : w.packed, false},
                 {residual ? *residual : x, false}};
   d.push = {uint32_t(cin_g), uint32_t(x.h()), uint32_t(x.w()),
