@@ -55,6 +55,10 @@ layout(constant_id = 10) const bool LOW_HALF = false;
 // taps outside and channels inside, only the one-channel remainder loop would run, writing every
 // accumulator back after each product (pyramid_1.conv_a, 3 input channels, ran at ~3 GMAC/s).
 layout(constant_id = 11) const bool FLAT_K = false;
+// True for 1x1 convolutions with stride 1 and no padding (the Winograd GEMMs): an output pixel's
+// index is its input pixel's, so no invocation divides by the width (on CPU drivers a vector
+// division is a loop over the lanes: 24 divisions per lane; dc_conv2's GEMM ~3 % faster).
+layout(constant_id = 12) const bool POINTWISE = false;
 const uint kMaxOB = 4;
 
 layout(std430, binding = 0) writeonly buffer Out { store_t y[]; };
@@ -142,8 +146,8 @@ void main() {
   const uint first = gl_WorkGroupID.y * gl_WorkGroupSize.x * PIX + gl_LocalInvocationID.x;
   for (uint j = 0; j < PIX; ++j) {
     const uint pix = min(first + j * gl_WorkGroupSize.x, npix - 1);
-    iy0[j] = int(pix / p.OW) * sh - ph;
-    ix0[j] = int(pix % p.OW) * sw - pw;
+    iy0[j] = POINTWISE ? 0 : int(pix / p.OW) * sh - ph;
+    ix0[j] = POINTWISE ? int(pix) : int(pix % p.OW) * sw - pw;
     for (uint b = 0; b < OB; ++b) acc_lo[b][j] = vec4(0.0), acc_hi[b][j] = vec4(0.0);
   }
 

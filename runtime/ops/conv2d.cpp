@@ -149,8 +149,9 @@ void conv2d(Program& program, const std::string& name, const Tensor& x, const Co
                        ") in multiples of 4, and output and residual starting on a quad");
   const uint32_t ob = output_blocks(program.context(), cout_g);
   const bool flat_k = !quads && cin_g < kUnroll;  // taps and channels as one index (see conv2d.comp)
+  const bool pointwise = g.kh == 1 && g.kw == 1 && g.stride_h == 1 && g.stride_w == 1 && !padded;
   d.constants = {shape.pixels, padded ? 1u : 0u, quads ? 1u : 0u, ob, out_quads ? 1u : 0u, w.bias ? 1u : 0u,
-                 residual ? 1u : 0u, cout_g <= kBlock / 2 ? 1u : 0u, flat_k ? 1u : 0u};
+                 residual ? 1u : 0u, cout_g <= kBlock / 2 ? 1u : 0u, flat_k ? 1u : 0u, pointwise ? 1u : 0u};
   d.bindings = {{out, true}, {x, false, true, quads ? 4 : 1}, {w.packed, false, true, 4}, {w.bias ? *w.bias : w.packed, false},
                 {residual ? *residual : x, false}};
   d.push = {uint32_t(cin_g), uint32_t(x.h()), uint32_t(x.w()),
