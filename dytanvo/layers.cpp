@@ -142,14 +142,19 @@ ConvLayer ConvLoader::load_with_tile(const std::string& key, std::span<const flo
 }
 
 void ConvLoader::record(const std::string& name, const rt::Tensor& x, const ConvLayer& layer, const rt::Tensor& out,
-                        rt::ops::Epilogue epilogue, const rt::Tensor* residual) {
-  if (layer.direct) return rt::ops::conv2d(program_, name, x, *layer.direct, out, epilogue, residual);
+                        rt::ops::Epilogue epilogue, const rt::Tensor* residual, const rt::ops::WinogradLayout& layout) {
+  using rt::ops::ChannelLayout;
+  if (layer.direct) {
+    if (layout.input != ChannelLayout::Planar || layout.output != ChannelLayout::Planar)
+      throw rt::RuntimeError(name + ": the direct convolution takes planar input and output here");
+    return rt::ops::conv2d(program_, name, x, *layer.direct, out, epilogue, residual);
+  }
   if (!scratch_) scratch_ = rt::ops::make_winograd_scratch(program_, scratch_size_);
-  if (sharing_) {
-    if (record_shared(name, x, *layer.winograd, out, epilogue, residual)) return;
+  if (sharing_ && layout.input == ChannelLayout::Planar) {  // the shared source is planar
+    if (record_shared(name, x, *layer.winograd, out, epilogue, residual, layout.output)) return;
     sharing_->input.reset();  // the scratch is about to hold another transform
   }
-  rt::ops::conv2d_winograd(program_, name, x, *layer.winograd, out, *scratch_, epilogue, residual);
+  rt::ops::conv2d_winograd(program_, name, x, *layer.winograd, out, *scratch_, epilogue, residual, layout);
 }
 
 void ConvLoader::share_input_transform(const rt::Tensor& source, int begin) {
@@ -157,7 +162,8 @@ void ConvLoader::share_input_transform(const rt::Tensor& source, int begin) {
 }
 
 bool ConvLoader::record_shared(const std::string& name, const rt::Tensor& x, const rt::ops::WinogradWeights& w,
-                               const rt::Tensor& out, rt::ops::Epilogue epilogue, const rt::Tensor* residual) {
+                               const rt::Tensor& out, rt::ops::Epilogue epilogue, const rt::Tensor* residual,
+                               rt::ops::ChannelLayout output) {
   InputSharing& s = *sharing_;
   if (!s.input || s.input->tile != w.tile || s.input->dilation != w.dilation) {
     s.input = rt::ops::winograd_input(s.source, s.begin, w.tile, w.dilation, *scratch_);
@@ -170,7 +176,7 @@ bool ConvLoader::record_shared(const std::string& name, const rt::Tensor& x, con
     rt::ops::winograd_transform(program_, name + ".winograd_in", *s.input, first, s.transformed_from - first);
     s.transformed_from = first;
   }
-  rt::ops::conv2d_winograd_transformed(program_, name, *s.input, first, w, out, *scratch_, epilogue, residual);
+  rt::ops::conv2d_winograd_transformed(program_, name, *s.input, first, w, out, *scratch_, epilogue, residual, output);
   return true;
 }
 

@@ -58,9 +58,11 @@ class ConvLoader {
   static double upsampler_macs(const rt::Shape& input, const ConvLayer& phases) {
     return double(input.n) * input.h * input.w * phases.cin * (phases.cout / 4) * 16;
   }
-  // Records one convolution; call after the last load().
+  // Records one convolution; call after the last load(). `layout`: of a Winograd layer's input
+  // and output (a direct layer takes planar ones).
   void record(const std::string& name, const rt::Tensor& x, const ConvLayer& layer, const rt::Tensor& out,
-              rt::ops::Epilogue epilogue, const rt::Tensor* residual = nullptr);
+              rt::ops::Epilogue epilogue, const rt::Tensor* residual = nullptr,
+              const rt::ops::WinogradLayout& layout = {});
   // Until end_input_sharing(), Winograd convolutions whose input is a channel suffix [s, c) of
   // `source`, s >= `begin`, share one input transform: each channel is transformed once (a dense
   // block, where each layer writes in front of the channels it reads, transforms only the new
@@ -96,7 +98,8 @@ class ConvLoader {
   // A convolution of `x` from the shared transform, transforming the channels it lacks; false
   // when the transform cannot serve it.
   bool record_shared(const std::string& name, const rt::Tensor& x, const rt::ops::WinogradWeights& w,
-                     const rt::Tensor& out, rt::ops::Epilogue epilogue, const rt::Tensor* residual);
+                     const rt::Tensor& out, rt::ops::Epilogue epilogue, const rt::Tensor* residual,
+                     rt::ops::ChannelLayout output);
   std::optional<InputSharing> sharing_;
 };
 

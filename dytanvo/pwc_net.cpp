@@ -76,8 +76,9 @@ void PwcNet::keep(const std::string& name, const Tensor& view) {
 }
 
 void PwcNet::conv(const std::string& name, const Tensor& x, const ConvLayer& w, const Tensor& out, bool leaky,
-                  const Tensor* residual) {
-  convs_.record(name, x, w, out, {leaky ? rt::ops::Activation::LeakyReLU : rt::ops::Activation::None, 0.1f}, residual);
+                  const Tensor* residual, const rt::ops::WinogradLayout& layout) {
+  convs_.record(name, x, w, out, {leaky ? rt::ops::Activation::LeakyReLU : rt::ops::Activation::None, 0.1f}, residual,
+                layout);
   macs_ += convs_.macs(x.shape(), w);
 }
 
@@ -171,10 +172,19 @@ void PwcNet::decode(const Pyramid& f1, const Pyramid& f2, const Tensor& flow) {
   Tensor predicted = make(s, "flow_2_pred");
   conv("predict_flow2", d, levels_[2].predict, predicted, false);
   // Context network on D2; its last layer adds the predicted flow in its epilogue (spec §7).
+  // Between two Winograd layers the activations go in channel quads (see WinogradLayout): the
+  // dilated layers' output transforms then store 4 channels per pixel at once.
+  using rt::ops::ChannelLayout;
+  auto quads_between = [&](int k) {  // from context_[k] to context_[k + 1]
+    return k < 6 && context_[k].winograd && context_[k + 1].winograd && context_[k].cout % 4 == 0;
+  };
   Tensor x = d;
   for (int k = 0; k < 6; ++k) {
     Tensor y = program_.intermediate({1, context_[k].cout, s.h, s.w}, "dc_conv" + std::to_string(k + 1));
-    conv("dc_conv" + std::to_string(k + 1), x, context_[k], y, true);
+    rt::ops::WinogradLayout layout;
+    if (k > 0 && quads_between(k - 1)) layout.input = ChannelLayout::ChannelQuads;
+    if (quads_between(k)) layout.output = ChannelLayout::ChannelQuads;
+    conv("dc_conv" + std::to_string(k + 1), x, context_[k], y, true, nullptr, layout);
     x = y;
   }
   convs_.end_input_sharing();  // D2, which dc_conv1 read whole, is shared no longer

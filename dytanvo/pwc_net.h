@@ -49,7 +49,7 @@ class PwcNet {
                   rt::ops::ChannelLayout layout = rt::ops::ChannelLayout::Planar);
   void keep(const std::string& name, const rt::Tensor& view);  // a view of a kept tensor
   void conv(const std::string& name, const rt::Tensor& x, const ConvLayer& w, const rt::Tensor& out,
-            bool leaky, const rt::Tensor* residual = nullptr);
+            bool leaky, const rt::Tensor* residual = nullptr, const rt::ops::WinogradLayout& layout = {});
   void dense_block(int level, const rt::Tensor& d);
   rt::Tensor level_input(int level, const Pyramid& f1, const Pyramid& f2, const rt::Tensor& d_prev);
 

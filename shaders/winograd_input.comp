@@ -14,11 +14,15 @@
 // (ty / d) * M * d + ty % d and the M - 1 rows d, 2d, ... below it (likewise for columns).
 layout(local_size_x_id = 0, local_size_y_id = 1, local_size_z_id = 2) in;
 layout(constant_id = 3) const uint M = 2;  // output tile size
+// True: x comes in channel quads, [c/4][h][w][4] (its channel count a multiple of 4), as a
+// Winograd convolution writes its output then (winograd_output.comp's Y_QUADS): one RGBA fetch
+// per tile position instead of 4 gathers.
+layout(constant_id = 4) const bool X_QUADS = false;
 const uint N = M + 2u;                     // input tile size
 const uint kMaxN = 6;
 
 layout(std430, binding = 0) writeonly buffer V { store_t4 v4[]; };
-layout(binding = 1) uniform samplerBuffer x;  // texel reads: branch-free gathers on CPU drivers
+layout(binding = 1) uniform samplerBuffer x;  // R32F, or RGBA with X_QUADS; texel reads: branch-free gathers on CPU drivers
 
 layout(push_constant) uniform Params {
   uint off_v, off_x;  // off_v a multiple of 4
@@ -80,6 +84,11 @@ void main() {
       const bool inside = yy >= 0 && yy < H && xx >= 0 && xx < W;
       const uint pixel = uint(clamp(yy, 0, H - 1) * W + clamp(xx, 0, W - 1));
       // Load first, then select: a NaN or Inf at the clamped border pixel stays out of the padding.
+      if (X_QUADS) {
+        const vec4 loaded = texelFetch(x, int(p.off_x / 4u + q * uint(H * W) + pixel));
+        column[i] = inside ? loaded : vec4(0.0);
+        continue;
+      }
       for (uint c = 0; c < 4u; ++c) {
         const float loaded = texelFetch(x, int(plane[c] + pixel)).x;
         column[i][c] = inside && real[c] ? loaded : 0.0;

@@ -19,16 +19,21 @@ layout(constant_id = 5) const bool ROW_STORES = false;
 // Bias and residual where present (specialization constants: see conv2d.comp's HAS_BIAS).
 layout(constant_id = 6) const bool HAS_BIAS = false;
 layout(constant_id = 7) const bool HAS_RESIDUAL = false;
+// True (with Q_QUADS): the output and residual in channel quads, [c/4][h][w][4], one RGBA store
+// per output pixel for the invocation's 4 channels instead of 4 single stores (dilated tiles,
+// whose rows are not adjacent pixels, have no ROW_STORES); for a next Winograd convolution's
+// input transform (X_QUADS).
+layout(constant_id = 8) const bool Y_QUADS = false;
 const uint N = M + 2u;
 const uint kMaxN = 6, kMaxM = 4;
 const uint C = Q_QUADS ? 4u : 1u;  // output channels per invocation
 
 layout(std430, binding = 0) writeonly buffer Out { store_t y[]; };
-layout(std430, binding = 0) writeonly buffer Out4 { store_t4 y4[]; };  // ROW_STORES
+layout(std430, binding = 0) writeonly buffer Out4 { store_t4 y4[]; };  // ROW_STORES, Y_QUADS
 layout(binding = 1) uniform samplerBuffer m;  // RGBA texels with Q_QUADS, else R32F
 layout(std430, binding = 2) readonly buffer Bias { store_t bias[]; };
 layout(std430, binding = 3) readonly buffer Residual { store_t res[]; };
-layout(std430, binding = 3) readonly buffer Residual4 { store_t4 res4[]; };  // ROW_STORES
+layout(std430, binding = 3) readonly buffer Residual4 { store_t4 res4[]; };  // ROW_STORES, Y_QUADS
 
 layout(push_constant) uniform Params {
   uint off_y, off_m, off_b, off_r;
@@ -83,6 +88,18 @@ void main() {
     vec4 row[kMaxN];
     for (uint j = 0; j < kMaxN; ++j) row[j] = j < N ? cols[j][i] : vec4(0.0);
     const vec4 tile_row[kMaxM] = transform(row);  // (Aᵀ Q A) row i, one component per channel
+    if (Y_QUADS) {
+      for (uint j = 0; j < M; ++j) {
+        const uint yy = oy + i * d, xx = ox + j * d;
+        if (yy >= p.OH || xx >= p.OW) continue;
+        const uint texel = (co0 / 4u) * p.OH * p.OW + yy * p.OW + xx;
+        vec4 v = tile_row[j] + vec4(b[0], b[1], b[2], b[3]);
+        if (HAS_RESIDUAL) v += vec4(res4[p.off_r / 4u + texel]);
+        v = activate(v, p.act, p.slope);
+        y4[p.off_y / 4u + texel] = store_t4(v);
+      }
+      continue;
+    }
     for (uint c = 0; c < C; ++c) {
       const uint plane = (co0 + c) * p.OH * p.OW;
       if (ROW_STORES) {

@@ -146,15 +146,20 @@ Tiling tiling_of(int h, int w, int tile, int dilation) {
 // V = Bᵀ d B for the channels of `src`, into V's channels from `first_v` on, `stride` channels
 // per position; `padded` channels are written, those past src's as zeros.
 void record_input_transform(Program& program, const std::string& name, const Tensor& src, const Tensor& v,
-                            int first_v, int stride, int padded, const Tiling& t) {
+                            int first_v, int stride, int padded, const Tiling& t,
+                            ChannelLayout layout = ChannelLayout::Planar) {
+  const bool quads = layout == ChannelLayout::ChannelQuads;
+  if (quads && (src.c() % 4 != 0 || src.offset_in_slot() % 4 != 0))
+    throw RuntimeError(name + ": an input in channel quads needs a multiple of 4 channels (not " +
+                       std::to_string(src.c()) + ") from a quad boundary");
   const Tensor at = flat_view(v, uint64_t(first_v) * t.tiles,
                               {1, (t.positions - 1) * stride + padded, 1, int(t.tiles)}, "transformed input");
   Dispatch in;
   in.name = name;
   in.shader = "winograd_input";
   in.local_size = {kLocal, 1, 1};
-  in.constants = {uint32_t(t.tile)};
-  in.bindings = {{at, true}, {src, false, true}};
+  in.constants = {uint32_t(t.tile), quads ? 1u : 0u};
+  in.bindings = {{at, true}, {src, false, true, quads ? 4 : 1}};
   in.push = {uint32_t(src.h()), uint32_t(src.w()), t.tiles_w, uint32_t(t.tiles), uint32_t(src.c()),
              uint32_t(stride), uint32_t(t.dilation)};
   if (at.offset_in_slot() % 4 != 0 || stride % 4 != 0 || padded % 4 != 0)
@@ -193,14 +198,20 @@ bool row_stores(const Tensor& out, const Tensor* residual, const Tiling& t) {
 
 // out = act(Aᵀ M A + bias + residual).
 void record_output_transform(Program& program, const std::string& name, const Tensor& m, const WinogradWeights& w,
-                             const Tensor& out, Epilogue epilogue, const Tensor* residual, const Tiling& t) {
+                             const Tensor& out, Epilogue epilogue, const Tensor* residual, const Tiling& t,
+                             ChannelLayout layout) {
   Dispatch o;
   o.name = name;
   o.shader = "winograd_output";
   o.local_size = {kLocal, 1, 1};
   const bool quads = products_in_quads(w.cout);  // then 4 output channels per invocation
-  o.constants = {uint32_t(t.tile), quads ? 1u : 0u, row_stores(out, residual, t) ? 1u : 0u,
-                 w.bias ? 1u : 0u, residual ? 1u : 0u};
+  const bool out_quads = layout == ChannelLayout::ChannelQuads;
+  auto on_quad = [](const Tensor& v) { return v.offset_in_slot() % 4 == 0; };
+  if (out_quads && (!quads || !on_quad(out) || (residual && !on_quad(*residual))))
+    throw RuntimeError(name + ": an output in channel quads needs a multiple of 4 output channels (not " +
+                       std::to_string(w.cout) + "), and output and residual starting on a quad");
+  o.constants = {uint32_t(t.tile), quads ? 1u : 0u, !out_quads && row_stores(out, residual, t) ? 1u : 0u,
+                 w.bias ? 1u : 0u, residual ? 1u : 0u, out_quads ? 1u : 0u};
   o.bindings = {{out, true}, {m, false, true, quads ? 4 : 1}, {w.bias ? *w.bias : m, false},
                 {residual ? *residual : m, false}};
   o.push = {uint32_t(out.h()), uint32_t(out.w()), t.tiles_w, uint32_t(t.tiles), uint32_t(w.cout),
@@ -222,7 +233,8 @@ void check_output(const std::string& name, const Tensor& x, const WinogradWeight
 }  // namespace
 
 void conv2d_winograd(Program& program, const std::string& name, const Tensor& x, const WinogradWeights& w,
-                     const Tensor& out, const WinogradScratch& scratch, Epilogue epilogue, const Tensor* residual) {
+                     const Tensor& out, const WinogradScratch& scratch, Epilogue epilogue, const Tensor* residual,
+                     const WinogradLayout& layout) {
   check_output(name, x, w, out, residual);
   const Tiling t = tiling_of(x.h(), x.w(), w.tile, w.dilation);
   const Tensor m = flat_view(scratch.m, 0, {1, t.positions * w.cout, 1, int(t.tiles)}, "products");
@@ -230,11 +242,11 @@ void conv2d_winograd(Program& program, const std::string& name, const Tensor& x,
     const auto& chunk = w.chunks[c];
     const std::string index = std::to_string(c);
     record_input_transform(program, name + ".winograd_in" + index, x.channels(chunk.begin, chunk.channels), scratch.v,
-                           0, chunk.padded, chunk.padded, t);
+                           0, chunk.padded, chunk.padded, t, layout.input);
     // The N² products, summed over this chunk's channels and added to the earlier chunks'.
     record_products(program, name + ".winograd_gemm" + index, scratch.v, 0, chunk.padded, chunk, m, c > 0, t);
   }
-  record_output_transform(program, name + ".winograd_out", m, w, out, epilogue, residual, t);
+  record_output_transform(program, name + ".winograd_out", m, w, out, epilogue, residual, t, layout.output);
 }
 
 std::optional<WinogradInput> winograd_input(const Tensor& source, int begin, int tile, int dilation,
@@ -276,7 +288,7 @@ void winograd_transform(Program& program, const std::string& name, const Winogra
 
 void conv2d_winograd_transformed(Program& program, const std::string& name, const WinogradInput& in, int first,
                                  const WinogradWeights& w, const Tensor& out, const WinogradScratch& scratch,
-                                 Epilogue epilogue, const Tensor* residual) {
+                                 Epilogue epilogue, const Tensor* residual, ChannelLayout output) {
   const Tensor x = in.source.channels(first, in.source.c() - first);
   check_output(name, x, w, out, residual);
   int served = -1;
@@ -286,7 +298,7 @@ void conv2d_winograd_transformed(Program& program, const std::string& name, cons
   const Tiling t = tiling_of(x.h(), x.w(), w.tile, w.dilation);
   const Tensor m = flat_view(scratch.m, 0, {1, t.positions * w.cout, 1, int(t.tiles)}, "products");
   record_products(program, name + ".winograd_gemm", in.v, first - in.begin, in.padded(), w.chunks[0], m, false, t);
-  record_output_transform(program, name + ".winograd_out", m, w, out, epilogue, residual, t);
+  record_output_transform(program, name + ".winograd_out", m, w, out, epilogue, residual, t, output);
 }
 
 }  // namespace dytanvo::rt::ops

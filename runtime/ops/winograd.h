@@ -63,10 +63,19 @@ struct WinogradScratch {
 };
 WinogradScratch make_winograd_scratch(Program& program, const WinogradScratchSize& size);
 
+// How a Winograd convolution's input and output are ordered. Channel quads (channel counts a
+// multiple of 4) let a chain of Winograd convolutions hand over their tensors as RGBA texels: the
+// output transform stores 4 channels of a pixel at once, the next input transform fetches them
+// so (PWC-Net's context network, whose dilated tiles allow no row stores).
+struct WinogradLayout {
+  ChannelLayout input = ChannelLayout::Planar;
+  ChannelLayout output = ChannelLayout::Planar;  // also the residual's
+};
+
 // out = act(conv3x3(x) + bias + residual); batch 1.
 void conv2d_winograd(Program& program, const std::string& name, const Tensor& x, const WinogradWeights& w,
                      const Tensor& out, const WinogradScratch& scratch, Epilogue epilogue = {},
-                     const Tensor* residual = nullptr);
+                     const Tensor* residual = nullptr, const WinogradLayout& layout = {});
 
 // A transformed input in the scratch's V, kept for several convolutions that read channel
 // suffixes [first, c) of one tensor `source` (c its channel count, first >= begin, first - begin a
@@ -94,8 +103,10 @@ bool winograd_input_serves(const WinogradInput& in, const Tensor& x, const Winog
 void winograd_transform(Program& program, const std::string& name, const WinogradInput& in, int first, int count);
 // out = act(conv3x3(source channels [first, c)) + bias + residual), reading V, where those
 // channels must have been transformed; `w` has one chunk (w.cin = c - first).
+// `output`: the layout of out and residual.
 void conv2d_winograd_transformed(Program& program, const std::string& name, const WinogradInput& in, int first,
                                  const WinogradWeights& w, const Tensor& out, const WinogradScratch& scratch,
-                                 Epilogue epilogue = {}, const Tensor* residual = nullptr);
+                                 Epilogue epilogue = {}, const Tensor* residual = nullptr,
+                                 ChannelLayout output = ChannelLayout::Planar);
 
 }  // namespace dytanvo::rt::ops

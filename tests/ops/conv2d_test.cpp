@@ -63,13 +63,17 @@ RecordConv direct_conv(rt::Program& program, const FixtureCase& c) {
 
 // The same for Winograd F(tile x tile, 3x3), with input-channel chunks of a third of the
 // channels so the chunk accumulation is exercised.
-RecordConv winograd_conv(rt::Program& program, const FixtureCase& c, int tile) {
+// With `layout` in channel quads, the chunks are rounded up to whole quads (a quad input is cut
+// on quad boundaries).
+RecordConv winograd_conv(rt::Program& program, const FixtureCase& c, int tile, rt::ops::WinogradLayout layout = {}) {
   const rt::Shape xs = c.shape("x");
+  int chunk = std::max(1, (xs.c + 2) / 3);
+  if (layout.input == rt::ops::ChannelLayout::ChannelQuads) chunk = rt::ops::quad_padded(chunk);
   auto w = rt::ops::winograd_weights(program, "conv", c.floats("weight"), bias_of(c), c.shape("weight").n, xs.c,
-                                     std::max(1, (xs.c + 2) / 3), geometry_of(c.params).dil_h, tile);
+                                     chunk, geometry_of(c.params).dil_h, tile);
   auto scratch = rt::ops::make_winograd_scratch(program, rt::ops::winograd_scratch_size(w, xs.h, xs.w));
-  return [w, scratch](rt::Program& p, const rt::Tensor& x, const rt::Tensor& out, rt::ops::Epilogue e,
-                      const rt::Tensor* r) { rt::ops::conv2d_winograd(p, "conv", x, w, out, scratch, e, r); };
+  return [w, scratch, layout](rt::Program& p, const rt::Tensor& x, const rt::Tensor& out, rt::ops::Epilogue e,
+                              const rt::Tensor* r) { rt::ops::conv2d_winograd(p, "conv", x, w, out, scratch, e, r, layout); };
 }
 
 TEST_P(Conv2dTest, MatchesPyTorch) {
@@ -133,6 +137,42 @@ TEST_P(WinogradTest, AlignedOutputMatchesPyTorch) {
   if (residual.valid()) program.write(residual, c.floats("residual"));
   program.run();
   expect_close(program.read(y), c.floats("expected"), kRtol, name + " (Winograd, aligned output)");
+}
+
+// Input, output and residual in channel quads (WinogradLayout: PWC-Net's context network hands
+// its activations from one Winograd layer to the next so), on every fixture whose input and
+// output channels fill quads, with every dilation: the planar results, reordered.
+TEST_P(WinogradTest, QuadInputAndOutputMatchPyTorch) {
+  const auto& [name, tile] = GetParam();
+  const FixtureCase c = load_case("conv2d", name);
+  const rt::Shape xs = c.shape("x"), ys = c.shape("expected");
+  if (xs.c % 4 != 0 || ys.c % 4 != 0) GTEST_SKIP() << name << ": channels do not fill quads";
+  rt::Program program(context(), "winograd_quads");
+  const rt::ops::WinogradLayout quads{rt::ops::ChannelLayout::ChannelQuads, rt::ops::ChannelLayout::ChannelQuads};
+  const RecordConv record = winograd_conv(program, c, tile, quads);
+  rt::Tensor x = program.persistent(xs, "x");
+  rt::Tensor y = program.persistent(ys, "y");
+  rt::Tensor residual;
+  if (c.has("residual")) residual = program.persistent(ys, "residual");
+  record(program, x, y, {activation(c.params["act"]), c.params["slope"]}, residual.valid() ? &residual : nullptr);
+  program.finalize();
+  program.write(x, planar_to_quads(c.floats("x"), xs));
+  if (residual.valid()) program.write(residual, planar_to_quads(c.floats("residual"), ys));
+  program.run();
+  expect_close(quads_to_planar(program.read(y), ys), c.floats("expected"), kRtol, name + " (Winograd, quads in and out)");
+}
+
+// A quad input must be cut on quad boundaries, and quad outputs need whole quads of channels.
+TEST_F(GpuTest, WinogradQuadLayoutsRejectPartialQuads) {
+  rt::Program program(context(), "winograd_quads_bad");
+  std::vector<float> weight(6 * 6 * 9, 0.01f);
+  auto w = rt::ops::winograd_weights(program, "conv", weight, {}, 6, 6, 6, 1, 4);
+  auto scratch = rt::ops::make_winograd_scratch(program, rt::ops::winograd_scratch_size(w, 8, 8));
+  rt::Tensor x = program.persistent({1, 6, 8, 8}, "x"), y = program.persistent({1, 6, 8, 8}, "y");
+  const rt::ops::WinogradLayout quad_input{rt::ops::ChannelLayout::ChannelQuads, rt::ops::ChannelLayout::Planar};
+  const rt::ops::WinogradLayout quad_output{rt::ops::ChannelLayout::Planar, rt::ops::ChannelLayout::ChannelQuads};
+  EXPECT_THROW(rt::ops::conv2d_winograd(program, "in", x, w, y, scratch, {}, nullptr, quad_input), rt::RuntimeError);
+  EXPECT_THROW(rt::ops::conv2d_winograd(program, "out", x, w, y, scratch, {}, nullptr, quad_output), rt::RuntimeError);
 }
 
 // Output and residual in channel quads ([n][c/4][h][w][4], conv2d's ChannelLayout::ChannelQuads
