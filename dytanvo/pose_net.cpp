@@ -29,18 +29,23 @@ void PoseNet::check_grid(int h, int w) {
 }
 
 PoseNet::PoseNet(rt::Program& program, const weights::WeightStore& store, int h, int w, bool keep_intermediates)
-    : program_(program), h_(h), w_(w), keep_(keep_intermediates) {
+    : program_(program), h_(h), w_(w), keep_(keep_intermediates), convs_(program) {
   check_grid(h, w);
   store.check(manifests::pose(), "VOFlowRes pose network");
-  for (int k = 0; k < 3; ++k) first_[k] = load_conv(program, store, "firstconv." + std::to_string(k) + ".0", k == 0 ? 2 : 1);
+  // Each layer is loaded for its output size: the 3x3 stride-1 ones on the larger maps get
+  // Winograd where ConvLoader's measured rules pick it.
+  int oh = half_up(h), ow = half_up(w);
+  for (int k = 0; k < 3; ++k)
+    first_[k] = convs_.load(store, "firstconv." + std::to_string(k) + ".0", oh, ow, k == 0 ? 2 : 1);
   for (int l = 0; l < 5; ++l) {
+    oh = half_up(oh), ow = half_up(ow);
     std::vector<Block> blocks(kBlocks[l]);
     for (int b = 0; b < kBlocks[l]; ++b) {
       const std::string key = "layer" + std::to_string(l + 1) + "." + std::to_string(b);
       const int stride = b == 0 ? 2 : 1;
-      blocks[b].conv1 = load_conv(program, store, key + ".conv1.0", stride);
-      blocks[b].conv2 = load_conv(program, store, key + ".conv2");
-      if (b == 0) blocks[b].downsample = load_conv(program, store, key + ".downsample", 2, 0);
+      blocks[b].conv1 = convs_.load(store, key + ".conv1.0", oh, ow, stride);
+      blocks[b].conv2 = convs_.load(store, key + ".conv2", oh, ow);
+      if (b == 0) blocks[b].downsample = convs_.load(store, key + ".downsample", oh, ow, 2, 0);
     }
     layers_.push_back(std::move(blocks));
   }
@@ -60,10 +65,10 @@ Tensor PoseNet::make(Shape shape, const std::string& name) {
   return t;
 }
 
-void PoseNet::conv(const std::string& name, const Tensor& x, const rt::ops::Conv2dWeights& w, const Tensor& out,
-                   bool relu, const Tensor* residual) {
-  rt::ops::conv2d(program_, name, x, w, out, {relu ? rt::ops::Activation::ReLU : rt::ops::Activation::None}, residual);
-  if (!counted_) macs_per_pass_ += rt::ops::conv2d_macs(x.shape(), w);
+void PoseNet::conv(const std::string& name, const Tensor& x, const ConvLayer& w, const Tensor& out, bool relu,
+                   const Tensor* residual) {
+  convs_.record(name, x, w, out, {relu ? rt::ops::Activation::ReLU : rt::ops::Activation::None}, residual);
+  if (!counted_) macs_per_pass_ += convs_.macs(x.shape(), w);
 }
 
 void PoseNet::record(const Tensor& flow, const Tensor& mask, const Tensor& raw, const std::string& tag) {

@@ -36,18 +36,19 @@ class PoseNet {
 
  private:
   struct Block {
-    rt::ops::Conv2dWeights conv1, conv2;
-    std::optional<rt::ops::Conv2dWeights> downsample;
+    ConvLayer conv1, conv2;
+    std::optional<ConvLayer> downsample;
   };
   rt::Tensor make(rt::Shape shape, const std::string& name);
-  void conv(const std::string& name, const rt::Tensor& x, const rt::ops::Conv2dWeights& w, const rt::Tensor& out,
-            bool relu, const rt::Tensor* residual = nullptr);
+  void conv(const std::string& name, const rt::Tensor& x, const ConvLayer& w, const rt::Tensor& out, bool relu,
+            const rt::Tensor* residual = nullptr);
 
   rt::Program& program_;
   int h_, w_;
   bool keep_;
+  ConvLoader convs_;
   rt::Tensor input_;
-  std::array<rt::ops::Conv2dWeights, 3> first_;
+  std::array<ConvLayer, 3> first_;
   std::vector<std::vector<Block>> layers_;
   std::array<rt::ops::LinearWeights, 3> trans_, rot_;
   NamedTensors kept_;

@@ -172,11 +172,14 @@ void PwcNet::decode(const Pyramid& f1, const Pyramid& f2, const Tensor& flow) {
   Tensor predicted = make(s, "flow_2_pred");
   conv("predict_flow2", d, levels_[2].predict, predicted, false);
   // Context network on D2; its last layer adds the predicted flow in its epilogue (spec §7).
-  // Between two Winograd layers the activations go in channel quads (see WinogradLayout): the
-  // dilated layers' output transforms then store 4 channels per pixel at once.
+  // From a dilated Winograd layer to another Winograd layer the activations go in channel quads
+  // (see WinogradLayout): a dilated tile's rows are not adjacent pixels, so its output transform
+  // would otherwise store each value on its own. The undilated ones keep their planar row stores
+  // (one per 4 pixels of a channel: channel quads were slower there, 1.06-1.15x for the pyramid).
   using rt::ops::ChannelLayout;
   auto quads_between = [&](int k) {  // from context_[k] to context_[k + 1]
-    return k < 6 && context_[k].winograd && context_[k + 1].winograd && context_[k].cout % 4 == 0;
+    return k < 6 && context_[k].winograd && context_[k].winograd->dilation > 1 && context_[k + 1].winograd &&
+           context_[k].cout % 4 == 0;
   };
   Tensor x = d;
   for (int k = 0; k < 6; ++k) {
