@@ -145,9 +145,11 @@ void ConvLoader::record(const std::string& name, const rt::Tensor& x, const Conv
                         rt::ops::Epilogue epilogue, const rt::Tensor* residual, const rt::ops::WinogradLayout& layout) {
   using rt::ops::ChannelLayout;
   if (layer.direct) {
-    if (layout.input != ChannelLayout::Planar || layout.output != ChannelLayout::Planar)
-      throw rt::RuntimeError(name + ": the direct convolution takes planar input and output here");
-    return rt::ops::conv2d(program_, name, x, *layer.direct, out, epilogue, residual);
+    if (layout.input != ChannelLayout::Planar)
+      throw rt::RuntimeError(name + ": the direct convolution takes a planar input here");
+    rt::ops::Conv2dLayout direct_layout;
+    direct_layout.output = layout.output;
+    return rt::ops::conv2d(program_, name, x, *layer.direct, out, epilogue, residual, direct_layout);
   }
   if (!scratch_) scratch_ = rt::ops::make_winograd_scratch(program_, scratch_size_);
   if (sharing_ && layout.input == ChannelLayout::Planar) {  // the shared source is planar

@@ -58,8 +58,8 @@ class ConvLoader {
   static double upsampler_macs(const rt::Shape& input, const ConvLayer& phases) {
     return double(input.n) * input.h * input.w * phases.cin * (phases.cout / 4) * 16;
   }
-  // Records one convolution; call after the last load(). `layout`: of a Winograd layer's input
-  // and output (a direct layer takes planar ones).
+  // Records one convolution; call after the last load(). `layout`: of the input and output (a
+  // direct layer, whose padded taps read planar inputs, may still write channel quads).
   void record(const std::string& name, const rt::Tensor& x, const ConvLayer& layer, const rt::Tensor& out,
               rt::ops::Epilogue epilogue, const rt::Tensor* residual = nullptr,
               const rt::ops::WinogradLayout& layout = {});

@@ -13,6 +13,7 @@ namespace {
 
 using rt::Shape;
 using rt::Tensor;
+using rt::ops::ChannelLayout;
 
 constexpr int kDenseGrowth[5] = {128, 128, 96, 64, 32};
 constexpr int kDenseOut = 448;  // 128 + 128 + 96 + 64 + 32
@@ -98,8 +99,11 @@ void PwcNet::pyramid(const Tensor& image, const Pyramid& out, const std::string&
     const Shape s{1, kChannels[l], height_ >> l, width_ >> l};
     const std::string n = tag + "_" + std::to_string(l);
     Tensor a = program_.intermediate(s, n + "a"), b = program_.intermediate(s, n + "aa");
-    conv(n + ".conv_a", x, pyramid_weights_[l][0], a, true);
-    conv(n + ".conv_aa", a, pyramid_weights_[l][1], b, true);
+    // The stride-2 layer's direct kernel would store each output value on its own: to a Winograd
+    // consumer it writes channel quads instead (see WinogradLayout).
+    const auto a_layout = pyramid_weights_[l][1].winograd ? ChannelLayout::ChannelQuads : ChannelLayout::Planar;
+    conv(n + ".conv_a", x, pyramid_weights_[l][0], a, true, nullptr, {ChannelLayout::Planar, a_layout});
+    conv(n + ".conv_aa", a, pyramid_weights_[l][1], b, true, nullptr, {a_layout, ChannelLayout::Planar});
     conv(n + ".conv_b", b, pyramid_weights_[l][2], out.level[l], true);
     x = out.level[l];
   }
@@ -175,8 +179,8 @@ void PwcNet::decode(const Pyramid& f1, const Pyramid& f2, const Tensor& flow) {
   // From a dilated Winograd layer to another Winograd layer the activations go in channel quads
   // (see WinogradLayout): a dilated tile's rows are not adjacent pixels, so its output transform
   // would otherwise store each value on its own. The undilated ones keep their planar row stores
-  // (one per 4 pixels of a channel: channel quads were slower there, 1.06-1.15x for the pyramid).
-  using rt::ops::ChannelLayout;
+  // (one per 4 pixels of a channel: quads from them were 1.06-1.15x slower in the pyramid, where
+  // lanes 4 pixels apart then store 64 bytes apart).
   auto quads_between = [&](int k) {  // from context_[k] to context_[k + 1]
     return k < 6 && context_[k].winograd && context_[k].winograd->dilation > 1 && context_[k + 1].winograd &&
            context_[k].cout % 4 == 0;
