@@ -159,6 +159,12 @@ void ConvLoader::record(const std::string& name, const rt::Tensor& x, const Conv
   rt::ops::conv2d_winograd(program_, name, x, *layer.winograd, out, *scratch_, epilogue, residual, layout);
 }
 
+rt::ops::ChannelLayout ConvLoader::handover(const ConvLayer& producer, const ConvLayer& consumer) {
+  const bool single_stores = producer.direct || producer.winograd->dilation > 1;
+  return consumer.winograd && single_stores && producer.cout % 4 == 0 ? rt::ops::ChannelLayout::ChannelQuads
+                                                                        : rt::ops::ChannelLayout::Planar;
+}
+
 void ConvLoader::share_input_transform(const rt::Tensor& source, int begin) {
   sharing_ = InputSharing{source, begin, std::nullopt, source.c()};
 }

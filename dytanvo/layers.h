@@ -63,6 +63,13 @@ class ConvLoader {
   void record(const std::string& name, const rt::Tensor& x, const ConvLayer& layer, const rt::Tensor& out,
               rt::ops::Epilogue epilogue, const rt::Tensor* residual = nullptr,
               const rt::ops::WinogradLayout& layout = {});
+  // The layout in which `producer` hands its output to `consumer` (its only reader): channel
+  // quads when the consumer is a Winograd layer (its input transform then fetches 4 channels per
+  // texel) and the producer would otherwise store each value on its own (the direct kernel, or a
+  // dilated Winograd layer, whose tile rows are not adjacent pixels); else planar. Undilated
+  // Winograd layers keep their planar row stores: quads from them were 1.06-1.15x slower in the
+  // pyramid (lanes 4 pixels apart then store 64 bytes apart).
+  static rt::ops::ChannelLayout handover(const ConvLayer& producer, const ConvLayer& consumer);
   // Until end_input_sharing(), Winograd convolutions whose input is a channel suffix [s, c) of
   // `source`, s >= `begin`, share one input transform: each channel is transformed once (a dense
   // block, where each layer writes in front of the channels it reads, transforms only the new

@@ -58,16 +58,16 @@ PoseNet::PoseNet(rt::Program& program, const weights::WeightStore& store, int h,
   if (keep_) kept_.push_back({"input", input_});
 }
 
-Tensor PoseNet::make(Shape shape, const std::string& name) {
+Tensor PoseNet::make(Shape shape, const std::string& name, rt::ops::ChannelLayout layout) {
   if (!keep_) return program_.intermediate(shape, name);
   Tensor t = program_.persistent(shape, name);
-  kept_.push_back({name, t});
+  kept_.push_back({name, t, layout});
   return t;
 }
 
 void PoseNet::conv(const std::string& name, const Tensor& x, const ConvLayer& w, const Tensor& out, bool relu,
-                   const Tensor* residual) {
-  convs_.record(name, x, w, out, {relu ? rt::ops::Activation::ReLU : rt::ops::Activation::None}, residual);
+                   const Tensor* residual, const rt::ops::WinogradLayout& layout) {
+  convs_.record(name, x, w, out, {relu ? rt::ops::Activation::ReLU : rt::ops::Activation::None}, residual, layout);
   if (!counted_) macs_per_pass_ += convs_.macs(x.shape(), w);
 }
 
@@ -79,11 +79,16 @@ void PoseNet::record(const Tensor& flow, const Tensor& mask, const Tensor& raw, 
   rt::ops::zero_where_mask(program_, tag + ".mask_flow", flow, mask, input_.channels(0, 2));
   rt::ops::one_minus(program_, tag + ".one_minus_mask", mask, input_.channels(2, 1));
 
-  Tensor x = make({1, 32, half_up(h_), half_up(w_)}, "firstconv_0");
-  conv(tag + ".firstconv.0", input_, first_[0], x, true);
+  // The stride-2 layers hand their outputs to a Winograd consumer in channel quads
+  // (ConvLoader::handover); the rest stays planar.
+  using rt::ops::ChannelLayout;
+  const ChannelLayout first_out = ConvLoader::handover(first_[0], first_[1]);
+  Tensor x = make({1, 32, half_up(h_), half_up(w_)}, "firstconv_0", first_out);
+  conv(tag + ".firstconv.0", input_, first_[0], x, true, nullptr, {ChannelLayout::Planar, first_out});
   for (int k = 1; k < 3; ++k) {
     Tensor y = make(x.shape(), "firstconv_" + std::to_string(k));
-    conv(tag + ".firstconv." + std::to_string(k), x, first_[k], y, true);
+    conv(tag + ".firstconv." + std::to_string(k), x, first_[k], y, true, nullptr,
+         {k == 1 ? first_out : ChannelLayout::Planar, ChannelLayout::Planar});
     x = y;
   }
   for (int l = 0; l < 5; ++l) {
@@ -97,11 +102,12 @@ void PoseNet::record(const Tensor& flow, const Tensor& mask, const Tensor& raw, 
         conv(name + ".downsample", x, *blk.downsample, shortcut, false);
       }
       Tensor y = program_.intermediate(s, name + ".conv1");
-      conv(name + ".conv1", x, blk.conv1, y, true);
+      const ChannelLayout y_layout = ConvLoader::handover(blk.conv1, blk.conv2);
+      conv(name + ".conv1", x, blk.conv1, y, true, nullptr, {ChannelLayout::Planar, y_layout});
       // out = ReLU(conv2(y) + shortcut): the add and the ReLU are the convolution's epilogue.
       const bool last = b + 1 == layers_[l].size();
       Tensor out = last ? make(s, "layer" + std::to_string(l + 1)) : program_.intermediate(s, name + ".out");
-      conv(name + ".conv2", y, blk.conv2, out, true, &shortcut);
+      conv(name + ".conv2", y, blk.conv2, out, true, &shortcut, {y_layout, ChannelLayout::Planar});
       x = out;
     }
   }

@@ -39,9 +39,10 @@ class PoseNet {
     ConvLayer conv1, conv2;
     std::optional<ConvLayer> downsample;
   };
-  rt::Tensor make(rt::Shape shape, const std::string& name);
+  rt::Tensor make(rt::Shape shape, const std::string& name,
+                  rt::ops::ChannelLayout layout = rt::ops::ChannelLayout::Planar);
   void conv(const std::string& name, const rt::Tensor& x, const ConvLayer& w, const rt::Tensor& out, bool relu,
-            const rt::Tensor* residual = nullptr);
+            const rt::Tensor* residual = nullptr, const rt::ops::WinogradLayout& layout = {});
 
   rt::Program& program_;
   int h_, w_;

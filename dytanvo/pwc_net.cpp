@@ -99,9 +99,7 @@ void PwcNet::pyramid(const Tensor& image, const Pyramid& out, const std::string&
     const Shape s{1, kChannels[l], height_ >> l, width_ >> l};
     const std::string n = tag + "_" + std::to_string(l);
     Tensor a = program_.intermediate(s, n + "a"), b = program_.intermediate(s, n + "aa");
-    // The stride-2 layer's direct kernel would store each output value on its own: to a Winograd
-    // consumer it writes channel quads instead (see WinogradLayout).
-    const auto a_layout = pyramid_weights_[l][1].winograd ? ChannelLayout::ChannelQuads : ChannelLayout::Planar;
+    const auto a_layout = ConvLoader::handover(pyramid_weights_[l][0], pyramid_weights_[l][1]);
     conv(n + ".conv_a", x, pyramid_weights_[l][0], a, true, nullptr, {ChannelLayout::Planar, a_layout});
     conv(n + ".conv_aa", a, pyramid_weights_[l][1], b, true, nullptr, {a_layout, ChannelLayout::Planar});
     conv(n + ".conv_b", b, pyramid_weights_[l][2], out.level[l], true);
@@ -176,21 +174,12 @@ void PwcNet::decode(const Pyramid& f1, const Pyramid& f2, const Tensor& flow) {
   Tensor predicted = make(s, "flow_2_pred");
   conv("predict_flow2", d, levels_[2].predict, predicted, false);
   // Context network on D2; its last layer adds the predicted flow in its epilogue (spec §7).
-  // From a dilated Winograd layer to another Winograd layer the activations go in channel quads
-  // (see WinogradLayout): a dilated tile's rows are not adjacent pixels, so its output transform
-  // would otherwise store each value on its own. The undilated ones keep their planar row stores
-  // (one per 4 pixels of a channel: quads from them were 1.06-1.15x slower in the pyramid, where
-  // lanes 4 pixels apart then store 64 bytes apart).
-  auto quads_between = [&](int k) {  // from context_[k] to context_[k + 1]
-    return k < 6 && context_[k].winograd && context_[k].winograd->dilation > 1 && context_[k + 1].winograd &&
-           context_[k].cout % 4 == 0;
-  };
+  // From its dilated layers on, the activations go in channel quads (ConvLoader::handover).
   Tensor x = d;
   for (int k = 0; k < 6; ++k) {
     Tensor y = program_.intermediate({1, context_[k].cout, s.h, s.w}, "dc_conv" + std::to_string(k + 1));
-    rt::ops::WinogradLayout layout;
-    if (k > 0 && quads_between(k - 1)) layout.input = ChannelLayout::ChannelQuads;
-    if (quads_between(k)) layout.output = ChannelLayout::ChannelQuads;
+    const rt::ops::WinogradLayout layout{k > 0 ? ConvLoader::handover(context_[k - 1], context_[k]) : ChannelLayout::Planar,
+                                         ConvLoader::handover(context_[k], context_[k + 1])};
     conv("dc_conv" + std::to_string(k + 1), x, context_[k], y, true, nullptr, layout);
     x = y;
   }
