@@ -37,24 +37,22 @@ void Odometry::record() {
   flow_ = program_.persistent({1, 2, h, w}, "flow");
   mask_ = program_.persistent({1, 1, h, w}, "mask");
   raw_ = program_.persistent({1, 6, 1, 1}, "raw_motion");
-  previous_ = pwc_.make_pyramid("features_t");
-  current_ = pwc_.make_pyramid("features_t1");
+  pyramids_ = {pwc_.make_pyramid("features_a"), pwc_.make_pyramid("features_b")};
 
   pyramid0_segment_ = program_.begin_segment("first frame pyramid");
-  pwc_.pyramid(frame_, previous_, "pyramid");
+  pwc_.pyramid(frame_, pyramids_[0], "pyramid");
 
-  matching_segment_ = program_.begin_segment("matching");
-  pwc_.pyramid(frame_, current_, "pyramid");
-  pwc_.decode(previous_, current_, flow_);
-  // Frame t+1's features become frame t's for the next pair: levels 2-6, the ones the decoder
-  // reads (level 1 only feeds level 2 of its own pyramid).
-  for (int l = 2; l <= 6; ++l)
-    rt::ops::copy(program_, "keep_features_" + std::to_string(l), current_.level[l], previous_.level[l]);
+  for (int turn = 0; turn < 2; ++turn) {
+    matching_segments_[turn] = program_.begin_segment("matching");
+    const PwcNet::Pyramid &older = pyramids_[turn], &newer = pyramids_[1 - turn];
+    pwc_.pyramid(frame_, newer, "pyramid");
+    pwc_.decode(older, newer, flow_);
+  }
 
   const auto thresholds = threshold_schedule(config_.seg_thresh, config_.iterations);
   for (int k = 0; k < config_.iterations; ++k) {
     const std::string tag = "pose" + std::to_string(k + 1);
-    pose_segments_.push_back(program_.begin_segment(tag));
+    program_.begin_segment(tag);
     pose_.record(flow_, mask_, raw_, tag);
     if (k + 1 < config_.iterations) {
       program_.begin_segment("segmentation" + std::to_string(k + 1));
@@ -68,6 +66,7 @@ void Odometry::set_intrinsics(std::span<const float> layer) { program_.write(pos
 void Odometry::begin(std::span<const float> frame0) {
   program_.write(frame_, frame0);
   program_.run(pyramid0_segment_);
+  pairs_ = 0;
   begun_ = true;
 }
 
@@ -75,10 +74,12 @@ PairResult Odometry::step(std::span<const float> frame, std::span<const float> i
   if (!begun_) throw rt::RuntimeError("Odometry::step before begin(): the first frame was not given");
   program_.write(frame_, frame);
   program_.write(mask_, initial_mask);
-  // Everything after the first frame's pyramid, in one submission.
-  std::vector<int> rest;
-  for (int s = matching_segment_; s < program_.segment_count(); ++s) rest.push_back(s);
-  program_.run(rest);
+  // This turn's matching segment and everything after both, in one submission.
+  std::vector<int> segments{matching_segments_[pairs_ % 2]};
+  for (int s = matching_segments_[1] + 1; s < program_.segment_count(); ++s) segments.push_back(s);
+  program_.run(segments);
+  last_segments_ = std::move(segments);
+  ++pairs_;
   PairResult r;
   r.motion = PoseNet::scale_motion(program_.read(raw_));
   if (config_.keep_flow) {
@@ -89,7 +90,7 @@ PairResult Odometry::step(std::span<const float> frame, std::span<const float> i
 
 std::vector<rt::DispatchTiming> Odometry::dispatch_times() const {
   std::vector<rt::DispatchTiming> out;
-  for (int s = matching_segment_; s < program_.segment_count(); ++s) {
+  for (int s : last_segments_) {
     auto t = program_.timings(s);
     out.insert(out.end(), t.begin(), t.end());
   }
@@ -98,8 +99,7 @@ std::vector<rt::DispatchTiming> Odometry::dispatch_times() const {
 
 std::vector<StageTimes> Odometry::stage_times() const {
   std::vector<StageTimes> out;
-  for (int s = matching_segment_; s < program_.segment_count(); ++s)
-    out.push_back({program_.segment_name(s), program_.segment_ms(s)});
+  for (int s : last_segments_) out.push_back({program_.segment_name(s), program_.segment_ms(s)});
   return out;
 }
 

@@ -5,6 +5,8 @@
 // when asked).
 #pragma once
 
+#include <array>
+
 #include <memory>
 #include <optional>
 #include <span>
@@ -86,9 +88,14 @@ class Odometry {
   PoseNet pose_;
   std::unique_ptr<SegmentationStage> segmentation_;
   rt::Tensor frame_, flow_, mask_, raw_;
-  PwcNet::Pyramid previous_, current_;
-  int pyramid0_segment_ = 0, matching_segment_ = 0;
-  std::vector<int> pose_segments_;
+  // Two pyramids taking turns: pair k reads frame t's features from pyramids_[k % 2] and writes
+  // frame t+1's into the other, which pair k+1 then reads as its frame t (no copy between
+  // pairs). One matching segment is recorded per turn.
+  std::array<PwcNet::Pyramid, 2> pyramids_;
+  int pyramid0_segment_ = 0;
+  std::array<int, 2> matching_segments_{};
+  int pairs_ = 0;                   // pairs run since begin()
+  std::vector<int> last_segments_;  // the segments the last step ran
   bool begun_ = false;
 };
 

@@ -94,6 +94,7 @@ PwcNet::Pyramid PwcNet::make_pyramid(const std::string& tag) {
 
 void PwcNet::pyramid(const Tensor& image, const Pyramid& out, const std::string& tag) {
   rt::ops::expect_shape("PWC pyramid", "image", image, {1, 3, height_, width_});
+  const double macs_before = macs_;
   Tensor x = image;
   for (int l = 1; l <= 6; ++l) {
     const Shape s{1, kChannels[l], height_ >> l, width_ >> l};
@@ -105,6 +106,7 @@ void PwcNet::pyramid(const Tensor& image, const Pyramid& out, const std::string&
     conv(n + ".conv_b", b, pyramid_weights_[l][2], out.level[l], true);
     x = out.level[l];
   }
+  pyramid_macs_ = macs_ - macs_before;  // one pyramid's, however many are recorded
 }
 
 // D = [conv4 (32), conv3 (64), conv2 (96), conv1 (128), conv0 (128), x_l]: the newest output
@@ -160,6 +162,7 @@ Tensor PwcNet::level_input(int level, const Pyramid& f1, const Pyramid& f2, cons
 
 void PwcNet::decode(const Pyramid& f1, const Pyramid& f2, const Tensor& flow) {
   rt::ops::expect_shape("PWC decode", "flow", flow, {1, 2, height_ / 4, width_ / 4});
+  const double macs_before = macs_;
   Tensor d;
   for (int level = 6; level >= 2; --level) {
     d = level_input(level, f1, f2, d);
@@ -185,6 +188,7 @@ void PwcNet::decode(const Pyramid& f1, const Pyramid& f2, const Tensor& flow) {
   }
   convs_.end_input_sharing();  // D2, which dc_conv1 read whole, is shared no longer
   conv("dc_conv7", x, context_[6], flow, false, &predicted);
+  decoder_macs_ = macs_ - macs_before;
 }
 
 }  // namespace dytanvo

@@ -34,7 +34,10 @@ class PwcNet {
 
   // Intermediates by the names the PyTorch reference uses (only with keep_intermediates).
   const NamedTensors& intermediates() const { return kept_; }
-  double macs_per_pair() const { return macs_; }  // with one pyramid per pair (features reused)
+  // The spec's count for a pair (matching-pwc.md §10: both images' pyramids and the decoder), so
+  // GFLOP/s compare with the reference's work; this runtime computes one pyramid per pair and
+  // reuses the previous frame's.
+  double macs_per_pair() const { return 2 * pyramid_macs_ + decoder_macs_; }
 
   static void check_size(int height, int width);
 
@@ -61,7 +64,8 @@ class PwcNet {
   std::array<Level, 7> levels_;
   std::array<ConvLayer, 7> context_;
   NamedTensors kept_;
-  double macs_ = 0;
+  double macs_ = 0;  // of everything recorded
+  double pyramid_macs_ = 0, decoder_macs_ = 0;
 };
 
 }  // namespace dytanvo

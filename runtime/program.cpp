@@ -481,11 +481,19 @@ void Program::fill_slot(const Tensor& t, float value) {
 std::vector<DispatchTiming> Program::timings(int segment) const {
   std::vector<DispatchTiming> out;
   if (!query_pool_) return out;
+  if (segment >= segment_count()) throw RuntimeError("program '" + name_ + "': no segment " + std::to_string(segment));
+  // Only the asked segment's stamps: a segment that never ran has none to wait for.
   const uint32_t count = static_cast<uint32_t>(dispatches_.size() + segments_.size());
+  uint32_t first = 0, last = count;  // [first, last)
+  if (segment >= 0) {
+    first = static_cast<uint32_t>(segments_[segment].first + segment);
+    last = static_cast<uint32_t>(segments_[segment].end + segment + 1);
+  }
   std::vector<uint64_t> stamps(count);
-  vk_check(vkGetQueryPoolResults(ctx_.device(), query_pool_, 0, count, stamps.size() * 8, stamps.data(), 8,
-                                 VK_QUERY_RESULT_64_BIT | VK_QUERY_RESULT_WAIT_BIT),
-           "vkGetQueryPoolResults");
+  if (last > first)
+    vk_check(vkGetQueryPoolResults(ctx_.device(), query_pool_, first, last - first, (last - first) * 8,
+                                   stamps.data() + first, 8, VK_QUERY_RESULT_64_BIT | VK_QUERY_RESULT_WAIT_BIT),
+             "vkGetQueryPoolResults");
   const double ns = ctx_.info().timestamp_period_ns;
   for (size_t i = 0; i < dispatches_.size(); ++i) {
     if (segment >= 0 && dispatch_segment_[i] != segment) continue;

@@ -104,7 +104,7 @@ class Program {
   void fill_slot(const Tensor& t, float value);
 
   // Per-dispatch device times of the last run of each segment (needs finalize(true) and
-  // device support); `segment` -1 means all segments.
+  // device support); `segment` -1 means all segments, which must all have run.
   std::vector<DispatchTiming> timings(int segment = -1) const;
   double segment_ms(int segment) const;  // sum of its dispatch times
 

@@ -84,6 +84,7 @@ def main():
         check(rel16.max() < 1e-2, "--fp16 motion within %.2e of max|motion| of the reference (bound 1e-2)" % rel16.max())
 
     check_profile(binary, fixture, frames, intr, work)
+    check_feature_reuse(binary, fixture, frames, intr, work)
 
     bad = os.path.join(work, "bad")
     cases = [
@@ -100,6 +101,33 @@ def main():
     code, log = run(binary, ["--images", os.path.join(work, "no_such_dir"), "--intrinsics", intr, "--vo-weights",
                              os.path.join(fixture, "vonet.safetensors"), "--out", bad])
     check(code != 0 and "no_such_dir" in log, "missing frame folder fails naming it: " + log.strip()[:200])
+
+
+def check_feature_reuse(binary, fixture, frames, intr, work):
+    """Each pair reuses the previous frame's pyramid (two pyramids taking turns, one recorded
+    matching segment per turn): on frames 0, 1, 0 the second pair (1 -> 0, the other turn) must
+    give exactly what a fresh run on frames 1, 0 gives (its first turn)."""
+    def sequence(name, order):
+        folder = os.path.join(work, name)
+        os.makedirs(folder, exist_ok=True)
+        for i, f in enumerate(order):
+            shutil.copy(os.path.join(frames, "%06d.png" % f), os.path.join(folder, "%06d.png" % i))
+        out = os.path.join(work, "run_" + name)
+        code, log = run(binary, ["--images", folder, "--intrinsics", intr, "--vo-weights",
+                                 os.path.join(fixture, "vonet.safetensors"), "--init-mask", "none", "--save-flow",
+                                 "--out", out])
+        check(code == 0, "dytanvo run on frames %s exits 0\n%s" % (order, log))
+        return out if code == 0 else None
+    looped, fresh = sequence("reuse_010", [0, 1, 0]), sequence("reuse_10", [1, 0])
+    if not looped or not fresh:
+        return
+    motion = np.loadtxt(os.path.join(looped, "motions.txt"), ndmin=2)
+    alone = np.loadtxt(os.path.join(fresh, "motions.txt"), ndmin=2)
+    check(motion.shape == (2, 6) and np.array_equal(motion[1], alone[0]),
+          "the second pair on the reused pyramid gives the motion of a fresh run: %s vs %s" % (motion[-1], alone[0]))
+    same_flow = np.array_equal(np.load(os.path.join(looped, "flow", "000001.npy")),
+                               np.load(os.path.join(fresh, "flow", "000000.npy")))
+    check(same_flow, "the second pair's flow equals a fresh run's")
 
 
 def check_profile(binary, fixture, frames, intr, work):

@@ -91,6 +91,29 @@ TEST_F(GpuTest, SegmentsRunSeparately) {
   }
 }
 
+// A segment's timings need only that segment to have run (Odometry records one matching
+// segment per pyramid turn and runs one of them per pair).
+TEST_F(GpuTest, TimingsOfASegmentNeedOnlyThatSegmentRun) {
+  if (!context().info().timestamps) GTEST_SKIP() << "device has no timestamps";
+  rt::Program p(context(), "segment_timings");
+  const rt::Shape s{1, 2, 5, 6};
+  rt::Tensor x = p.persistent(s, "x"), y = p.persistent(s, "y"), z = p.persistent(s, "z"), u = p.persistent(s, "u");
+  auto w2 = scaling(p, "x2", 2, 2.0f);
+  p.begin_segment("never run");
+  rt::ops::conv2d(p, "unused", x, w2, y);
+  const int ran = p.begin_segment("run");
+  rt::ops::conv2d(p, "used", x, w2, z);
+  rt::ops::conv2d(p, "used_again", z, w2, u);
+  p.finalize(/*timestamps=*/true);
+  p.write(x, iota(s.numel()));
+  p.run(ran);
+  const auto t = p.timings(ran);
+  ASSERT_EQ(t.size(), 2u);
+  EXPECT_EQ(t[0].name, "used");
+  EXPECT_GE(t[1].ms, 0.0);
+  EXPECT_THROW(p.timings(2), rt::RuntimeError);
+}
+
 TEST_F(GpuTest, IntermediateCrossingSegmentsIsRejected) {
   rt::Program p(context(), "crossing");
   const rt::Shape s{1, 2, 4, 4};
