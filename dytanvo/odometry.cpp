@@ -1,7 +1,6 @@
 #include "dytanvo/odometry.h"
 
 #include "runtime/error.h"
-#include "runtime/ops/eltwise.h"
 
 namespace dytanvo {
 
@@ -74,11 +73,7 @@ PairResult Odometry::step(std::span<const float> frame, std::span<const float> i
   if (!begun_) throw rt::RuntimeError("Odometry::step before begin(): the first frame was not given");
   program_.write(frame_, frame);
   program_.write(mask_, initial_mask);
-  // This turn's matching segment and everything after both, in one submission.
-  std::vector<int> segments{matching_segments_[pairs_ % 2]};
-  for (int s = matching_segments_[1] + 1; s < program_.segment_count(); ++s) segments.push_back(s);
-  program_.run(segments);
-  last_segments_ = std::move(segments);
+  program_.run(segments_of_pair(pairs_));  // one submission
   ++pairs_;
   PairResult r;
   r.motion = PoseNet::scale_motion(program_.read(raw_));
@@ -88,9 +83,19 @@ PairResult Odometry::step(std::span<const float> frame, std::span<const float> i
   return r;
 }
 
+std::vector<int> Odometry::segments_of_pair(int pair) const {
+  std::vector<int> segments{matching_segments_[pair % 2]};  // this turn's matching
+  for (int s = matching_segments_[1] + 1; s < program_.segment_count(); ++s) segments.push_back(s);  // the rest
+  return segments;
+}
+
+std::vector<int> Odometry::last_pair_segments() const {
+  return pairs_ > 0 ? segments_of_pair(pairs_ - 1) : std::vector<int>{};
+}
+
 std::vector<rt::DispatchTiming> Odometry::dispatch_times() const {
   std::vector<rt::DispatchTiming> out;
-  for (int s : last_segments_) {
+  for (int s : last_pair_segments()) {
     auto t = program_.timings(s);
     out.insert(out.end(), t.begin(), t.end());
   }
@@ -99,7 +104,7 @@ std::vector<rt::DispatchTiming> Odometry::dispatch_times() const {
 
 std::vector<StageTimes> Odometry::stage_times() const {
   std::vector<StageTimes> out;
-  for (int s : last_segments_) out.push_back({program_.segment_name(s), program_.segment_ms(s)});
+  for (int s : last_pair_segments()) out.push_back({program_.segment_name(s), program_.segment_ms(s)});
   return out;
 }
 

@@ -81,6 +81,10 @@ class Odometry {
 
  private:
   void record();
+  // The segments pair `pair` (counted from begin()) runs: its turn's matching, then pose and
+  // segmentation.
+  std::vector<int> segments_of_pair(int pair) const;
+  std::vector<int> last_pair_segments() const;  // none before the first step
 
   OdometryConfig config_;
   rt::Program program_;
@@ -94,8 +98,7 @@ class Odometry {
   std::array<PwcNet::Pyramid, 2> pyramids_;
   int pyramid0_segment_ = 0;
   std::array<int, 2> matching_segments_{};
-  int pairs_ = 0;                   // pairs run since begin()
-  std::vector<int> last_segments_;  // the segments the last step ran
+  int pairs_ = 0;  // pairs run since begin()
   bool begun_ = false;
 };
 

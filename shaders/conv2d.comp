@@ -106,6 +106,26 @@ void step_weights(uint base, out vec4 lo[kUnroll], out vec4 hi[kUnroll]) {
 #endif
 }
 
+// acc += the kUnroll products of one step for one pixel and block. They are summed on their own
+// first: that halves the rounding error of long sums (565 channels for dc_conv1), which Winograd
+// F(4x4,3x3) needs to stay within 1e-5. With LOW_HALF the high half is dead code.
+void add_step(const float v[kUnroll], const vec4 wlo[kUnroll], const vec4 whi[kUnroll], inout vec4 acc_lo,
+              inout vec4 acc_hi) {
+  vec4 lo = vec4(v[0]) * wlo[0], hi = vec4(v[0]) * whi[0];
+  for (uint u = 1; u < kUnroll; ++u) {
+    lo = fma(vec4(v[u]), wlo[u], lo);
+    hi = fma(vec4(v[u]), whi[u], hi);
+  }
+  acc_lo += lo;
+  if (!LOW_HALF) acc_hi += hi;
+}
+
+// acc += one product (the remainder loops).
+void add_product(float v, vec4 wlo, vec4 whi, inout vec4 acc_lo, inout vec4 acc_hi) {
+  acc_lo = fma(vec4(v), wlo, acc_lo);
+  if (!LOW_HALF) acc_hi = fma(vec4(v), whi, acc_hi);
+}
+
 // Input at a clamped address, zero outside the image: loading first and then selecting keeps a
 // NaN or Inf of the border pixel out of the zero padding.
 float padded_input(uint address, bool inside) {
@@ -176,15 +196,7 @@ void main() {
       for (uint j = 0; j < PIX; ++j) {
         float v[kUnroll];
         for (uint u = 0; u < kUnroll; ++u) v[u] = input_at(channel[u], iy0[j] + dy[u], ix0[j] + dx[u]);
-        for (uint b = 0; b < OB; ++b) {  // as in the channel loop below
-          vec4 lo = vec4(v[0]) * wlo[b][0], hi = vec4(v[0]) * whi[b][0];
-          for (uint u = 1; u < kUnroll; ++u) {
-            lo = fma(vec4(v[u]), wlo[b][u], lo);
-            hi = fma(vec4(v[u]), whi[b][u], hi);
-          }
-          acc_lo[b][j] += lo;
-          if (!LOW_HALF) acc_hi[b][j] += hi;
-        }
+        for (uint b = 0; b < OB; ++b) add_step(v, wlo[b], whi[b], acc_lo[b][j], acc_hi[b][j]);
       }
     }
     for (; k < K; ++k) {
@@ -192,10 +204,7 @@ void main() {
       for (uint b = 0; b < OB; ++b) wlo[b] = texelFetch(w4, int(wq[b] + k * 2u)), whi[b] = texelFetch(w4, int(wq[b] + k * 2u + 1u));
       for (uint j = 0; j < PIX; ++j) {
         const float v = input_at(xg + ci * plane, iy0[j] + ky * dh, ix0[j] + kx * dw);
-        for (uint b = 0; b < OB; ++b) {
-          acc_lo[b][j] = fma(vec4(v), wlo[b], acc_lo[b][j]);
-          if (!LOW_HALF) acc_hi[b][j] = fma(vec4(v), whi[b], acc_hi[b][j]);
-        }
+        for (uint b = 0; b < OB; ++b) add_product(v, wlo[b], whi[b], acc_lo[b][j], acc_hi[b][j]);
       }
       next_element(ky, kx, ci);
     }
@@ -209,9 +218,7 @@ void main() {
         inside[j] = iy >= 0 && iy < H && ix >= 0 && ix < W;
         addr[j] = xg + uint(PADDED ? clamp(iy, 0, H - 1) * W + clamp(ix, 0, W - 1) : iy * W + ix);
       }
-      // The accumulators are read once and written once per kUnroll channels (see the top). The
-      // kUnroll products are summed on their own first: that halves the rounding error of long
-      // sums (565 channels for dc_conv1), which Winograd F(4x4,3x3) needs to stay within 1e-5.
+      // The accumulators are read once and written once per kUnroll channels (see the top).
       uint ci = 0;
       for (; ci + kUnroll <= p.cin_g; ci += kUnroll) {
         vec4 wlo[kMaxOB][kUnroll], whi[kMaxOB][kUnroll];
@@ -227,15 +234,7 @@ void main() {
           } else {
             for (uint u = 0; u < kUnroll; ++u) v[u] = padded_input(addr[j] + (ci + u) * plane, inside[j]);
           }
-          for (uint b = 0; b < OB; ++b) {
-            vec4 lo = vec4(v[0]) * wlo[b][0], hi = vec4(v[0]) * whi[b][0];
-            for (uint u = 1; u < kUnroll; ++u) {
-              lo = fma(vec4(v[u]), wlo[b][u], lo);
-              hi = fma(vec4(v[u]), whi[b][u], hi);
-            }
-            acc_lo[b][j] += lo;
-            if (!LOW_HALF) acc_hi[b][j] += hi;
-          }
+          for (uint b = 0; b < OB; ++b) add_step(v, wlo[b], whi[b], acc_lo[b][j], acc_hi[b][j]);
         }
       }
       for (; INPUT_QUADS && ci < p.cin_g; ci += 4u) {  // the last 4 channels
@@ -246,10 +245,7 @@ void main() {
         for (uint j = 0; j < PIX; ++j) {
           const vec4 q = texelFetch(x, int(addr[j] + (ci / 4u) * plane));
           for (uint b = 0; b < OB; ++b)
-            for (uint u = 0; u < 4u; ++u) {
-              acc_lo[b][j] = fma(vec4(q[u]), wlo[b][u], acc_lo[b][j]);
-              if (!LOW_HALF) acc_hi[b][j] = fma(vec4(q[u]), whi[b][u], acc_hi[b][j]);
-            }
+            for (uint u = 0; u < 4u; ++u) add_product(q[u], wlo[b][u], whi[b][u], acc_lo[b][j], acc_hi[b][j]);
         }
       }
       for (; !INPUT_QUADS && ci < p.cin_g; ++ci) {
@@ -257,10 +253,7 @@ void main() {
         for (uint b = 0; b < OB; ++b) wlo[b] = texelFetch(w4, int(wq[b] + ci * 2u)), whi[b] = texelFetch(w4, int(wq[b] + ci * 2u + 1u));
         for (uint j = 0; j < PIX; ++j) {
           const float v = padded_input(addr[j] + ci * plane, inside[j]);
-          for (uint b = 0; b < OB; ++b) {
-            acc_lo[b][j] = fma(vec4(v), wlo[b], acc_lo[b][j]);
-            if (!LOW_HALF) acc_hi[b][j] = fma(vec4(v), whi[b], acc_hi[b][j]);
-          }
+          for (uint b = 0; b < OB; ++b) add_product(v, wlo[b], whi[b], acc_lo[b][j], acc_hi[b][j]);
         }
       }
       for (uint b = 0; b < OB; ++b) wq[b] += p.cin_g * 2u;
