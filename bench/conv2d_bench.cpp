@@ -69,7 +69,7 @@ struct Result {
   bench::Stats device_ms;
 };
 
-// winograd_tile: 0 for the direct kernel, else the Winograd output tile (2 or 4).
+// winograd_tile: 0 for the direct kernel, else the Winograd output tile (2, 4 or 6).
 Result time_conv(rt::Context& ctx, const ConvShape& s, int iterations, int winograd_tile) {
   std::mt19937 rng(1);
   std::normal_distribution<float> normal(0.0f, 1.0f);
@@ -121,9 +121,9 @@ int main(int argc, char** argv) {
   app.add_option("--iterations", iterations, "timed runs per shape")->check(CLI::PositiveNumber);
   app.add_flag("--peers", peers, "also time PyTorch CPU on the same shapes, same thread count");
   app.add_option("--winograd", winograd_tile,
-                 "Winograd for the 3x3 stride-1 layers with this output tile: 2 for F(2x2,3x3), 4 for F(4x4,3x3) "
-                 "(MACs stay the direct count)")
-      ->check(CLI::IsMember({2, 4}));
+                 "Winograd for the 3x3 stride-1 layers with this output tile: 2 for F(2x2,3x3), 4 for F(4x4,3x3), "
+                 "6 for F(6x6,3x3) (MACs stay the direct count)")
+      ->check(CLI::IsMember({2, 4, 6}));
   app.add_option("--only", only, "run only shapes whose name contains this");
   app.add_option("--json", json_path, "write the results as JSON");
   app.add_option("--python", python, "Python interpreter with torch, for --peers");

@@ -6,8 +6,11 @@
 # Shaders also listed in SHUFFLE_VARIANTS get `a_shuffle` and `a_shuffle_fp16`, compiled with
 # DYTANVO_SUBGROUP_SHUFFLE: their SPIR-V declares the subgroup-shuffle capability, which only
 # devices that support it may load, so the plain variants stay free of it.
+# Shaders listed in F6_VARIANTS get `a_f6` and `a_f6_fp16`, compiled with DYTANVO_WINOGRAD_F6:
+# the Winograd transforms for F(6x6,3x3), whose 8x8 tiles would otherwise enlarge the arrays and
+# code of the smaller tiles' variants.
 function(dytanvo_add_shaders)
-  cmake_parse_arguments(ARG "" "TARGET" "SOURCES;INCLUDES;SHUFFLE_VARIANTS" ${ARGN})
+  cmake_parse_arguments(ARG "" "TARGET" "SOURCES;INCLUDES;SHUFFLE_VARIANTS;F6_VARIANTS" ${ARGN})
   set(gen_dir ${CMAKE_CURRENT_BINARY_DIR}/spirv)
   file(MAKE_DIRECTORY ${gen_dir})
   set(glslang_flags -V --target-env vulkan1.1 -Os -I${CMAKE_CURRENT_SOURCE_DIR})
@@ -22,6 +25,9 @@ function(dytanvo_add_shaders)
     if(src IN_LIST ARG_SHUFFLE_VARIANTS)
       list(APPEND variants "_shuffle" "_shuffle_fp16")
     endif()
+    if(src IN_LIST ARG_F6_VARIANTS)
+      list(APPEND variants "_f6" "_f6_fp16")
+    endif()
     foreach(variant IN LISTS variants)
       set(name ${base}${variant})
       set(defines)
@@ -30,6 +36,9 @@ function(dytanvo_add_shaders)
       endif()
       if(variant MATCHES "^_shuffle")
         list(APPEND defines -DDYTANVO_SUBGROUP_SHUFFLE)
+      endif()
+      if(variant MATCHES "^_f6")
+        list(APPEND defines -DDYTANVO_WINOGRAD_F6)
       endif()
       set(spv ${gen_dir}/${name}.spv)
       set(words ${gen_dir}/${name}.spv.inc)

@@ -39,13 +39,13 @@ bool winograd_wanted(const rt::Context& ctx) {
   return ctx.info().is_cpu();  // measured there; GPUs keep the direct kernel until measured
 }
 
-// DYTANVO_WINOGRAD_TILE=2 or 4 forces that tile wherever Winograd is chosen; 0: per layer.
+// DYTANVO_WINOGRAD_TILE=2, 4 or 6 forces that tile wherever Winograd is chosen; 0: per layer.
 int forced_winograd_tile() {
   const char* env = std::getenv("DYTANVO_WINOGRAD_TILE");
   if (!env || !*env) return 0;
   const std::string v(env);
-  if (v == "2" || v == "4") return std::stoi(v);
-  throw rt::RuntimeError("DYTANVO_WINOGRAD_TILE must be 2 or 4, not '" + v + "'");
+  if (v == "2" || v == "4" || v == "6") return std::stoi(v);
+  throw rt::RuntimeError("DYTANVO_WINOGRAD_TILE must be 2, 4 or 6, not '" + v + "'");
 }
 
 // The Winograd output tile for a 3x3 stride-1 layer, or 0 for the direct kernel. Measured per
@@ -67,6 +67,23 @@ int winograd_tile_for(int cin, int cout, int out_pixels, bool fp16) {
   if (cin >= 64 && out_pixels >= 256 && cout >= 64) return 2;
   return 0;
 }
+
+// F(6x6,3x3) instead of F(4x4,3x3) for layers that read a shared input transform (a dense
+// block's), on large undilated maps that its tiles of 6 cover with little waste: 64 products per
+// 36 outputs instead of 36 per 16, so 19-21 % fewer multiply-adds in the GEMM, but costlier
+// transforms (8x8 tiles). Its error on the PWC-Net layer fixtures is 4-7e-6 of the output's
+// largest magnitude (F(4x4): 2-5e-6; the tolerance, as for the direct kernel, is 1e-5).
+// Measured in the matcher at 448x640 (lavapipe, 2 threads, three alternating --profile runs of
+// each tile, the smallest time of each dispatch kind): level 2's dense block, flow predictor and
+// dc_conv1 (112x160, one shared transform) took 64 and 73 ms less in their GEMMs and 37 and 41 ms
+// more in their transforms (two such sets), so about 30 ms less per frame pair. Where each layer
+// transforms its own input the transforms decide: the pyramid's 224x320 and 112x160 layers and
+// dc_conv6 were within the noise in the matcher, and 1.05-1.29x slower alone
+// (dytanvo-conv-bench); the 56x80 maps, which tiles of 6 overcover by 12 %, lost too.
+bool f6_pays(int out_h, int out_w, int dilation) {
+  auto covered = [&](int tile) { return double((out_h + tile - 1) / tile * tile) * ((out_w + tile - 1) / tile * tile); };
+  return dilation == 1 && out_h * out_w >= 16384 && covered(6) <= 1.04 * covered(4);
+}
 }  // namespace
 
 ConvLoader::ConvLoader(rt::Program& program)
@@ -74,11 +91,22 @@ ConvLoader::ConvLoader(rt::Program& program)
 
 ConvLayer ConvLoader::load(const weights::WeightStore& store, const std::string& key, int out_h, int out_w, int stride,
                            int pad, int dilation) {
+  return load_choosing(store, key, out_h, out_w, stride, pad, dilation, false);
+}
+
+ConvLayer ConvLoader::load_shared(const weights::WeightStore& store, const std::string& key, int out_h, int out_w,
+                                  int dilation) {
+  return load_choosing(store, key, out_h, out_w, 1, dilation, dilation, true);
+}
+
+ConvLayer ConvLoader::load_choosing(const weights::WeightStore& store, const std::string& key, int out_h, int out_w,
+                                    int stride, int pad, int dilation, bool shared_input) {
   const auto& w = weight_of_rank(store, key, 4);
   const rt::ops::Conv2dGeometry g{int(w.shape[2]), int(w.shape[3]), stride, stride, pad, pad, dilation, dilation, 1};
   int tile = winograd_enabled_ && rt::ops::winograd_applies(g)
                  ? winograd_tile_for(int(w.shape[1]), int(w.shape[0]), out_h * out_w, program_.storage() == rt::Element::F16)
                  : 0;
+  if (shared_input && tile == 4 && f6_pays(out_h, out_w, dilation)) tile = 6;
   if (tile && forced_tile_) tile = forced_tile_;
   return load_with_tile(store, w, key, out_h, out_w, g, tile);
 }

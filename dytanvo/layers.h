@@ -23,8 +23,9 @@ rt::ops::ConvTranspose2dWeights load_deconv(rt::Program& program, const weights:
 rt::ops::LinearWeights load_linear(rt::Program& program, const weights::WeightStore& store, const std::string& key);
 
 // A convolution loaded for the fastest path: Winograd F(4x4,3x3) or F(2x2,3x3) for 3x3 stride-1
-// layers with enough channels and pixels where the device profits from it (the thresholds,
-// measured on lavapipe, are in layers.cpp), the direct kernel otherwise.
+// layers with enough channels and pixels where the device profits from it (F(6x6,3x3) for
+// readers of a shared transform on large maps; the thresholds, measured on lavapipe, are in
+// layers.cpp), the direct kernel otherwise.
 struct ConvLayer {
   std::optional<rt::ops::Conv2dWeights> direct;
   std::optional<rt::ops::WinogradWeights> winograd;
@@ -38,6 +39,12 @@ class ConvLoader {
   // `out_h` x `out_w`: the layer's output size (the Winograd tiling depends on it).
   ConvLayer load(const weights::WeightStore& store, const std::string& key, int out_h, int out_w, int stride = 1,
                  int pad = 1, int dilation = 1);
+  // A 3x3 stride-1 layer (pad = dilation) that will read a shared input transform with others
+  // (see share_input_transform), as load(); on large undilated maps with F(6x6,3x3) where load()
+  // takes F(4x4,3x3): fewer products for each reader, the costlier transform paid once. Every
+  // layer sharing one transform must be loaded alike (load_shared, or load_like a peer).
+  ConvLayer load_shared(const weights::WeightStore& store, const std::string& key, int out_h, int out_w,
+                        int dilation = 1);
   // A 3x3 stride-1 layer reading the same shared input transform as `peer` (see
   // share_input_transform): with peer's Winograd tile and dilation, whatever its own channel
   // counts (its transform is already paid for, so only its GEMM and output transform run: 4x
@@ -81,6 +88,8 @@ class ConvLoader {
   double macs(const rt::Shape& input, const ConvLayer& layer) const;
 
  private:
+  ConvLayer load_choosing(const weights::WeightStore& store, const std::string& key, int out_h, int out_w, int stride,
+                          int pad, int dilation, bool shared_input);
   // `weight` [cout, cin, kh, kw]; tile 0 for the direct kernel.
   ConvLayer load_with_tile(const std::string& key, std::span<const float> weight, std::span<const float> bias, int cout,
                            int cin, int out_h, int out_w, const rt::ops::Conv2dGeometry& g, int tile);

@@ -48,7 +48,8 @@ PwcNet::PwcNet(rt::Program& program, const weights::WeightStore& store, int heig
   for (int l = 6; l >= 2; --l) {
     const std::string n = std::to_string(l);
     const int h = height >> l, w = width >> l;
-    for (int k = 0; k < 5; ++k) levels_[l].dense[k] = convs_.load(store, "conv" + n + "_" + std::to_string(k) + ".0", h, w);
+    for (int k = 0; k < 5; ++k)
+      levels_[l].dense[k] = convs_.load_shared(store, "conv" + n + "_" + std::to_string(k) + ".0", h, w);
     // The 2-output flow predictor reads the same D as the dense layers, so it shares their input
     // transform.
     levels_[l].predict = convs_.load_like(store, "predict_flow" + n, h, w, levels_[l].dense[0]);
@@ -59,7 +60,9 @@ PwcNet::PwcNet(rt::Program& program, const weights::WeightStore& store, int heig
       levels_[l].upfeat = convs_.load_upsampler_like(store, "upfeat" + n, h, w, levels_[l].dense[0]);
     }
   }
-  for (int k = 0; k < 7; ++k) {
+  // dc_conv1 reads level 2's dense block whole, from its shared transform.
+  context_[0] = convs_.load_shared(store, "dc_conv1.0", height >> 2, width >> 2);
+  for (int k = 1; k < 7; ++k) {
     const std::string key = "dc_conv" + std::to_string(k + 1) + (k < 6 ? ".0" : "");
     context_[k] = convs_.load(store, key, height >> 2, width >> 2, 1, kContextDilation[k], kContextDilation[k]);
   }

@@ -1,7 +1,8 @@
 #version 450
 #extension GL_GOOGLE_include_directive : require
 #include "storage.glsl"
-// Winograd F(MxM, 3x3) input transform (M = 2 or 4): V = Bᵀ d B for every NxN input tile d
+// Winograd F(MxM, 3x3) input transform (M = 2 or 4; M = 6 in the _f6 variant, built with
+// DYTANVO_WINOGRAD_F6): V = Bᵀ d B for every NxN input tile d
 // (N = M + 2, tiles M apart, zero padding 1) of a chunk of channels, stored as V[k][c/4][t][c%4]
 // (k = 0..N²-1 the transform position, c the channel in the chunk, t the output tile) so that the
 // N² products U[k]·V[k] are one grouped 1x1 convolution reading 4 channels per texel (conv2d's
@@ -19,7 +20,11 @@ layout(constant_id = 3) const uint M = 2;  // output tile size
 // per tile position instead of 4 gathers.
 layout(constant_id = 4) const bool X_QUADS = false;
 const uint N = M + 2u;                     // input tile size
+#ifdef DYTANVO_WINOGRAD_F6
+const uint kMaxN = 8;  // its own variant: 8x8 arrays slowed the smaller tiles' code by 7-15 %
+#else
 const uint kMaxN = 6;
+#endif
 
 layout(std430, binding = 0) writeonly buffer V { store_t4 v4[]; };
 layout(binding = 1) uniform samplerBuffer x;  // R32F, or RGBA with X_QUADS; texel reads: branch-free gathers on CPU drivers
@@ -38,8 +43,27 @@ int tile_origin(uint t, int d) { return int(t / uint(d)) * int(M) * d + int(t % 
 // Bᵀ d for one column of the tile, for 4 channels at once. F(2x2,3x3):
 // Bᵀ = [1 0 -1 0; 0 1 1 0; 0 -1 1 0; 0 1 0 -1]. F(4x4,3x3) (interpolation points 0, ±1, ±2, ∞):
 //   Bᵀ = [4 0 -5 0 1 0; 0 -4 -4 1 1 0; 0 4 -4 -1 1 0; 0 -2 -1 2 1 0; 0 2 -1 -2 1 0; 0 4 0 -5 0 1].
+// F(6x6,3x3) (points 0, ±1, ±2, ±1/2, ∞), rows in pairs that share their even and odd parts:
+//   Bᵀ = [1 0 -21/4 0 21/4 0 -1 0; 0 1 1 -17/4 -17/4 1 1 0; 0 -1 1 17/4 -17/4 -1 1 0;
+//         0 1/2 1/4 -5/2 -5/4 2 1 0; 0 -1/2 1/4 5/2 -5/4 -2 1 0; 0 2 4 -5/2 -5 1/2 1 0;
+//         0 -2 4 5/2 -5 -1/2 1 0; 0 -1 0 21/4 0 -21/4 0 1].
 vec4[kMaxN] transform(const vec4 d[kMaxN]) {
   vec4 r[kMaxN];
+#ifdef DYTANVO_WINOGRAD_F6
+  r[0] = d[0] - d[6] + 5.25 * (d[4] - d[2]);
+  r[7] = d[7] - d[1] + 5.25 * (d[3] - d[5]);
+  vec4 even = d[2] + d[6] - 4.25 * d[4], odd = d[1] + d[5] - 4.25 * d[3];
+  r[1] = even + odd;
+  r[2] = even - odd;
+  even = d[6] + 0.25 * d[2] - 1.25 * d[4];
+  odd = 0.5 * d[1] - 2.5 * d[3] + 2.0 * d[5];
+  r[3] = even + odd;
+  r[4] = even - odd;
+  even = d[6] + 4.0 * (d[2] - 1.25 * d[4]);
+  odd = 2.0 * d[1] - 2.5 * d[3] + 0.5 * d[5];
+  r[5] = even + odd;
+  r[6] = even - odd;
+#else
   if (M == 2u) {
     r[0] = d[0] - d[2];
     r[1] = d[1] + d[2];
@@ -55,6 +79,7 @@ vec4[kMaxN] transform(const vec4 d[kMaxN]) {
     r[4] = d[4] - d[2] + 2.0 * (d[1] - d[3]);
     r[5] = 4.0 * d[1] - 5.0 * d[3] + d[5];
   }
+#endif
   return r;
 }
 

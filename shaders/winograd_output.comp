@@ -2,7 +2,8 @@
 #extension GL_GOOGLE_include_directive : require
 #include "storage.glsl"
 #include "activation.glsl"
-// Winograd F(MxM, 3x3) output transform (M = 2 or 4): Y = Aᵀ Q A for every tile, from
+// Winograd F(MxM, 3x3) output transform (M = 2 or 4; M = 6 in the _f6 variant, built with
+// DYTANVO_WINOGRAD_F6): Y = Aᵀ Q A for every tile, from
 // Q = M[k][co][t] (the grouped 1x1 products summed over input channels, k over the N x N
 // positions, N = M + 2), then + bias, + residual, activation, written into the output view
 // (partial tiles at the borders are clipped).
@@ -25,7 +26,11 @@ layout(constant_id = 7) const bool HAS_RESIDUAL = false;
 // input transform (X_QUADS).
 layout(constant_id = 8) const bool Y_QUADS = false;
 const uint N = M + 2u;
+#ifdef DYTANVO_WINOGRAD_F6
+const uint kMaxN = 8, kMaxM = 6;  // see winograd_input.comp
+#else
 const uint kMaxN = 6, kMaxM = 4;
+#endif
 const uint C = Q_QUADS ? 4u : 1u;  // output channels per invocation
 
 layout(std430, binding = 0) writeonly buffer Out { store_t y[]; };
@@ -49,8 +54,20 @@ uint tile_origin(uint t, uint d) { return (t / d) * M * d + t % d; }
 
 // Aᵀ q for one column, for up to 4 output channels at once. F(2x2,3x3): Aᵀ = [1 1 1 0; 0 1 -1 -1].
 // F(4x4,3x3): Aᵀ = [1 1 1 1 1 0; 0 1 -1 2 -2 0; 0 1 1 4 4 0; 0 1 -1 8 -8 1].
+// F(6x6,3x3): Aᵀ = [1 1 1 1 1 1 1 0; 0 1 -1 2 -2 1/2 -1/2 0; 0 1 1 4 4 1/4 1/4 0;
+//   0 1 -1 8 -8 1/8 -1/8 0; 0 1 1 16 16 1/16 1/16 0; 0 1 -1 32 -32 1/32 -1/32 1].
 vec4[kMaxM] transform(const vec4 q[kMaxN]) {
   vec4 r[kMaxM];
+#ifdef DYTANVO_WINOGRAD_F6
+  const vec4 s1 = q[1] + q[2], d1 = q[1] - q[2], s2 = q[3] + q[4], d2 = q[3] - q[4];
+  const vec4 s3 = q[5] + q[6], d3 = q[5] - q[6];
+  r[0] = q[0] + s1 + s2 + s3;
+  r[1] = d1 + 2.0 * d2 + 0.5 * d3;
+  r[2] = s1 + 4.0 * s2 + 0.25 * s3;
+  r[3] = d1 + 8.0 * d2 + 0.125 * d3;
+  r[4] = s1 + 16.0 * s2 + 0.0625 * s3;
+  r[5] = d1 + 32.0 * d2 + 0.03125 * d3 + q[7];
+#else
   if (M == 2u) {
     r[0] = q[0] + q[1] + q[2];
     r[1] = q[1] - q[2] - q[3];
@@ -63,6 +80,7 @@ vec4[kMaxM] transform(const vec4 q[kMaxN]) {
     r[2] = s1 + 4.0 * s2;
     r[3] = d1 + 8.0 * d2 + q[5];
   }
+#endif
   return r;
 }
 

@@ -11,8 +11,9 @@ namespace {
 
 constexpr uint32_t kLocal = 64;
 
-// The kernel transform G (N x 3, N = tile + 2) of F(2x2,3x3) and of F(4x4,3x3) (points 0, ±1,
-// ±2, ∞); the data transforms Bᵀ and Aᵀ are in winograd_input.comp and winograd_output.comp.
+// The kernel transform G (N x 3, N = tile + 2) of F(2x2,3x3), F(4x4,3x3) (points 0, ±1, ±2, ∞)
+// and F(6x6,3x3) (0, ±1, ±2, ±1/2, ∞); the data transforms Bᵀ and Aᵀ are in
+// winograd_input.comp and winograd_output.comp.
 constexpr double kG2[4][3] = {{1, 0, 0}, {0.5, 0.5, 0.5}, {0.5, -0.5, 0.5}, {0, 0, 1}};
 constexpr double kG4[6][3] = {{1.0 / 4, 0, 0},
                               {-1.0 / 6, -1.0 / 6, -1.0 / 6},
@@ -20,14 +21,22 @@ constexpr double kG4[6][3] = {{1.0 / 4, 0, 0},
                               {1.0 / 24, 1.0 / 12, 1.0 / 6},
                               {1.0 / 24, -1.0 / 12, 1.0 / 6},
                               {0, 0, 1}};
+constexpr double kG6[8][3] = {{1, 0, 0},
+                              {-2.0 / 9, -2.0 / 9, -2.0 / 9},
+                              {-2.0 / 9, 2.0 / 9, -2.0 / 9},
+                              {1.0 / 90, 1.0 / 45, 2.0 / 45},
+                              {1.0 / 90, -1.0 / 45, 2.0 / 45},
+                              {32.0 / 45, 16.0 / 45, 8.0 / 45},
+                              {32.0 / 45, -16.0 / 45, 8.0 / 45},
+                              {0, 0, 1}};
 
-constexpr int kMaxPositions = 36;
+constexpr int kMaxPositions = 64;
 
 // U = G g Gᵀ in double, rounded once; U[i * N + k].
 std::array<float, kMaxPositions> transform_kernel(const float* g, int tile) {
   const int n = tile + 2;
-  const double(*G)[3] = tile == 2 ? kG2 : kG4;
-  double t[6][3];
+  const double(*G)[3] = tile == 2 ? kG2 : tile == 4 ? kG4 : kG6;
+  double t[8][3];
   for (int i = 0; i < n; ++i)
     for (int j = 0; j < 3; ++j) t[i][j] = G[i][0] * g[j] + G[i][1] * g[3 + j] + G[i][2] * g[6 + j];
   std::array<float, kMaxPositions> u{};
@@ -37,8 +46,9 @@ std::array<float, kMaxPositions> transform_kernel(const float* g, int tile) {
 }
 
 void check_tile(const std::string& name, int tile) {
-  if (tile != 2 && tile != 4)
-    throw RuntimeError(name + ": Winograd output tile must be 2 (F(2x2,3x3)) or 4 (F(4x4,3x3)), not " + std::to_string(tile));
+  if (tile != 2 && tile != 4 && tile != 6)
+    throw RuntimeError(name + ": Winograd output tile must be 2 (F(2x2,3x3)), 4 (F(4x4,3x3)) or 6 (F(6x6,3x3)), not " +
+                       std::to_string(tile));
 }
 
 // A view of `shape` at element `offset` of a flat scratch tensor.
@@ -97,9 +107,11 @@ WinogradWeights winograd_weights(Program& program, const std::string& name, std:
   check_tile(name, tile);
   // F(4x4,3x3)'s transformed input and products are sums with coefficients up to 100; rounded
   // to fp16 they cost 1-2 % of the output's magnitude on the PWC-Net layers (F(2x2,3x3) and
-  // the direct kernel: at most 0.11 %), so fp16 programs do not get it.
-  if (tile == 4 && program.storage() == Element::F16)
-    throw RuntimeError(name + ": Winograd F(4x4,3x3) is too inaccurate with fp16 storage (errors of 1-2 % of the "
+  // the direct kernel: at most 0.11 %), so fp16 programs do not get it, nor F(6x6,3x3) with
+  // larger coefficients still.
+  if (tile >= 4 && program.storage() == Element::F16)
+    throw RuntimeError(name + ": Winograd F(" + std::to_string(tile) + "x" + std::to_string(tile) +
+                       ",3x3) is too inaccurate with fp16 storage (F(4x4,3x3): errors of 1-2 % of the "
                        "output); use F(2x2,3x3) or the direct kernel");
   const int positions = positions_of(tile);
   std::vector<std::array<float, kMaxPositions>> u(size_t(cout) * cin);
@@ -143,6 +155,9 @@ Tiling tiling_of(int h, int w, int tile, int dilation) {
   return {tile, dilation, positions_of(tile), tiles_of(h, w, dilation, tile), tiles_along(w, dilation, tile)};
 }
 
+// F(6x6,3x3) has its own variant of each transform (see shaders/CMakeLists.txt).
+std::string transform_shader(const char* shader, int tile) { return tile == 6 ? std::string(shader) + "_f6" : shader; }
+
 // V = Bᵀ d B for the channels of `src`, into V's channels from `first_v` on, `stride` channels
 // per position; `padded` channels are written, those past src's as zeros.
 void record_input_transform(Program& program, const std::string& name, const Tensor& src, const Tensor& v,
@@ -156,7 +171,7 @@ void record_input_transform(Program& program, const std::string& name, const Ten
                               {1, (t.positions - 1) * stride + padded, 1, int(t.tiles)}, "transformed input");
   Dispatch in;
   in.name = name;
-  in.shader = "winograd_input";
+  in.shader = transform_shader("winograd_input", t.tile);
   in.local_size = {kLocal, 1, 1};
   in.constants = {uint32_t(t.tile), quads ? 1u : 0u};
   in.bindings = {{at, true}, {src, false, true, quads ? 4 : 1}};
@@ -202,7 +217,7 @@ void record_output_transform(Program& program, const std::string& name, const Te
                              ChannelLayout layout) {
   Dispatch o;
   o.name = name;
-  o.shader = "winograd_output";
+  o.shader = transform_shader("winograd_output", t.tile);
   o.local_size = {kLocal, 1, 1};
   const bool quads = products_in_quads(w.cout);  // then 4 output channels per invocation
   const bool out_quads = layout == ChannelLayout::ChannelQuads;

@@ -1,8 +1,9 @@
-// 3x3 stride-1 pad-1 convolution by Winograd F(2x2, 3x3) or F(4x4, 3x3): an input transform,
-// the 16 or 36 products as one grouped 1x1 conv2d (the GEMM), and an output transform with the
-// conv2d epilogue. They need 2.25x and 4x fewer multiply-adds than the direct convolution.
-// Finite inputs give the direct result to float32 rounding (F(4x4) with larger transform
-// coefficients, so a few times the rounding error of F(2x2)); a NaN or Inf spreads to its whole
+// 3x3 stride-1 pad-1 convolution by Winograd F(2x2, 3x3), F(4x4, 3x3) or F(6x6, 3x3): an input
+// transform, the 16, 36 or 64 products as one grouped 1x1 conv2d (the GEMM), and an output
+// transform with the conv2d epilogue. They need 2.25x, 4x and 5.06x fewer multiply-adds than the
+// direct convolution. Finite inputs give the direct result to float32 rounding (the larger tiles
+// with larger transform coefficients, so F(4x4) a few times the rounding error of F(2x2), and
+// F(6x6) about 1.5x F(4x4)'s); a NaN or Inf spreads to its whole
 // output tile (and an Inf can become NaN), unlike the direct convolution. Dilated convolutions
 // (pad = dilation) are run on their sub-lattices, with tiles of outputs `dilation` apart.
 #pragma once
@@ -31,7 +32,7 @@ struct WinogradWeights {
   std::optional<Tensor> bias;
   int cout = 0, cin = 0;
   int dilation = 1;
-  int tile = 2;  // output tile: 2 for F(2x2,3x3), 4 for F(4x4,3x3)
+  int tile = 2;  // output tile: 2 for F(2x2,3x3), 4 for F(4x4,3x3), 6 for F(6x6,3x3)
 };
 
 // Default cap on one chunk's transformed input, in bytes: one dedicated buffer well under
@@ -44,7 +45,7 @@ int winograd_chunk_channels(int h, int w, int cin, int dilation, int tile,
                             uint64_t max_chunk_elements = kWinogradMaxChunkBytes / 4);
 
 // Transformed weights U = G g Gᵀ, split into input-channel chunks of at most `chunk_channels`;
-// `tile` is 2 for F(2x2,3x3) or 4 for F(4x4,3x3).
+// `tile` is 2 for F(2x2,3x3), 4 for F(4x4,3x3) or 6 for F(6x6,3x3).
 WinogradWeights winograd_weights(Program& program, const std::string& name, std::span<const float> weight,
                                  std::span<const float> bias, int cout, int cin, int chunk_channels, int dilation,
                                  int tile);

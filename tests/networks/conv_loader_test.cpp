@@ -66,12 +66,18 @@ Outputs run_block(rt::Context& ctx, const weights::WeightStore& store, int size,
   rt::Program program(ctx, "dense_block");
   ConvLoader convs(program);
   ConvLayer layers[std::size(kLayers)];
-  for (size_t i = 0; i < 4; ++i) layers[i] = convs.load(store, kLayers[i].key, size, size);
+  // The block's layers as readers of a shared transform, `other` on its own.
+  for (size_t i = 0; i < 3; ++i) layers[i] = convs.load_shared(store, kLayers[i].key, size, size);
+  layers[3] = convs.load(store, kLayers[3].key, size, size);
   layers[4] = convs.load_like(store, "predict", size, size, layers[0]);
-  for (const auto& l : layers) {  // 16x16 maps get F(2x2,3x3), 32x32 F(4x4,3x3) (layers.cpp)
+  // 16x16 maps get F(2x2,3x3), 32x32 F(4x4,3x3), and 132x132 F(6x6,3x3) where the transform is
+  // shared (layers.cpp).
+  for (size_t i = 0; i < std::size(layers); ++i) {
+    const auto& l = layers[i];
     EXPECT_TRUE(l.winograd.has_value()) << "the test wants Winograd layers";
     if (l.winograd) {
-      EXPECT_EQ(l.winograd->tile, size >= 32 ? 4 : 2);
+      const bool shared = i != 3;
+      EXPECT_EQ(l.winograd->tile, size >= 132 ? (shared ? 6 : 4) : size >= 32 ? 4 : 2) << kLayers[i].key;
     }
   }
 
@@ -97,7 +103,7 @@ Outputs run_block(rt::Context& ctx, const weights::WeightStore& store, int size,
   Outputs out{program.read(d), program.read(last), program.read(predict),
               interrupt ? program.read(other) : std::vector<float>{}};
   for (const auto& dispatch : program.dispatches())
-    if (dispatch.shader == "winograd_input") out.transformed_channels += int(dispatch.push.at(4));
+    if (dispatch.shader.starts_with("winograd_input")) out.transformed_channels += int(dispatch.push.at(4));
   return out;
 }
 
@@ -133,7 +139,7 @@ TEST_P(ConvLoaderSharing, TransformsAgainAfterAnotherWinogradConvolution) {
   std::filesystem::remove(weights_path());
 }
 
-INSTANTIATE_TEST_SUITE_P(MapSizes, ConvLoaderSharing, ::testing::Values(16, 32),
+INSTANTIATE_TEST_SUITE_P(MapSizes, ConvLoaderSharing, ::testing::Values(16, 32, 132),
                          [](const auto& info) { return "map" + std::to_string(info.param); });
 
 }  // namespace

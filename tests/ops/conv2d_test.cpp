@@ -85,7 +85,7 @@ TEST_P(Conv2dTest, MatchesPyTorch) {
 INSTANTIATE_TEST_SUITE_P(Fixtures, Conv2dTest, ::testing::ValuesIn(case_names("conv2d")),
                          [](const auto& info) { return info.param; });
 
-// The Winograd F(2x2,3x3) and F(4x4,3x3) paths on every fixture they apply to (3x3, stride 1,
+// The Winograd F(2x2,3x3), F(4x4,3x3) and F(6x6,3x3) paths on every fixture they apply to (3x3, stride 1,
 // pad = dilation, batch 1), chunked as winograd_conv does. Same tolerance as the direct convolution. Non-finite inputs are
 // excluded: Winograd spreads a NaN/Inf over its output tile by design (see winograd.h).
 bool winograd_case(const std::string& name) {
@@ -113,7 +113,7 @@ TEST_P(WinogradTest, MatchesPyTorch) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Fixtures, WinogradTest,
-                         ::testing::Combine(::testing::ValuesIn(winograd_cases()), ::testing::Values(2, 4)),
+                         ::testing::Combine(::testing::ValuesIn(winograd_cases()), ::testing::Values(2, 4, 6)),
                          [](const auto& info) {
                            return std::get<0>(info.param) + "_F" + std::to_string(std::get<1>(info.param));
                          });
@@ -248,10 +248,11 @@ INSTANTIATE_TEST_SUITE_P(Fixtures, Conv2dFp16Test,
                            return std::get<0>(info.param) + "_tile" + std::to_string(std::get<1>(info.param));
                          });
 
-TEST_F(GpuTest, WinogradF4RefusedWithFp16Storage) {
+TEST_F(GpuTest, WinogradF4AndF6RefusedWithFp16Storage) {
   rt::Program program(context(), "winograd_fp16", rt::Element::F16);
   std::vector<float> weight(4 * 3 * 9, 0.0f);
   EXPECT_THROW(rt::ops::winograd_weights(program, "conv", weight, {}, 4, 3, 3, 1, 4), rt::RuntimeError);
+  EXPECT_THROW(rt::ops::winograd_weights(program, "conv", weight, {}, 4, 3, 3, 1, 6), rt::RuntimeError);
   EXPECT_NO_THROW(rt::ops::winograd_weights(program, "conv", weight, {}, 4, 3, 3, 1, 2));
 }
 
@@ -259,6 +260,7 @@ TEST_F(GpuTest, WinogradRejectsUnknownTile) {
   rt::Program program(context(), "winograd_tile");
   std::vector<float> weight(4 * 3 * 9, 0.0f);
   EXPECT_THROW(rt::ops::winograd_weights(program, "conv", weight, {}, 4, 3, 3, 1, 3), rt::RuntimeError);
+  EXPECT_THROW(rt::ops::winograd_weights(program, "conv", weight, {}, 4, 3, 3, 1, 8), rt::RuntimeError);
 }
 
 TEST_F(GpuTest, Conv2dRejectsWrongShapes) {

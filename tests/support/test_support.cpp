@@ -148,6 +148,11 @@ void expect_close(const std::vector<float>& gpu, const std::vector<float>& ref, 
     if (!ok && bad++ < 5)
       ADD_FAILURE() << what << ": element " << i << " gpu=" << g << " ref=" << r << " (tolerance " << tol << ")";
   }
+  // DYTANVO_TEST_PRINT_ERRORS=1: every comparison's worst error relative to its tolerance's scale,
+  // to see how much margin a kernel change leaves (F(6x6,3x3) was judged so).
+  if (const char* e = std::getenv("DYTANVO_TEST_PRINT_ERRORS"); e && *e && std::string(e) != "0")
+    std::fprintf(stderr, "worst error %-60s %.3g of max|ref| (tolerance %.3g)\n", what.c_str(),
+                 worst_err / std::max(scale, 1e-30), rtol);
   EXPECT_EQ(bad, 0u) << what << ": " << bad << " of " << ref.size() << " elements differ; worst abs error " << worst_err
                      << " at " << worst << ", max|ref| " << scale;
 }
