@@ -2,7 +2,10 @@
 // per stage (matching, each pose pass, host upload/readback) median / min / max milliseconds
 // from device timestamps, the achieved GFLOP/s from the networks' MAC counts, the end-to-end
 // wall time per pair, the arena and weight sizes; as a table and as JSON. With --peers, the same
-// networks and sizes in PyTorch on the CPU with the same thread count, in the same run.
+// networks and sizes in PyTorch on the CPU with the same thread count, in the same run; with
+// --rounds N our pairs and PyTorch's alternate N times, and each round's speedup is reported
+// with their median (on a shared machine the load shifts between the two halves of one round far
+// less than over a whole run).
 // Random weights by default (latency does not depend on the values), or the real files.
 // With --fp16 the program stores its tensors as fp16, and the outputs of fp16 and fp32 programs
 // fed the same frames are compared (the accuracy of the fp16 mode).
@@ -114,12 +117,31 @@ nlohmann::json fp16_accuracy(rt::Context& ctx, const weights::WeightStore& flow,
           {"motion_max_abs", motion_worst.max_abs}, {"motion_max", motion_worst.max_ref}};
 }
 
+// Each round's PyTorch time over ours (both timed back to back), per network, and their median:
+// a ratio the machine's shifting load hardly moves, unlike the run-wide medians above.
+void print_paired_speedups(const nlohmann::json& rounds, nlohmann::json& out) {
+  std::printf("\nspeedup over PyTorch per round (%zu rounds, ours then PyTorch in each):\n", rounds.size());
+  for (const auto& [label, key] : {std::pair{"matching", "matching_ms"}, std::pair{"pose1", "pose_ms"},
+                                   std::pair{"end to end, 1 iteration", "pair_ms"}}) {
+    std::vector<double> ratios;
+    for (const auto& r : rounds)
+      if (r["ours"].contains(key) && r["torch"].contains(key))
+        ratios.push_back(r["torch"][key].get<double>() / r["ours"][key].get<double>());
+    if (ratios.empty()) continue;
+    const auto s = bench::stats(ratios);
+    std::printf("  %-26s median %.2fx  (", label, s.median);
+    for (size_t i = 0; i < ratios.size(); ++i) std::printf("%s%.2f", i ? " " : "", ratios[i]);
+    std::printf(")\n");
+    out["paired_speedup"][label] = {{"median", s.median}, {"min", s.min}, {"max", s.max}, {"rounds", ratios}};
+  }
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
   CLI::App app{"DytanVO frame-pair latency on a Vulkan device, with PyTorch CPU side by side"};
   std::string size = "448x640", flow_path, pose_path, json_path, python = DYTANVO_PYTHON_PATH;
-  int threads = 0, pairs = 5, warmup = 1;
+  int threads = 0, pairs = 5, warmup = 1, rounds = 1;
   bool peers = false, fp16 = false;
   app.add_option("--size", size, "network input HxW")->capture_default_str();
   app.add_option("--pairs", pairs, "timed frame pairs")->capture_default_str()->check(CLI::PositiveNumber);
@@ -128,6 +150,11 @@ int main(int argc, char** argv) {
   app.add_option("--flow-weights", flow_path, "real matching-network weights (default: random)");
   app.add_option("--pose-weights", pose_path, "real pose-network weights (default: random)");
   app.add_flag("--peers", peers, "also time the same networks in PyTorch on the CPU");
+  app.add_option("--rounds", rounds,
+                 "with --peers: alternate our pairs (warm-up included) and PyTorch's this many times, and report "
+                 "each round's speedup and their median")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
   app.add_flag("--fp16", fp16, "fp16 storage of every tensor; also reports its accuracy against fp32");
   app.add_option("--json", json_path, "write the results as JSON");
   app.add_option("--python", python, "Python with torch, for --peers");
@@ -161,16 +188,40 @@ int main(int argc, char** argv) {
 
     std::map<std::string, std::vector<double>> stage_ms;
     std::vector<double> wall_ms;
-    for (int i = 0; i < warmup + pairs; ++i) {
-      const auto& frame = in.next();  // a new frame each pair
-      const auto t0 = Clock::now();
-      vo.step(frame, in.mask);
-      const double ms = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
-      if (i < warmup) continue;
-      wall_ms.push_back(ms);
-      double device = 0;
-      for (const auto& s : vo.stage_times()) stage_ms[s.name].push_back(s.ms), device += s.ms;
-      stage_ms["host upload + readback + submit"].push_back(ms - device);
+    // One round: warm-up, then `pairs` timed pairs; returns its medians under PyTorch's keys.
+    auto time_round = [&]() {
+      std::map<std::string, std::vector<double>> round;
+      for (int i = 0; i < warmup + pairs; ++i) {
+        const auto& frame = in.next();  // a new frame each pair
+        const auto t0 = Clock::now();
+        vo.step(frame, in.mask);
+        const double ms = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+        if (i < warmup) continue;
+        wall_ms.push_back(ms), round["pair_ms"].push_back(ms);
+        double device = 0;
+        for (const auto& s : vo.stage_times()) {
+          stage_ms[s.name].push_back(s.ms), device += s.ms;
+          if (s.name == "matching") round["matching_ms"].push_back(s.ms);
+          if (s.name == "pose1") round["pose_ms"].push_back(s.ms);
+        }
+        stage_ms["host upload + readback + submit"].push_back(ms - device);
+      }
+      nlohmann::json medians;
+      for (const auto& [key, v] : round) medians[key] = bench::stats(v).median;
+      return medians;
+    };
+    const nlohmann::json peer_request = {{"threads", threads}, {"height", H}, {"width", W}, {"pairs", pairs},
+                                         {"warmup", warmup}};
+    nlohmann::json round_log = nlohmann::json::array();
+    std::vector<nlohmann::json> peer_rounds;
+    for (int r = 0; r < (peers ? rounds : 1); ++r) {
+      nlohmann::json entry = {{"ours", time_round()}};
+      if (peers) {
+        peer_rounds.push_back(
+            bench::run_json_command(python + " " + DYTANVO_BENCH_DIR "/peers/torch_vo.py", peer_request.dump()));
+        entry["torch"] = peer_rounds.back();
+      }
+      round_log.push_back(entry);
     }
 
     std::printf("device: %s (%s)\ndriver: %s\nthreads: %d   commit: %s   size: %dx%d   pairs: %d (+%d warm-up)   "
@@ -181,10 +232,13 @@ int main(int argc, char** argv) {
     std::printf("arena %.1f MiB, scratch %.1f MiB, weights %.1f MiB: %.1f MiB of device memory\n\n",
                 vo.arena_bytes() / 1048576.0, vo.scratch_bytes() / 1048576.0, vo.weight_bytes() / 1048576.0,
                 device_bytes / 1048576.0);
+    // PyTorch's time per stage: the median of its rounds' medians.
     nlohmann::json peer;
-    if (peers) {
-      nlohmann::json req = {{"threads", threads}, {"height", H}, {"width", W}, {"pairs", pairs}, {"warmup", warmup}};
-      peer = bench::run_json_command(python + " " + DYTANVO_BENCH_DIR "/peers/torch_vo.py", req.dump());
+    for (const char* key : {"matching_ms", "pose_ms", "pair_ms"}) {
+      std::vector<double> v;
+      for (const auto& p : peer_rounds)
+        if (p.contains(key)) v.push_back(p[key].get<double>());
+      if (!v.empty()) peer[key] = bench::stats(v).median;
     }
     std::printf("%-34s %10s %10s %10s %9s", "stage", "median ms", "min ms", "max ms", "GFLOP/s");
     if (peers) std::printf(" %10s %8s", "torch ms", "speedup");
@@ -218,6 +272,8 @@ int main(int argc, char** argv) {
     }
     row("end to end, 1 iteration (wall)", wall_ms, vo.matcher_macs() + vo.pose_macs(), "pair_ms");
     std::printf("end to end, 2 and 3 iterations: n/a (the segmentation network is not implemented yet)\n");
+    if (peers && rounds > 1) print_paired_speedups(round_log, out);
+    out["rounds"] = round_log;
     if (fp16) {
       const nlohmann::json a = fp16_accuracy(ctx, flow, pose, config, 3);
       std::printf("\nfp16 against fp32, same frames (%d pairs): flow max |error| %.4f px (RMS %.4f px; flow up to %.2f px), "

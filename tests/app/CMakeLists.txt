@@ -3,3 +3,10 @@ add_test(NAME dytanvo_run_matches_reference
          COMMAND ${DYTANVO_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/check_run.py $<TARGET_FILE:dytanvo>
                  ${CMAKE_BINARY_DIR}/fixtures/networks/n448 ${CMAKE_CURRENT_BINARY_DIR}/work)
 set_tests_properties(dytanvo_run_matches_reference PROPERTIES LABELS gpu TIMEOUT 600)
+
+# `dytanvo-bench --peers --rounds` at a small size with validation on: runs, and reports each
+# round's speedups and their median (times are never asserted).
+add_test(NAME dytanvo_bench_rounds_smoke
+         COMMAND ${DYTANVO_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/check_bench.py $<TARGET_FILE:dytanvo-bench>
+                 ${CMAKE_CURRENT_BINARY_DIR}/bench_work)
+set_tests_properties(dytanvo_bench_rounds_smoke PROPERTIES LABELS gpu TIMEOUT 600)

@@ -1,0 +1,55 @@
+"""Smoke check of `dytanvo-bench --peers --rounds`: it runs at a small size with the validation
+layer on, exits 0 with no validation message, and its JSON holds each round's medians for our
+runtime and PyTorch and, per network, the median of the per-round speedups (recomputed here).
+Times are never asserted: only that they were measured.
+
+Usage: check_bench.py DYTANVO_BENCH_BINARY WORK_DIR"""
+import json
+import os
+import statistics
+import subprocess
+import sys
+
+failures = []
+
+
+def check(condition, message):
+    print(("ok   " if condition else "FAIL ") + message)
+    if not condition:
+        failures.append(message)
+
+
+def main():
+    binary, work = sys.argv[1:3]
+    os.makedirs(work, exist_ok=True)
+    out = os.path.join(work, "bench.json")
+    env = dict(os.environ, DYTANVO_VALIDATION="1")
+    p = subprocess.run([binary, "--threads", "2", "--size", "320x576", "--pairs", "1", "--warmup", "1", "--peers",
+                        "--rounds", "2", "--json", out], capture_output=True, text=True, env=env)
+    print(p.stdout)
+    check(p.returncode == 0, "dytanvo-bench exits 0 (stderr: %s)" % p.stderr.strip()[-400:])
+    check("[vulkan validation]" not in p.stderr, "no validation message")
+    if p.returncode != 0:
+        return
+    result = json.load(open(out))
+    rounds = result.get("rounds", [])
+    check(len(rounds) == 2, "two rounds recorded")
+    keys = ("matching_ms", "pose_ms", "pair_ms")
+    for r in rounds:
+        for side in ("ours", "torch"):
+            check(all(r.get(side, {}).get(k, 0) > 0 for k in keys), "%s medians of a round are positive" % side)
+    speedups = result.get("paired_speedup", {})
+    for label, key in (("matching", "matching_ms"), ("pose1", "pose_ms"), ("end to end, 1 iteration", "pair_ms")):
+        want = [r["torch"][key] / r["ours"][key] for r in rounds]
+        got = speedups.get(label, {})
+        check(got.get("rounds") is not None and all(abs(a - b) < 1e-9 for a, b in zip(got["rounds"], want)),
+              label + ": per-round speedups are PyTorch's time over ours")
+        check(abs(got.get("median", -1) - statistics.median(want)) < 1e-9, label + ": their median")
+    for stage in ("matching", "pose1", "end to end, 1 iteration (wall)"):
+        check(result["stages"].get(stage, {}).get("torch_ms", 0) > 0, stage + ": PyTorch's time beside ours")
+
+
+if __name__ == "__main__":
+    main()
+    print("%d failure(s)" % len(failures))
+    sys.exit(1 if failures else 0)
