@@ -213,14 +213,10 @@ int main(int argc, char** argv) {
     const nlohmann::json peer_request = {{"threads", threads}, {"height", H}, {"width", W}, {"pairs", pairs},
                                          {"warmup", warmup}};
     nlohmann::json round_log = nlohmann::json::array();
-    std::vector<nlohmann::json> peer_rounds;
     for (int r = 0; r < (peers ? rounds : 1); ++r) {
       nlohmann::json entry = {{"ours", time_round()}};
-      if (peers) {
-        peer_rounds.push_back(
-            bench::run_json_command(python + " " + DYTANVO_BENCH_DIR "/peers/torch_vo.py", peer_request.dump()));
-        entry["torch"] = peer_rounds.back();
-      }
+      if (peers)
+        entry["torch"] = bench::run_json_command(python + " " + DYTANVO_BENCH_DIR "/peers/torch_vo.py", peer_request.dump());
       round_log.push_back(entry);
     }
 
@@ -236,8 +232,8 @@ int main(int argc, char** argv) {
     nlohmann::json peer;
     for (const char* key : {"matching_ms", "pose_ms", "pair_ms"}) {
       std::vector<double> v;
-      for (const auto& p : peer_rounds)
-        if (p.contains(key)) v.push_back(p[key].get<double>());
+      for (const auto& r : round_log)
+        if (r.contains("torch") && r["torch"].contains(key)) v.push_back(r["torch"][key].get<double>());
       if (!v.empty()) peer[key] = bench::stats(v).median;
     }
     std::printf("%-34s %10s %10s %10s %9s", "stage", "median ms", "min ms", "max ms", "GFLOP/s");

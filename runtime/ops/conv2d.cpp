@@ -24,33 +24,39 @@ uint32_t tuning(const char* env, uint32_t fallback) {
 struct WorkShape {
   uint32_t local, pixels;
 };
-// Small maps (the pose network's last stages are 4x5 and 2x3) get fewer pixels per lane, so
-// lanes are not left idle.
+
+// Pixels that workgroups of `local` lanes with `pixels` each cover, whole workgroups.
+uint64_t covered(uint64_t output_pixels, uint32_t local, uint32_t pixels) {
+  const uint64_t per_group = uint64_t(local) * pixels;
+  return (output_pixels + per_group - 1) / per_group * per_group;
+}
+
 // Lanes past the last pixel idle through the last workgroup. Where 12 pixels per lane would idle
 // more than 5 % of the lanes, one more or one fewer (whichever idles fewer) takes their place:
 // F(6x6,3x3) at 112x160 has 513 tiles, which 12 pixels per lane cover with 576 lanes' pixels and
 // 13 with 520; level 2's GEMMs took 0.89x the time (three alternating --profile runs, the
 // smallest of each; the F(4x4) GEMMs, 1120 tiles, kept 12 and their time).
 uint32_t pixels_per_lane(uint64_t output_pixels, uint32_t local, uint32_t preferred) {
-  auto idle = [&](uint32_t p) { return (output_pixels + local * p - 1) / (local * p) * (local * p) - output_pixels; };
-  const uint64_t lanes = (output_pixels + local * preferred - 1) / (local * preferred) * (local * preferred);
-  if (idle(preferred) * 20 <= lanes) return preferred;
+  auto idle = [&](uint32_t p) { return covered(output_pixels, local, p) - output_pixels; };
+  if (idle(preferred) * 20 <= covered(output_pixels, local, preferred)) return preferred;
   uint32_t best = preferred;
   for (uint32_t p : {preferred - 1, preferred + 1})
     if (idle(p) < idle(best)) best = p;
   return best;
 }
 
+// Small maps (the pose network's last stages are 4x5 and 2x3) get fewer pixels per lane, so
+// lanes are not left idle; on CPU drivers larger ones as pixels_per_lane says, unless
+// DYTANVO_CONV_PIX sets the count.
 WorkShape work_shape(const Context& ctx, uint64_t output_pixels) {
   const bool cpu = ctx.info().is_cpu();
-  const bool tuned = std::getenv("DYTANVO_CONV_PIX") && *std::getenv("DYTANVO_CONV_PIX");
+  const bool tuned = tuning("DYTANVO_CONV_PIX", 0) != 0;
   WorkShape s{tuning("DYTANVO_CONV_LOCAL", cpu ? 8 : 64), std::min<uint32_t>(tuning("DYTANVO_CONV_PIX", cpu ? 12 : 2), 16)};
   const uint64_t needed = (output_pixels + s.local - 1) / s.local;
-  if (needed <= s.pixels) {
+  if (needed <= s.pixels)
     s.pixels = uint32_t(std::max<uint64_t>(needed, 1));
-  } else if (cpu && !tuned) {
+  else if (cpu && !tuned)
     s.pixels = pixels_per_lane(output_pixels, s.local, s.pixels);
-  }
   return s;
 }
 
