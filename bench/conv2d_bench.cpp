@@ -5,10 +5,13 @@
 // measured in the same run.
 #include <CLI/CLI.hpp>
 
+#include <cctype>
 #include <chrono>
 #include <cstdio>
 #include <fstream>
 #include <iostream>
+#include <map>
+#include <memory>
 #include <random>
 
 #include "bench_util.h"
@@ -69,11 +72,18 @@ struct Result {
   bench::Stats device_ms;
 };
 
-// winograd_tile: 0 for the direct kernel, else the Winograd output tile (2, 4 or 6).
-Result time_conv(rt::Context& ctx, const ConvShape& s, int iterations, int winograd_tile) {
+// One layer recorded as a program of its own, ready to run. winograd_tile: 0 for the direct
+// kernel, else the Winograd output tile (2, 4 or 6).
+struct LayerProgram {
+  std::unique_ptr<rt::Program> program;
+  double macs = 0;
+};
+
+LayerProgram record_conv(rt::Context& ctx, const ConvShape& s, int winograd_tile) {
   std::mt19937 rng(1);
   std::normal_distribution<float> normal(0.0f, 1.0f);
-  rt::Program program(ctx, s.name);
+  LayerProgram l{std::make_unique<rt::Program>(ctx, s.name)};
+  rt::Program& program = *l.program;
   const auto geometry = rt::ops::Conv2dGeometry::square(3, s.stride, s.dilation, s.dilation);
   std::vector<float> weight(size_t(s.cout) * s.cin * 9), bias(s.cout);
   for (float& v : weight) v = normal(rng) * 0.05f;
@@ -95,17 +105,128 @@ Result time_conv(rt::Context& ctx, const ConvShape& s, int iterations, int winog
   for (float& v : input) v = normal(rng);
   program.write(x, input);
   program.run();  // warm-up (first-touch of memory, JIT caches)
-  std::vector<double> ms;
-  for (int i = 0; i < iterations; ++i) {
-    const auto t0 = std::chrono::steady_clock::now();
-    program.run();
-    const auto timings = program.timings();
-    double device = 0;
-    for (const auto& t : timings) device += t.ms;
-    ms.push_back(!timings.empty() ? device
-                                  : std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+  l.macs = rt::ops::conv2d_macs(x.shape(), w);
+  return l;
+}
+
+// Device milliseconds of one run per kind of dispatch: the part of its name after the layer's
+// (winograd_in, winograd_gemm, winograd_out; the direct kernel is the layer's own name).
+using KindTimes = std::map<std::string, double>;
+
+std::string dispatch_kind(const std::string& dispatch, const std::string& layer) {
+  if (dispatch.size() <= layer.size() + 1) return "conv2d";
+  std::string kind = dispatch.substr(layer.size() + 1);
+  while (!kind.empty() && std::isdigit(static_cast<unsigned char>(kind.back()))) kind.pop_back();  // chunk index
+  return kind;
+}
+
+// One timed run: the sum of its dispatches' device times (wall time where the device has no
+// timestamps), and where `kinds` is given, those times per kind of dispatch.
+double timed_run(rt::Program& program, const std::string& layer = {}, KindTimes* kinds = nullptr) {
+  const auto t0 = std::chrono::steady_clock::now();
+  program.run();
+  const auto timings = program.timings();
+  double device = 0;
+  for (const auto& t : timings) {
+    device += t.ms;
+    if (kinds) (*kinds)[dispatch_kind(t.name, layer)] += t.ms;
   }
-  return {rt::ops::conv2d_macs(x.shape(), w), bench::stats(ms)};
+  return !timings.empty() ? device : std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+}
+
+Result time_conv(rt::Context& ctx, const ConvShape& s, int iterations, int winograd_tile) {
+  LayerProgram l = record_conv(ctx, s, winograd_tile);
+  std::vector<double> ms;
+  for (int i = 0; i < iterations; ++i) ms.push_back(timed_run(*l.program));
+  return {l.macs, bench::stats(ms)};
+}
+
+// Two variants of one layer (tiles a and b, 0 for direct) in one process, run in turn
+// iteration by iteration: on a shared machine, interference then hits both alike, so their
+// ratio is steadier than that of two separate runs. Where a program sits in memory matters too:
+// two copies of one variant, recorded one after the other, measured 0.94-0.97x apart. So each
+// variant is recorded twice, once before and once after the other's copy, every turn runs all
+// four (each variant first every other turn), and a variant's time is its two copies' mean.
+struct PairResult {
+  Result a, b;
+  double paired_ratio = 0;  // the median over turns of B's time over A's
+  std::map<std::string, double> a_kinds, b_kinds;  // median ms per kind of dispatch
+};
+
+// The median over turns of each kind's time.
+std::map<std::string, double> kind_medians(const std::vector<KindTimes>& turns) {
+  std::map<std::string, std::vector<double>> all;
+  for (const auto& turn : turns)
+    for (const auto& [kind, ms] : turn) all[kind].push_back(ms);
+  std::map<std::string, double> medians;
+  for (const auto& [kind, ms] : all) medians[kind] = bench::stats(ms).median;
+  return medians;
+}
+
+PairResult time_pair(rt::Context& ctx, const ConvShape& s, int iterations, int a, int b) {
+  LayerProgram a1 = record_conv(ctx, s, a), b1 = record_conv(ctx, s, b);
+  LayerProgram b2 = record_conv(ctx, s, b), a2 = record_conv(ctx, s, a);
+  std::vector<double> ma, mb, ratios;
+  std::vector<KindTimes> ka, kb;
+  for (int i = 0; i < iterations; ++i) {
+    KindTimes kinds_a, kinds_b;
+    auto run_a = [&](LayerProgram& l) { return timed_run(*l.program, s.name, &kinds_a); };
+    auto run_b = [&](LayerProgram& l) { return timed_run(*l.program, s.name, &kinds_b); };
+    double ta = 0, tb = 0;
+    if (i % 2 == 0) {
+      ta += run_a(a1), tb += run_b(b1);
+      tb += run_b(b2), ta += run_a(a2);
+    } else {
+      tb += run_b(b2), ta += run_a(a2);
+      ta += run_a(a1), tb += run_b(b1);
+    }
+    for (auto* k : {&kinds_a, &kinds_b})
+      for (auto& [kind, ms] : *k) ms /= 2;
+    ma.push_back(ta / 2);
+    mb.push_back(tb / 2);
+    ka.push_back(kinds_a);
+    kb.push_back(kinds_b);
+    ratios.push_back(tb / ta);
+  }
+  return {{a1.macs, bench::stats(ma)}, {b1.macs, bench::stats(mb)}, bench::stats(ratios).median, kind_medians(ka),
+          kind_medians(kb)};
+}
+
+std::string variant_name(int tile) { return tile ? "F(" + std::to_string(tile) + "x" + std::to_string(tile) + ")" : "direct"; }
+
+// --versus: each shape's two variants side by side, medians and minima, and B's time over A's.
+void compare_variants(rt::Context& ctx, const std::vector<ConvShape>& shapes, int iterations, int a, int b,
+                      const std::string& json_path) {
+  const std::string na = variant_name(a), nb = variant_name(b);
+  std::printf("\nA: %s, B: %s, run in turn, %d iterations each\n", na.c_str(), nb.c_str(), iterations);
+  std::printf("%-15s %9s %12s %12s %12s %12s %9s %9s %9s\n", "layer", "in HxW", "A ms (med)", "A ms (min)",
+              "B ms (med)", "B ms (min)", "B/A med", "B/A min", "B/A pair");
+  nlohmann::json out = {{"device", ctx.info().name}, {"driver", ctx.info().driver}, {"commit", bench::git_commit()},
+                        {"a", na}, {"b", nb}, {"layers", nlohmann::json::array()}};
+  double total_a = 0, total_b = 0;
+  for (const auto& s : shapes) {
+    const PairResult r = time_pair(ctx, s, iterations, a, b);
+    const Result &ra = r.a, &rb = r.b;
+    char hw[32];
+    std::snprintf(hw, sizeof hw, "%dx%d", s.h, s.w);
+    std::printf("%-15s %9s %12.3f %12.3f %12.3f %12.3f %9.3f %9.3f %9.3f\n", s.name, hw, ra.device_ms.median,
+                ra.device_ms.min, rb.device_ms.median, rb.device_ms.min, rb.device_ms.median / ra.device_ms.median,
+                rb.device_ms.min / ra.device_ms.min, r.paired_ratio);
+    for (const auto& [tag, kinds] : {std::pair{"A", &r.a_kinds}, std::pair{"B", &r.b_kinds}}) {
+      std::printf("  %s:", tag);
+      for (const auto& [kind, ms] : *kinds) std::printf(" %s %.3f", kind.c_str(), ms);
+      std::printf("\n");
+    }
+    std::fflush(stdout);
+    out["layers"].push_back({{"name", s.name}, {"a_ms_median", ra.device_ms.median}, {"a_ms_min", ra.device_ms.min},
+                             {"a_kinds_ms", r.a_kinds}, {"b_kinds_ms", r.b_kinds},
+                             {"b_ms_median", rb.device_ms.median}, {"b_ms_min", rb.device_ms.min},
+                             {"paired_ratio", r.paired_ratio}});
+    total_a += ra.device_ms.median;
+    total_b += rb.device_ms.median;
+  }
+  std::printf("%-15s %9s %12.3f %12s %12.3f %12s %9.3f\n", "total", "", total_a, "", total_b, "", total_b / total_a);
+  if (!json_path.empty()) std::ofstream(json_path) << out.dump(2) << "\n";
 }
 
 }  // namespace
@@ -114,7 +235,7 @@ int main(int argc, char** argv) {
   CLI::App app{"conv2d throughput on the PWC-Net layer shapes at 448x640"};
   int threads = 0, iterations = 3;
   bool peers = false;
-  int winograd_tile = 0;
+  int winograd_tile = 0, versus = -1;
   std::string json_path, only, peer_script = DYTANVO_BENCH_DIR "/peers/torch_conv2d.py",
                                   python = DYTANVO_PYTHON_PATH;
   app.add_option("--threads", threads, "CPU threads for lavapipe (LP_NUM_THREADS) and PyTorch; default: all cores");
@@ -124,6 +245,11 @@ int main(int argc, char** argv) {
                  "Winograd for the 3x3 stride-1 layers with this output tile: 2 for F(2x2,3x3), 4 for F(4x4,3x3), "
                  "6 for F(6x6,3x3) (MACs stay the direct count)")
       ->check(CLI::IsMember({2, 4, 6}));
+  app.add_option("--versus", versus,
+                 "compare with this variant in the same process, the two run in turn iteration by iteration: 0 "
+                 "for the direct kernel, or a Winograd tile (2, 4, 6); the steadier comparison on a shared machine")
+      ->check(CLI::IsMember({0, 2, 4, 6}))
+      ->excludes("--peers");
   app.add_option("--only", only, "run only shapes whose name contains this");
   app.add_option("--json", json_path, "write the results as JSON");
   app.add_option("--python", python, "Python interpreter with torch, for --peers");
@@ -160,6 +286,10 @@ int main(int argc, char** argv) {
       peer_ms = bench::run_json_command(python + " " + peer_script, request.dump());
     }
 
+    if (versus >= 0) {
+      compare_variants(ctx, shapes, iterations, winograd_tile, versus, json_path);
+      return 0;
+    }
     std::printf("\n%-15s %5s %5s %9s %8s %10s %10s %8s", "layer", "cin", "cout", "in HxW", "GMAC", "ms (med)", "GFLOP/s",
                 "%peak");
     if (peers) std::printf(" %10s %8s", "torch ms", "speedup");

@@ -7,6 +7,7 @@ add_library(dytanvo_runtime STATIC
   context.cpp
   kernel.cpp
   buffer.cpp
+  host_memory.cpp
   tensor.cpp
   arena.cpp
   hazard.cpp

@@ -2,6 +2,7 @@
 
 #include "runtime/context.h"
 #include "runtime/error.h"
+#include "runtime/host_memory.h"
 
 namespace dytanvo::rt {
 
@@ -12,10 +13,13 @@ Buffer::Buffer(const Context& ctx, uint64_t bytes, Kind kind, std::string name)
   if (kind == Kind::Device && bytes > ctx.info().max_storage_buffer_range)
     throw RuntimeError("buffer '" + name_ + "' needs " + std::to_string(bytes) + " bytes, more than the device's maxStorageBufferRange " +
                        std::to_string(ctx.info().max_storage_buffer_range));
+  const bool import = kind == Kind::Device && ctx.info().host_pointer_import && bytes >= kHostImportMinBytes;
+  VkExternalMemoryBufferCreateInfo external{VK_STRUCTURE_TYPE_EXTERNAL_MEMORY_BUFFER_CREATE_INFO};
+  external.handleTypes = VK_EXTERNAL_MEMORY_HANDLE_TYPE_HOST_ALLOCATION_BIT_EXT;
   VkBufferCreateInfo bi{VK_STRUCTURE_TYPE_BUFFER_CREATE_INFO};
+  bi.pNext = import ? &external : nullptr;
   bi.size = bytes;
-  bi.usage = VK_BUFFER_USAGE_TRANSFER_SRC_BIT | VK_BUFFER_USAGE_TRANSFER_DST_BIT |
-             (kind == Kind::Device ? VK_BUFFER_USAGE_STORAGE_BUFFER_BIT | VK_BUFFER_USAGE_UNIFORM_TEXEL_BUFFER_BIT : 0);
+  bi.usage = kind == Kind::Device ? kDeviceBufferUsage : VK_BUFFER_USAGE_TRANSFER_SRC_BIT | VK_BUFFER_USAGE_TRANSFER_DST_BIT;
   bi.sharingMode = VK_SHARING_MODE_EXCLUSIVE;
   vk_check(vkCreateBuffer(device_, &bi, nullptr, &buffer_), "vkCreateBuffer" + what);
 
@@ -23,14 +27,26 @@ Buffer::Buffer(const Context& ctx, uint64_t bytes, Kind kind, std::string name)
   vkGetBufferMemoryRequirements(device_, buffer_, &req);
   const VkMemoryPropertyFlags host = VK_MEMORY_PROPERTY_HOST_VISIBLE_BIT | VK_MEMORY_PROPERTY_HOST_COHERENT_BIT;
   VkMemoryAllocateInfo ai{VK_STRUCTURE_TYPE_MEMORY_ALLOCATE_INFO};
-  ai.allocationSize = req.size;
-  ai.memoryTypeIndex = kind == Kind::Device
-                           ? ctx.memory_type(req.memoryTypeBits, VK_MEMORY_PROPERTY_DEVICE_LOCAL_BIT, 0)
-                           : ctx.memory_type(req.memoryTypeBits, host | VK_MEMORY_PROPERTY_HOST_CACHED_BIT, host);
-  VkResult r = vkAllocateMemory(device_, &ai, nullptr, &memory_);
-  if (r != VK_SUCCESS) {
+  VkImportMemoryHostPointerInfoEXT imported{VK_STRUCTURE_TYPE_IMPORT_MEMORY_HOST_POINTER_INFO_EXT};
+  try {
+    if (import) {
+      host_ = std::make_unique<HugePageMapping>(req.size);
+      imported.handleType = VK_EXTERNAL_MEMORY_HANDLE_TYPE_HOST_ALLOCATION_BIT_EXT;
+      imported.pHostPointer = host_->data();
+      ai.pNext = &imported;
+      ai.allocationSize = host_->bytes();
+      ai.memoryTypeIndex = ctx.memory_type(req.memoryTypeBits & ctx.host_pointer_memory_types(host_->data()),
+                                           VK_MEMORY_PROPERTY_DEVICE_LOCAL_BIT, 0);
+    } else {
+      ai.allocationSize = req.size;
+      ai.memoryTypeIndex = kind == Kind::Device
+                               ? ctx.memory_type(req.memoryTypeBits, VK_MEMORY_PROPERTY_DEVICE_LOCAL_BIT, 0)
+                               : ctx.memory_type(req.memoryTypeBits, host | VK_MEMORY_PROPERTY_HOST_CACHED_BIT, host);
+    }
+    vk_check(vkAllocateMemory(device_, &ai, nullptr, &memory_), "vkAllocateMemory" + what);
+  } catch (...) {
     vkDestroyBuffer(device_, buffer_, nullptr);
-    vk_check(r, "vkAllocateMemory" + what);
+    throw;
   }
   vk_check(vkBindBufferMemory(device_, buffer_, memory_, 0), "vkBindBufferMemory" + what);
   if (kind == Kind::Staging) vk_check(vkMapMemory(device_, memory_, 0, VK_WHOLE_SIZE, 0, &mapped_), "vkMapMemory" + what);

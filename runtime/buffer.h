@@ -5,6 +5,7 @@
 #include <vulkan/vulkan.h>
 
 #include <cstdint>
+#include <memory>
 #include <string>
 
 #include "runtime/tensor.h"
@@ -12,6 +13,17 @@
 namespace dytanvo::rt {
 
 class Context;
+class HugePageMapping;
+
+// What a device buffer is created for: tensors bound as storage buffers and texel buffers, and
+// copies to and from staging buffers.
+constexpr VkBufferUsageFlags kDeviceBufferUsage = VK_BUFFER_USAGE_TRANSFER_SRC_BIT | VK_BUFFER_USAGE_TRANSFER_DST_BIT |
+                                                  VK_BUFFER_USAGE_STORAGE_BUFFER_BIT |
+                                                  VK_BUFFER_USAGE_UNIFORM_TEXEL_BUFFER_BIT;
+// Device buffers from this size on are imported host memory where the device allows it
+// (DeviceInfo::host_pointer_import): rounded up to whole 2 MiB pages, smaller ones would waste
+// too much.
+constexpr uint64_t kHostImportMinBytes = uint64_t(2) << 20;
 
 class Buffer {
  public:
@@ -25,6 +37,8 @@ class Buffer {
   uint64_t bytes() const { return bytes_; }
   const std::string& name() const { return name_; }
   void* mapped() const { return mapped_; }  // staging buffers only
+  // The imported host memory behind a device buffer, or null (see kHostImportMinBytes).
+  const HugePageMapping* host_memory() const { return host_.get(); }
   // A view of the whole buffer for uniform texel buffer bindings (made once per format): one
   // texel per element (R32_SFLOAT / R16_SFLOAT) when `components` is 1, one per 4 elements
   // (R32G32B32A32_SFLOAT / R16G16B16A16_SFLOAT) when 4.
@@ -36,6 +50,7 @@ class Buffer {
   VkDeviceMemory memory_ = VK_NULL_HANDLE;
   uint64_t bytes_;
   void* mapped_ = nullptr;
+  std::unique_ptr<HugePageMapping> host_;
   VkBufferView views_[2][2] = {};  // [fp16][4 components]
   std::string name_;
 };

@@ -8,7 +8,9 @@
 #include <fstream>
 #include <iostream>
 
+#include "runtime/buffer.h"
 #include "runtime/error.h"
+#include "runtime/host_memory.h"
 #include "runtime/kernel.h"
 
 namespace dytanvo::rt {
@@ -26,6 +28,39 @@ bool supports_fp16_storage(VkPhysicalDevice device, uint32_t api_version) {
     if (!(fp.bufferFeatures & VK_FORMAT_FEATURE_UNIFORM_TEXEL_BUFFER_BIT)) return false;
   }
   return storage16.storageBuffer16BitAccess == VK_TRUE;
+}
+
+bool has_device_extension(VkPhysicalDevice device, const char* name) {
+  uint32_t n = 0;
+  if (vkEnumerateDeviceExtensionProperties(device, nullptr, &n, nullptr) != VK_SUCCESS) return false;
+  std::vector<VkExtensionProperties> extensions(n);
+  if (vkEnumerateDeviceExtensionProperties(device, nullptr, &n, extensions.data()) != VK_SUCCESS) return false;
+  for (const auto& e : extensions)
+    if (std::strcmp(e.extensionName, name) == 0) return true;
+  return false;
+}
+
+// Whether device buffers (kDeviceBufferUsage) can be bound to imported host allocations: CPU
+// drivers only (see DeviceInfo::host_pointer_import), unless DYTANVO_HUGE_PAGES=0.
+bool supports_host_pointer_import(VkPhysicalDevice device, VkPhysicalDeviceType type, uint32_t api_version) {
+  const char* env = std::getenv("DYTANVO_HUGE_PAGES");
+  if (env && std::string(env) == "0") return false;
+  if (type != VK_PHYSICAL_DEVICE_TYPE_CPU || api_version < VK_API_VERSION_1_1 ||
+      !has_device_extension(device, VK_EXT_EXTERNAL_MEMORY_HOST_EXTENSION_NAME))
+    return false;
+  VkPhysicalDeviceExternalBufferInfo bi{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_EXTERNAL_BUFFER_INFO};
+  bi.usage = kDeviceBufferUsage;
+  bi.handleType = VK_EXTERNAL_MEMORY_HANDLE_TYPE_HOST_ALLOCATION_BIT_EXT;
+  VkExternalBufferProperties props{VK_STRUCTURE_TYPE_EXTERNAL_BUFFER_PROPERTIES};
+  vkGetPhysicalDeviceExternalBufferProperties(device, &bi, &props);
+  if (!(props.externalMemoryProperties.externalMemoryFeatures & VK_EXTERNAL_MEMORY_FEATURE_IMPORTABLE_BIT)) return false;
+  // The mappings are aligned to 2 MiB; a device asking for more could not take them.
+  VkPhysicalDeviceExternalMemoryHostPropertiesEXT host{
+      VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_EXTERNAL_MEMORY_HOST_PROPERTIES_EXT};
+  VkPhysicalDeviceProperties2 p2{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_PROPERTIES_2};
+  p2.pNext = &host;
+  vkGetPhysicalDeviceProperties2(device, &p2);
+  return host.minImportedHostPointerAlignment > 0 && HugePageMapping::kHugePage % host.minImportedHostPointerAlignment == 0;
 }
 
 constexpr const char* kValidationLayer = "VK_LAYER_KHRONOS_validation";
@@ -215,6 +250,7 @@ void Context::choose_device(const std::string& wanted, bool verbose) {
   info_.max_texel_buffer_elements = p.limits.maxTexelBufferElements;
   info_.timestamp_period_ns = p.limits.timestampPeriod;
   info_.fp16_storage = supports_fp16_storage(physical_, p.apiVersion);
+  info_.host_pointer_import = supports_host_pointer_import(physical_, p.deviceType, p.apiVersion);
   vkGetPhysicalDeviceMemoryProperties(physical_, &memory_);
   if (verbose)
     std::fprintf(stderr, "dytanvo: device %d of %u: %s (%s, %s), subgroup %u\n", chosen, n, info_.name.c_str(),
@@ -248,8 +284,18 @@ void Context::create_device() {
   if (info_.fp16_storage) di.pNext = &storage16;
   di.queueCreateInfoCount = 1;
   di.pQueueCreateInfos = &qi;
+  const char* host_import = VK_EXT_EXTERNAL_MEMORY_HOST_EXTENSION_NAME;
+  if (info_.host_pointer_import) {
+    di.enabledExtensionCount = 1;
+    di.ppEnabledExtensionNames = &host_import;
+  }
   vk_check(vkCreateDevice(physical_, &di, nullptr, &device_), "vkCreateDevice(" + info_.name + ")");
   vkGetDeviceQueue(device_, queue_family_, 0, &queue_);
+  if (info_.host_pointer_import) {
+    get_host_pointer_properties_ = reinterpret_cast<PFN_vkGetMemoryHostPointerPropertiesEXT>(
+        vkGetDeviceProcAddr(device_, "vkGetMemoryHostPointerPropertiesEXT"));
+    if (!get_host_pointer_properties_) info_.host_pointer_import = false;
+  }
 
   VkCommandPoolCreateInfo pi{VK_STRUCTURE_TYPE_COMMAND_POOL_CREATE_INFO};
   pi.flags = VK_COMMAND_POOL_CREATE_RESET_COMMAND_BUFFER_BIT;
@@ -304,6 +350,14 @@ uint32_t Context::memory_type(uint32_t type_bits, VkMemoryPropertyFlags wanted, 
     for (uint32_t i = 0; i < memory_.memoryTypeCount; ++i)
       if ((type_bits & (1u << i)) && (memory_.memoryTypes[i].propertyFlags & flags) == flags) return i;
   throw RuntimeError("device " + info_.name + " has no suitable memory type");
+}
+
+uint32_t Context::host_pointer_memory_types(void* pointer) const {
+  if (!get_host_pointer_properties_) throw RuntimeError("device " + info_.name + " does not import host memory");
+  VkMemoryHostPointerPropertiesEXT props{VK_STRUCTURE_TYPE_MEMORY_HOST_POINTER_PROPERTIES_EXT};
+  vk_check(get_host_pointer_properties_(device_, VK_EXTERNAL_MEMORY_HANDLE_TYPE_HOST_ALLOCATION_BIT_EXT, pointer, &props),
+           "vkGetMemoryHostPointerPropertiesEXT");
+  return props.memoryTypeBits;
 }
 
 const Kernel& Context::kernel(const KernelDesc& desc) {

@@ -47,6 +47,10 @@ struct DeviceInfo {
   bool timestamps = false;
   // fp16 storage programs: 16-bit storage-buffer access plus R16F and RGBA16F uniform texel buffers.
   bool fp16_storage = false;
+  // Device buffers of kHostImportMinBytes and more live in host memory the runtime maps with
+  // huge pages and imports (VK_EXT_external_memory_host; see host_memory.h): CPU drivers only,
+  // where device memory is host memory anyway. DYTANVO_HUGE_PAGES=0 turns it off.
+  bool host_pointer_import = false;
   bool is_cpu() const { return type == "CPU"; }
 };
 
@@ -65,6 +69,8 @@ class Context {
   VkPipelineCache pipeline_cache() const { return pipeline_cache_; }
   const DeviceInfo& info() const { return info_; }
   uint32_t memory_type(uint32_t type_bits, VkMemoryPropertyFlags wanted, VkMemoryPropertyFlags fallback) const;
+  // The memory types a host allocation at `pointer` can be imported as (host_pointer_import only).
+  uint32_t host_pointer_memory_types(void* pointer) const;
 
   // Compiled pipelines are shared by everything that runs on this context.
   const Kernel& kernel(const KernelDesc& desc);
@@ -106,6 +112,7 @@ class Context {
   VkPipelineCache pipeline_cache_ = VK_NULL_HANDLE;
   std::filesystem::path cache_file_;
   VkPhysicalDeviceMemoryProperties memory_{};
+  PFN_vkGetMemoryHostPointerPropertiesEXT get_host_pointer_properties_ = nullptr;
   DeviceInfo info_;
   std::atomic<uint64_t> validation_messages_{0};
   std::map<std::string, std::unique_ptr<Kernel>> kernels_;

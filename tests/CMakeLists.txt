@@ -21,7 +21,7 @@ target_link_libraries(dytanvo_test_support PUBLIC dytanvo_runtime dytanvo_weight
 target_compile_definitions(dytanvo_test_support PUBLIC DYTANVO_FIXTURE_DIR="${DYTANVO_FIXTURE_DIR}")
 
 # Unit tests of the device-free pieces (arena planner, hazard tracker).
-add_executable(runtime_unit_tests runtime/arena_test.cpp runtime/hazard_test.cpp)
+add_executable(runtime_unit_tests runtime/arena_test.cpp runtime/hazard_test.cpp runtime/host_memory_test.cpp)
 target_link_libraries(runtime_unit_tests dytanvo_runtime GTest::gtest_main)
 gtest_discover_tests(runtime_unit_tests DISCOVERY_TIMEOUT 60)
 
