@@ -27,29 +27,47 @@ Buffer::Buffer(const Context& ctx, uint64_t bytes, Kind kind, std::string name)
   vkGetBufferMemoryRequirements(device_, buffer_, &req);
   const VkMemoryPropertyFlags host = VK_MEMORY_PROPERTY_HOST_VISIBLE_BIT | VK_MEMORY_PROPERTY_HOST_COHERENT_BIT;
   VkMemoryAllocateInfo ai{VK_STRUCTURE_TYPE_MEMORY_ALLOCATE_INFO};
-  VkImportMemoryHostPointerInfoEXT imported{VK_STRUCTURE_TYPE_IMPORT_MEMORY_HOST_POINTER_INFO_EXT};
+  ai.allocationSize = req.size;
   try {
-    if (import) {
-      host_ = std::make_unique<HugePageMapping>(req.size);
-      imported.handleType = VK_EXTERNAL_MEMORY_HANDLE_TYPE_HOST_ALLOCATION_BIT_EXT;
-      imported.pHostPointer = host_->data();
-      ai.pNext = &imported;
-      ai.allocationSize = host_->bytes();
-      ai.memoryTypeIndex = ctx.memory_type(req.memoryTypeBits & ctx.host_pointer_memory_types(host_->data()),
-                                           VK_MEMORY_PROPERTY_DEVICE_LOCAL_BIT, 0);
-    } else {
-      ai.allocationSize = req.size;
+    if (!(import && import_host_memory(ctx, req))) {
       ai.memoryTypeIndex = kind == Kind::Device
                                ? ctx.memory_type(req.memoryTypeBits, VK_MEMORY_PROPERTY_DEVICE_LOCAL_BIT, 0)
                                : ctx.memory_type(req.memoryTypeBits, host | VK_MEMORY_PROPERTY_HOST_CACHED_BIT, host);
+      vk_check(vkAllocateMemory(device_, &ai, nullptr, &memory_), "vkAllocateMemory" + what);
     }
-    vk_check(vkAllocateMemory(device_, &ai, nullptr, &memory_), "vkAllocateMemory" + what);
   } catch (...) {
     vkDestroyBuffer(device_, buffer_, nullptr);
     throw;
   }
   vk_check(vkBindBufferMemory(device_, buffer_, memory_, 0), "vkBindBufferMemory" + what);
   if (kind == Kind::Staging) vk_check(vkMapMemory(device_, memory_, 0, VK_WHOLE_SIZE, 0, &mapped_), "vkMapMemory" + what);
+}
+
+// Maps huge-page host memory for the buffer and imports it as its memory; false (nothing kept)
+// where that fails or the device turns the import down, so that the driver's own memory serves.
+bool Buffer::import_host_memory(const Context& ctx, const VkMemoryRequirements& req) {
+  std::unique_ptr<HugePageMapping> mapping;
+  uint32_t types = 0;
+  try {
+    mapping = std::make_unique<HugePageMapping>(req.size);
+    types = req.memoryTypeBits & ctx.host_pointer_memory_types(mapping->data());
+  } catch (const RuntimeError&) {
+    return false;  // no mapping (out of address space) or no answer from the driver
+  }
+  if (types == 0) return false;
+  VkImportMemoryHostPointerInfoEXT imported{VK_STRUCTURE_TYPE_IMPORT_MEMORY_HOST_POINTER_INFO_EXT};
+  imported.handleType = VK_EXTERNAL_MEMORY_HANDLE_TYPE_HOST_ALLOCATION_BIT_EXT;
+  imported.pHostPointer = mapping->data();
+  VkMemoryAllocateInfo ai{VK_STRUCTURE_TYPE_MEMORY_ALLOCATE_INFO};
+  ai.pNext = &imported;
+  ai.allocationSize = mapping->bytes();
+  ai.memoryTypeIndex = ctx.memory_type(types, VK_MEMORY_PROPERTY_DEVICE_LOCAL_BIT, 0);
+  if (vkAllocateMemory(device_, &ai, nullptr, &memory_) != VK_SUCCESS) {
+    memory_ = VK_NULL_HANDLE;
+    return false;
+  }
+  host_ = std::move(mapping);
+  return true;
 }
 
 VkBufferView Buffer::texel_view(int components, Element element) {

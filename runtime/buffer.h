@@ -45,6 +45,8 @@ class Buffer {
   VkBufferView texel_view(int components, Element element);
 
  private:
+  bool import_host_memory(const Context& ctx, const VkMemoryRequirements& req);
+
   VkDevice device_;
   VkBuffer buffer_ = VK_NULL_HANDLE;
   VkDeviceMemory memory_ = VK_NULL_HANDLE;

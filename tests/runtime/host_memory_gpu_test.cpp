@@ -3,6 +3,8 @@
 // transfer as on driver-allocated memory, with the validation layer watching.
 #include <gtest/gtest.h>
 
+#include <cstdlib>
+
 #include "runtime/buffer.h"
 #include "runtime/host_memory.h"
 #include "runtime/ops/conv2d.h"
@@ -26,6 +28,21 @@ TEST_F(GpuTest, LargeDeviceBuffersAreImportedOnCpuDrivers) {
   EXPECT_EQ(small.host_memory(), nullptr);
   rt::Buffer staging(context(), rt::kHostImportMinBytes * 2, rt::Buffer::Kind::Staging, "staging");
   EXPECT_EQ(staging.host_memory(), nullptr);
+}
+
+// DYTANVO_HUGE_PAGES=0 keeps every buffer in the driver's own memory (for comparing the two).
+TEST_F(GpuTest, HugePagesCanBeTurnedOff) {
+  if (!context().info().host_pointer_import) GTEST_SKIP() << "the device imports no host memory anyway";
+  setenv("DYTANVO_HUGE_PAGES", "0", 1);
+  rt::ContextOptions options;
+  options.validation = true;
+  options.cache_dir = "none";
+  rt::Context plain(options);
+  unsetenv("DYTANVO_HUGE_PAGES");
+  EXPECT_FALSE(plain.info().host_pointer_import);
+  rt::Buffer large(plain, rt::kHostImportMinBytes * 2, rt::Buffer::Kind::Device, "large");
+  EXPECT_EQ(large.host_memory(), nullptr);
+  EXPECT_EQ(plain.validation_messages(), 0u);
 }
 
 // A 1x1 convolution (x3) between tensors of 4 MiB each, so the arena holding them is imported
