@@ -141,7 +141,36 @@ Result time_conv(rt::Context& ctx, const ConvShape& s, int iterations, int winog
   return {l.macs, bench::stats(ms)};
 }
 
-// Two variants of one layer (tiles a and b, 0 for direct) in one process, run in turn
+// One way to run a layer: the direct kernel (tile 0) or a Winograd tile, recorded with an
+// environment variable set where `env` is NAME=VALUE (the DYTANVO_CONV_* tuning variables are
+// read when a layer is recorded).
+struct Variant {
+  int tile = 0;
+  std::string env;
+
+  std::string name() const {
+    const std::string kernel = tile ? "F(" + std::to_string(tile) + "x" + std::to_string(tile) + ")" : "direct";
+    return env.empty() ? kernel : kernel + " with " + env;
+  }
+  LayerProgram record(rt::Context& ctx, const ConvShape& s) const {
+    if (env.empty()) return record_conv(ctx, s, tile);
+    const std::string key = env.substr(0, env.find('='));
+    const char* before = std::getenv(key.c_str());
+    const std::string saved = before ? before : "";
+    setenv(key.c_str(), env.substr(key.size() + 1).c_str(), 1);
+    LayerProgram l;
+    try {
+      l = record_conv(ctx, s, tile);
+    } catch (...) {
+      before ? setenv(key.c_str(), saved.c_str(), 1) : unsetenv(key.c_str());
+      throw;
+    }
+    before ? setenv(key.c_str(), saved.c_str(), 1) : unsetenv(key.c_str());
+    return l;
+  }
+};
+
+// Two variants of one layer in one process, run in turn
 // iteration by iteration: on a shared machine, interference then hits both alike, so their
 // ratio is steadier than that of two separate runs. Where a program sits in memory matters too:
 // two copies of one variant, recorded one after the other, measured 0.94-0.97x apart. So each
@@ -163,9 +192,9 @@ std::map<std::string, double> kind_medians(const std::vector<KindTimes>& turns) 
   return medians;
 }
 
-PairResult time_pair(rt::Context& ctx, const ConvShape& s, int iterations, int a, int b) {
-  LayerProgram a1 = record_conv(ctx, s, a), b1 = record_conv(ctx, s, b);
-  LayerProgram b2 = record_conv(ctx, s, b), a2 = record_conv(ctx, s, a);
+PairResult time_pair(rt::Context& ctx, const ConvShape& s, int iterations, const Variant& a, const Variant& b) {
+  LayerProgram a1 = a.record(ctx, s), b1 = b.record(ctx, s);
+  LayerProgram b2 = b.record(ctx, s), a2 = a.record(ctx, s);
   std::vector<double> ma, mb, ratios;
   std::vector<KindTimes> ka, kb;
   for (int i = 0; i < iterations; ++i) {
@@ -192,12 +221,10 @@ PairResult time_pair(rt::Context& ctx, const ConvShape& s, int iterations, int a
           kind_medians(kb)};
 }
 
-std::string variant_name(int tile) { return tile ? "F(" + std::to_string(tile) + "x" + std::to_string(tile) + ")" : "direct"; }
-
 // --versus: each shape's two variants side by side, medians and minima, and B's time over A's.
-void compare_variants(rt::Context& ctx, const std::vector<ConvShape>& shapes, int iterations, int a, int b,
-                      const std::string& json_path) {
-  const std::string na = variant_name(a), nb = variant_name(b);
+void compare_variants(rt::Context& ctx, const std::vector<ConvShape>& shapes, int iterations, const Variant& a,
+                      const Variant& b, const std::string& json_path) {
+  const std::string na = a.name(), nb = b.name();
   std::printf("\nA: %s, B: %s, run in turn, %d iterations each\n", na.c_str(), nb.c_str(), iterations);
   std::printf("%-15s %9s %12s %12s %12s %12s %9s %9s %9s\n", "layer", "in HxW", "A ms (med)", "A ms (min)",
               "B ms (med)", "B ms (min)", "B/A med", "B/A min", "B/A pair");
@@ -236,6 +263,7 @@ int main(int argc, char** argv) {
   int threads = 0, iterations = 3;
   bool peers = false;
   int winograd_tile = 0, versus = -1;
+  std::string versus_env;
   std::string json_path, only, peer_script = DYTANVO_BENCH_DIR "/peers/torch_conv2d.py",
                                   python = DYTANVO_PYTHON_PATH;
   app.add_option("--threads", threads, "CPU threads for lavapipe (LP_NUM_THREADS) and PyTorch; default: all cores");
@@ -249,6 +277,15 @@ int main(int argc, char** argv) {
                  "compare with this variant in the same process, the two run in turn iteration by iteration: 0 "
                  "for the direct kernel, or a Winograd tile (2, 4, 6); the steadier comparison on a shared machine")
       ->check(CLI::IsMember({0, 2, 4, 6}))
+      ->excludes("--peers");
+  app.add_option("--versus-env", versus_env,
+                 "compare like --versus, B recorded with this DYTANVO_ tuning variable set (NAME=VALUE, e.g. "
+                 "DYTANVO_CONV_PIX=8); B takes --versus's tile if given, else A's")
+      ->check([](const std::string& v) {
+        return v.rfind("DYTANVO_", 0) == 0 && v.find('=') != std::string::npos && v.find('=') + 1 < v.size()
+                   ? std::string()
+                   : "expected DYTANVO_NAME=VALUE, not '" + v + "'";
+      })
       ->excludes("--peers");
   app.add_option("--only", only, "run only shapes whose name contains this");
   app.add_option("--json", json_path, "write the results as JSON");
@@ -286,8 +323,9 @@ int main(int argc, char** argv) {
       peer_ms = bench::run_json_command(python + " " + peer_script, request.dump());
     }
 
-    if (versus >= 0) {
-      compare_variants(ctx, shapes, iterations, winograd_tile, versus, json_path);
+    if (versus >= 0 || !versus_env.empty()) {
+      compare_variants(ctx, shapes, iterations, Variant{winograd_tile, ""},
+                       Variant{versus >= 0 ? versus : winograd_tile, versus_env}, json_path);
       return 0;
     }
     std::printf("\n%-15s %5s %5s %9s %8s %10s %10s %8s", "layer", "cin", "cout", "in HxW", "GMAC", "ms (med)", "GFLOP/s",

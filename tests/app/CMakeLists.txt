@@ -10,3 +10,9 @@ add_test(NAME dytanvo_bench_rounds_smoke
          COMMAND ${DYTANVO_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/check_bench.py $<TARGET_FILE:dytanvo-bench>
                  ${CMAKE_CURRENT_BINARY_DIR}/bench_work)
 set_tests_properties(dytanvo_bench_rounds_smoke PROPERTIES LABELS gpu TIMEOUT 600)
+
+# `dytanvo-conv-bench --versus` / `--versus-env` on a small layer with validation on.
+add_test(NAME dytanvo_conv_bench_versus_smoke
+         COMMAND ${DYTANVO_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/check_conv_bench.py $<TARGET_FILE:dytanvo-conv-bench>
+                 ${CMAKE_CURRENT_BINARY_DIR}/conv_bench_work)
+set_tests_properties(dytanvo_conv_bench_versus_smoke PROPERTIES LABELS gpu TIMEOUT 600)

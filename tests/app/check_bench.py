@@ -10,13 +10,7 @@ import statistics
 import subprocess
 import sys
 
-failures = []
-
-
-def check(condition, message):
-    print(("ok   " if condition else "FAIL ") + message)
-    if not condition:
-        failures.append(message)
+from smoke import check, finish
 
 
 def main():
@@ -51,5 +45,4 @@ def main():
 
 if __name__ == "__main__":
     main()
-    print("%d failure(s)" % len(failures))
-    sys.exit(1 if failures else 0)
+    finish()
