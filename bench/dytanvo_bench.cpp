@@ -225,9 +225,10 @@ int main(int argc, char** argv) {
                 ctx.info().name.c_str(), ctx.info().type.c_str(), ctx.info().driver.c_str(), threads,
                 bench::git_commit().c_str(), H, W, pairs, warmup, fp16 ? "fp16" : "fp32");
     const uint64_t device_bytes = vo.arena_bytes() + vo.scratch_bytes() + vo.weight_bytes();
-    std::printf("arena %.1f MiB, scratch %.1f MiB, weights %.1f MiB: %.1f MiB of device memory\n\n",
+    std::printf("arena %.1f MiB, scratch %.1f MiB, weights %.1f MiB: %.1f MiB of device memory%s\n\n",
                 vo.arena_bytes() / 1048576.0, vo.scratch_bytes() / 1048576.0, vo.weight_bytes() / 1048576.0,
-                device_bytes / 1048576.0);
+                device_bytes / 1048576.0,
+                ctx.info().host_pointer_import ? " (buffers of 2 MiB and more in huge-page host memory)" : "");
     // PyTorch's time per stage: the median of its rounds' medians.
     nlohmann::json peer;
     for (const char* key : {"matching_ms", "pose_ms", "pair_ms"}) {
@@ -243,7 +244,8 @@ int main(int argc, char** argv) {
                           {"commit", bench::git_commit()}, {"size", size}, {"storage", fp16 ? "fp16" : "fp32"},
                           {"arena_bytes", vo.arena_bytes()},
                           {"weight_bytes", vo.weight_bytes()}, {"scratch_bytes", vo.scratch_bytes()},
-                          {"device_bytes", device_bytes}, {"stages", nlohmann::json::object()}};
+                          {"device_bytes", device_bytes}, {"huge_pages", ctx.info().host_pointer_import},
+                          {"stages", nlohmann::json::object()}};
     auto row = [&](const std::string& name, const std::vector<double>& v, double macs, const char* peer_key) {
       const auto s = bench::stats(v);
       std::printf("%-34s %10.2f %10.2f %10.2f", name.c_str(), s.median, s.min, s.max);

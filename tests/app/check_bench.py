@@ -26,6 +26,7 @@ def main():
     if p.returncode != 0:
         return
     result = json.load(open(out))
+    check(isinstance(result.get("huge_pages"), bool), "says whether device buffers are in huge pages")
     rounds = result.get("rounds", [])
     check(len(rounds) == 2, "two rounds recorded")
     keys = ("matching_ms", "pose_ms", "pair_ms")
