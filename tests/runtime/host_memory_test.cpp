@@ -53,12 +53,25 @@ TEST(HugePageMapping, RoundsUpToWholeAlignedHugePages) {
   EXPECT_EQ(bytes[m.bytes() / 2], 0xab);
 }
 
+// Whether this process may have transparent huge pages at all ("THP_enabled" in
+// /proc/self/status; 0 after prctl(PR_SET_THP_DISABLE), as some container runtimes set).
+bool thp_enabled_for_process() {
+  std::ifstream status("/proc/self/status");
+  std::string line;
+  while (std::getline(status, line))
+    if (line.rfind("THP_enabled:", 0) == 0) return std::stoi(line.substr(12)) != 0;
+  return true;  // kernels before 5.0 do not say
+}
+
 TEST(HugePageMapping, IsAdvisedForTransparentHugePages) {
   const std::string mode = thp_mode();
   if (mode.empty() || mode == "never") GTEST_SKIP() << "the kernel's transparent huge pages are off (" << mode << ")";
+  if (!thp_enabled_for_process()) GTEST_SKIP() << "transparent huge pages are disabled for this process";
   HugePageMapping m(HugePageMapping::kHugePage);
   EXPECT_TRUE(m.advised());
-  EXPECT_EQ(thp_eligible(m.data()), 1) << "THP mode " << mode;
+  const int eligible = thp_eligible(m.data());
+  if (eligible < 0) GTEST_SKIP() << "this kernel's /proc/self/smaps has no THPeligible field";
+  EXPECT_EQ(eligible, 1) << "THP mode " << mode;
 }
 
 }  // namespace
