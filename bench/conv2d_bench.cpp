@@ -12,6 +12,7 @@
 #include <iostream>
 #include <map>
 #include <memory>
+#include <optional>
 #include <random>
 
 #include "bench_util.h"
@@ -141,6 +142,22 @@ Result time_conv(rt::Context& ctx, const ConvShape& s, int iterations, int winog
   return {l.macs, bench::stats(ms)};
 }
 
+// Sets an environment variable given as NAME=VALUE for its lifetime, then restores it.
+class ScopedEnv {
+ public:
+  explicit ScopedEnv(const std::string& assignment) : name_(assignment.substr(0, assignment.find('='))) {
+    if (const char* before = std::getenv(name_.c_str())) saved_ = before;
+    setenv(name_.c_str(), assignment.substr(name_.size() + 1).c_str(), 1);
+  }
+  ~ScopedEnv() { saved_ ? setenv(name_.c_str(), saved_->c_str(), 1) : unsetenv(name_.c_str()); }
+  ScopedEnv(const ScopedEnv&) = delete;
+  ScopedEnv& operator=(const ScopedEnv&) = delete;
+
+ private:
+  std::string name_;
+  std::optional<std::string> saved_;
+};
+
 // One way to run a layer: the direct kernel (tile 0) or a Winograd tile, recorded with an
 // environment variable set where `env` is NAME=VALUE (the DYTANVO_CONV_* tuning variables are
 // read when a layer is recorded).
@@ -154,19 +171,8 @@ struct Variant {
   }
   LayerProgram record(rt::Context& ctx, const ConvShape& s) const {
     if (env.empty()) return record_conv(ctx, s, tile);
-    const std::string key = env.substr(0, env.find('='));
-    const char* before = std::getenv(key.c_str());
-    const std::string saved = before ? before : "";
-    setenv(key.c_str(), env.substr(key.size() + 1).c_str(), 1);
-    LayerProgram l;
-    try {
-      l = record_conv(ctx, s, tile);
-    } catch (...) {
-      before ? setenv(key.c_str(), saved.c_str(), 1) : unsetenv(key.c_str());
-      throw;
-    }
-    before ? setenv(key.c_str(), saved.c_str(), 1) : unsetenv(key.c_str());
-    return l;
+    ScopedEnv set(env);
+    return record_conv(ctx, s, tile);
   }
 };
 

@@ -50,12 +50,12 @@ uint32_t pixels_per_lane(uint64_t output_pixels, uint32_t local, uint32_t prefer
 // DYTANVO_CONV_PIX sets the count.
 WorkShape work_shape(const Context& ctx, uint64_t output_pixels) {
   const bool cpu = ctx.info().is_cpu();
-  const bool tuned = tuning("DYTANVO_CONV_PIX", 0) != 0;
-  WorkShape s{tuning("DYTANVO_CONV_LOCAL", cpu ? 8 : 64), std::min<uint32_t>(tuning("DYTANVO_CONV_PIX", cpu ? 12 : 2), 16)};
+  const uint32_t forced_pixels = tuning("DYTANVO_CONV_PIX", 0);
+  WorkShape s{tuning("DYTANVO_CONV_LOCAL", cpu ? 8 : 64), std::min<uint32_t>(forced_pixels ? forced_pixels : cpu ? 12 : 2, 16)};
   const uint64_t needed = (output_pixels + s.local - 1) / s.local;
   if (needed <= s.pixels)
     s.pixels = uint32_t(std::max<uint64_t>(needed, 1));
-  else if (cpu && !tuned)
+  else if (cpu && !forced_pixels)
     s.pixels = pixels_per_lane(output_pixels, s.local, s.pixels);
   return s;
 }
