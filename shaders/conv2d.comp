@@ -59,6 +59,13 @@ layout(constant_id = 11) const bool FLAT_K = false;
 // index is its input pixel's, so no invocation divides by the width (on CPU drivers a vector
 // division is a loop over the lanes: 24 divisions per lane; dc_conv2's GEMM ~3 % faster).
 layout(constant_id = 12) const bool POINTWISE = false;
+// INTERLEAVE > 1 (POINTWISE channel-quad input, groups a multiple of it): the groups' inputs are
+// interleaved texel by texel in sets of G = INTERLEAVE, x[g/G][c/4][pixel][g%G][4] (a Winograd
+// transform's positions, see winograd_input.comp), and so is a channel-quad output (and
+// residual), y[g/G][co/4][pixel][g%G][4]. A set's groups run back to back for each block of
+// output channels (the fastest workgroup index), so they read and write the same cache lines in
+// turn.
+layout(constant_id = 13) const uint INTERLEAVE = 1;
 const uint kMaxOB = 4;
 
 layout(std430, binding = 0) writeonly buffer Out { store_t y[]; };
@@ -152,9 +159,11 @@ void next_element(inout int ky, inout int kx, inout uint ci) {
 }
 
 void main() {
-  const uint block0 = gl_WorkGroupID.x * OB;  // output-channel blocks vary fastest (see conv2d.cpp)
-  const uint g = gl_WorkGroupID.z % p.groups;
-  const uint n = gl_WorkGroupID.z / p.groups;
+  // The groups of an interleaved set vary fastest, then the output-channel blocks (see conv2d.cpp).
+  const uint block0 = (gl_WorkGroupID.x / INTERLEAVE) * OB;
+  const uint sets = p.groups / INTERLEAVE;
+  const uint g = (gl_WorkGroupID.z % sets) * INTERLEAVE + gl_WorkGroupID.x % INTERLEAVE;
+  const uint n = gl_WorkGroupID.z / sets;
   const uint npix = p.OH * p.OW;
   const int sh = int(p.stride & 0xffffu), sw = int(p.stride >> 16);
   const int ph = int(p.pad & 0xffffu), pw = int(p.pad >> 16);
@@ -176,9 +185,11 @@ void main() {
   const uint plane = uint(H * W);
   uint wq[kMaxOB];  // vec4 index of each block's weights (a block past the last repeats it)
   for (uint b = 0; b < OB; ++b) wq[b] = (p.off_w >> 2) + ((g * nblocks + min(block0 + b, nblocks - 1u)) * K) * 2u;
-  // Element index of this group's first input channel; with INPUT_QUADS a texel index.
-  const uint xg = INPUT_QUADS ? (p.off_x + n * p.bstride_x + g * p.gstride_x) / 4u
+  // Element index of this group's first input channel; with INPUT_QUADS a texel index (see
+  // INTERLEAVE for the interleaved sets).
+  const uint xg = INPUT_QUADS ? (p.off_x + n * p.bstride_x + (g - g % INTERLEAVE) * p.gstride_x) / 4u + g % INTERLEAVE
                               : p.off_x + n * p.bstride_x + g * p.gstride_x;
+  const uint quad_plane = INTERLEAVE * plane;  // texels from one channel quad to the next
   if (FLAT_K) {
     // (ky, kx, ci) of element k, advanced without divisions (a vector division is a loop over
     // the lanes on CPU drivers).
@@ -216,7 +227,7 @@ void main() {
       for (uint j = 0; j < PIX; ++j) {
         const int iy = iy0[j] + ky * dh, ix = ix0[j] + kx * dw;
         inside[j] = iy >= 0 && iy < H && ix >= 0 && ix < W;
-        addr[j] = xg + uint(PADDED ? clamp(iy, 0, H - 1) * W + clamp(ix, 0, W - 1) : iy * W + ix);
+        addr[j] = xg + INTERLEAVE * uint(PADDED ? clamp(iy, 0, H - 1) * W + clamp(ix, 0, W - 1) : iy * W + ix);
       }
       // The accumulators are read once and written once per kUnroll channels (see the top).
       uint ci = 0;
@@ -228,8 +239,8 @@ void main() {
         for (uint j = 0; j < PIX; ++j) {
           float v[kUnroll];
           if (INPUT_QUADS) {
-            const vec4 q0 = texelFetch(x, int(addr[j] + (ci / 4u) * plane));
-            const vec4 q1 = texelFetch(x, int(addr[j] + (ci / 4u + 1u) * plane));
+            const vec4 q0 = texelFetch(x, int(addr[j] + (ci / 4u) * quad_plane));
+            const vec4 q1 = texelFetch(x, int(addr[j] + (ci / 4u + 1u) * quad_plane));
             for (uint u = 0; u < 4u; ++u) v[u] = q0[u], v[u + 4u] = q1[u];
           } else {
             for (uint u = 0; u < kUnroll; ++u) v[u] = padded_input(addr[j] + (ci + u) * plane, inside[j]);
@@ -243,7 +254,7 @@ void main() {
           for (uint u = 0; u < 4u; ++u)
             wlo[b][u] = texelFetch(w4, int(wq[b] + (ci + u) * 2u)), whi[b][u] = texelFetch(w4, int(wq[b] + (ci + u) * 2u + 1u));
         for (uint j = 0; j < PIX; ++j) {
-          const vec4 q = texelFetch(x, int(addr[j] + (ci / 4u) * plane));
+          const vec4 q = texelFetch(x, int(addr[j] + (ci / 4u) * quad_plane));
           for (uint b = 0; b < OB; ++b)
             for (uint u = 0; u < 4u; ++u) add_product(q[u], wlo[b][u], whi[b][u], acc_lo[b][j], acc_hi[b][j]);
         }
@@ -273,7 +284,8 @@ void main() {
       if (HAS_BIAS)
         v += vec4(float(bias[p.off_b + oc]), float(bias[p.off_b + oc + 1u]), float(bias[p.off_b + oc + 2u]),
                   float(bias[p.off_b + oc + 3u]));
-      const uint quad = (oc / 4u) * npix + pix;
+      const uint quad = ((g - g % INTERLEAVE) * (p.cout_g / 4u) + (co / 4u) * INTERLEAVE) * npix +
+                        INTERLEAVE * pix + g % INTERLEAVE;  // (oc / 4) * npix + pix without sets
       if (HAS_RESIDUAL) v += vec4(res4[r4b + quad]);
       v = activate(v, p.act, p.slope);
       y4[y4b + quad] = store_t4(v);

@@ -3,13 +3,15 @@
 #include "storage.glsl"
 // Winograd F(MxM, 3x3) input transform (M = 2 or 4; M = 6 in the _f6 variant, built with
 // DYTANVO_WINOGRAD_F6): V = Bᵀ d B for every NxN input tile d
-// (N = M + 2, tiles M apart, zero padding 1) of a chunk of channels, stored as V[k][c/4][t][c%4]
-// (k = 0..N²-1 the transform position, c the channel in the chunk, t the output tile) so that the
-// N² products U[k]·V[k] are one grouped 1x1 convolution reading 4 channels per texel (conv2d's
-// channel-quad input). The chunk is padded to a multiple of 4 channels; the padding is written
-// as zeros. One invocation per (tile, channel quad), each position's quad written as one 4-wide
-// store: on lavapipe every store at per-lane addresses is a loop over the lanes, and the 36
-// stores per tile and channel were most of this kernel's time.
+// (N = M + 2, tiles M apart, zero padding 1) of a chunk of channels, stored as
+// V[k/G][c/4][t][k%G][c%4] (k = 0..N²-1 the transform position, in sets of G = INTERLEAVE
+// interleaved texel by texel; c the channel in the chunk; t the output tile) so that the N²
+// products U[k]·V[k] are one grouped 1x1 convolution reading 4 channels per texel (conv2d's
+// channel-quad input with its INTERLEAVE). The chunk is padded to a multiple of 4 channels; the
+// padding is written as zeros. One invocation per (tile, channel quad), each position's quad
+// written as one 4-wide store: on lavapipe every store at per-lane addresses is a loop over the
+// lanes, and the 36 stores per tile and channel were most of this kernel's time. Sets of 4
+// positions cut the streams those stores run in from 36 (or 64) to 9 (16), with the same bytes.
 // A dilated convolution (pad = dilation = d) is a plain 3x3 convolution on each of the d x d
 // sub-lattices of the image, so a tile holds outputs d apart: tile row ty covers output rows
 // (ty / d) * M * d + ty % d and the M - 1 rows d, 2d, ... below it (likewise for columns).
@@ -19,6 +21,7 @@ layout(constant_id = 3) const uint M = 2;  // output tile size
 // Winograd convolution writes its output then (winograd_output.comp's Y_QUADS): one RGBA fetch
 // per tile position instead of 4 gathers.
 layout(constant_id = 4) const bool X_QUADS = false;
+layout(constant_id = 5) const uint INTERLEAVE = 1;  // G above: 1, 2 or 4, dividing N²
 const uint N = M + 2u;                     // input tile size
 #ifdef DYTANVO_WINOGRAD_F6
 const uint kMaxN = 8;  // its own variant: 8x8 arrays slowed the smaller tiles' code by 7-15 %
@@ -35,6 +38,7 @@ layout(push_constant) uniform Params {
   uint tiles_w, tiles;
   uint channels;  // in this chunk
   uint stride;    // channels of V per transform position (a multiple of 4; more than padded for a shared input)
+                  // V's offset (off_v) is that of channel 0 of position 0 times INTERLEAVE
   uint dilation;
 } p;
 
@@ -86,8 +90,8 @@ vec4[kMaxN] transform(const vec4 d[kMaxN]) {
 void main() {
   const uint t = gl_GlobalInvocationID.x, q = gl_GlobalInvocationID.y;  // tile, channel quad
   if (t >= p.tiles) return;  // the grid's y covers the padded quads exactly
-  const uint stride = p.stride / 4u * p.tiles;  // texels between transform positions
-  uint at = p.off_v / 4u + q * p.tiles + t;
+  const uint stride = p.stride / 4u * p.tiles;  // texels of one position's channels
+  const uint at = p.off_v / 4u + INTERLEAVE * (q * p.tiles + t);
   const int d = int(p.dilation);
   const int y0 = tile_origin(t / p.tiles_w, d) - d, x0 = tile_origin(t % p.tiles_w, d) - d;
   const int H = int(p.H), W = int(p.W);
@@ -125,6 +129,9 @@ void main() {
     vec4 row[kMaxN];
     for (uint j = 0; j < kMaxN; ++j) row[j] = j < N ? cols[j][i] : vec4(0.0);
     const vec4 r[kMaxN] = transform(row);  // (Bᵀ d B) row i
-    for (uint j = 0; j < N; ++j, at += stride) v4[at] = store_t4(r[j]);
+    for (uint j = 0; j < N; ++j) {
+      const uint k = i * N + j;
+      v4[at + (k - k % INTERLEAVE) * stride + k % INTERLEAVE] = store_t4(r[j]);
+    }
   }
 }

@@ -10,6 +10,8 @@
 // Q_QUADS: Q is stored in channel quads, [k*cout/4][t][4] (cout a multiple of 4), as the GEMM
 // writes it then (see conv2d.comp's OUTPUT_QUADS); one invocation per (tile, quad of output
 // channels) reads each position as one RGBA texel. Otherwise one per (tile, output channel).
+// Quads come with the positions in sets of G = INTERLEAVE interleaved texel by texel,
+// [k/G][co/4][t][k%G][4], as the GEMM writes them when it reads V so (see winograd_input.comp).
 layout(local_size_x_id = 0, local_size_y_id = 1, local_size_z_id = 2) in;
 layout(constant_id = 3) const uint M = 2;  // output tile size
 layout(constant_id = 4) const bool Q_QUADS = false;
@@ -25,6 +27,7 @@ layout(constant_id = 7) const bool HAS_RESIDUAL = false;
 // whose rows are not adjacent pixels, have no ROW_STORES); for a next Winograd convolution's
 // input transform (X_QUADS).
 layout(constant_id = 8) const bool Y_QUADS = false;
+layout(constant_id = 9) const uint INTERLEAVE = 1;  // with Q_QUADS: 1, 2 or 4, dividing N²
 const uint N = M + 2u;
 #ifdef DYTANVO_WINOGRAD_F6
 const uint kMaxN = 8, kMaxM = 6;  // see winograd_input.comp
@@ -93,8 +96,9 @@ void main() {
     for (uint i = 0; i < kMaxN; ++i) column[i] = vec4(0.0);
     for (uint i = 0; i < N; ++i) {
       const uint k = i * N + j;  // position
-      column[i] = Q_QUADS ? texelFetch(m, int(p.off_m / 4u + (k * (p.cout / 4u) + co0 / 4u) * p.tiles + t))
-                          : vec4(texelFetch(m, int(p.off_m + (k * p.cout + co0) * p.tiles + t)).x);
+      const uint quad = p.off_m / 4u + ((k - k % INTERLEAVE) * (p.cout / 4u) + (co0 / 4u) * INTERLEAVE) * p.tiles +
+                        INTERLEAVE * t + k % INTERLEAVE;
+      column[i] = Q_QUADS ? texelFetch(m, int(quad)) : vec4(texelFetch(m, int(p.off_m + (k * p.cout + co0) * p.tiles + t)).x);
     }
     cols[j] = transform(column);
   }

@@ -46,6 +46,14 @@ add_test(NAME conv2d_fixtures_without_subgroup_shuffles COMMAND op_tests --gtest
 set_tests_properties(conv2d_fixtures_without_subgroup_shuffles PROPERTIES
                      ENVIRONMENT "DYTANVO_CONV_SHUFFLE=0" LABELS gpu TIMEOUT 600)
 
+# On CPU drivers the Winograd transform positions are interleaved in sets of 4; every Winograd
+# fixture once more with sets of 1 (the layout GPUs get) and of 2.
+foreach(set 1 2)
+  add_test(NAME winograd_fixtures_with_positions_in_sets_of_${set} COMMAND op_tests --gtest_filter=*Winograd*)
+  set_tests_properties(winograd_fixtures_with_positions_in_sets_of_${set} PROPERTIES
+                       ENVIRONMENT "DYTANVO_WINOGRAD_INTERLEAVE=${set}" LABELS gpu TIMEOUT 600)
+endforeach()
+
 add_subdirectory(weights)
 add_subdirectory(networks)
 add_subdirectory(app)

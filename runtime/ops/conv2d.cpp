@@ -151,7 +151,11 @@ void conv2d(Program& program, const std::string& name, const Tensor& x, const Co
   if (group_stride < cin_g)
     throw RuntimeError(name + ": input group stride " + std::to_string(group_stride) + " is less than the " +
                        std::to_string(cin_g) + " input channels per group");
-  expect_channels(name, "input", x, (g.groups - 1) * group_stride + cin_g);
+  const int interleave = layout.interleave;
+  if (!(interleave == 1 || interleave == 2 || interleave == 4) || g.groups % interleave != 0)
+    throw RuntimeError(name + ": groups interleaved in sets of " + std::to_string(interleave) +
+                       ": the set must be 1, 2 or 4 and divide the " + std::to_string(g.groups) + " groups");
+  expect_channels(name, "input", x, (g.groups - interleave) * group_stride + interleave * cin_g);
   const Shape want = conv2d_output_shape(x.shape(), w);
   if (want.h <= 0 || want.w <= 0)
     throw RuntimeError(name + ": input " + x.shape().str() + " is too small for the kernel");
@@ -176,8 +180,12 @@ void conv2d(Program& program, const std::string& name, const Tensor& x, const Co
   const uint32_t ob = output_blocks(program.context(), cout_g);
   const bool flat_k = !quads && cin_g < kUnroll;  // taps and channels as one index (see conv2d.comp)
   const bool pointwise = g.kh == 1 && g.kw == 1 && g.stride_h == 1 && g.stride_w == 1 && !padded;
+  if (interleave != 1 && (!quads || !pointwise))
+    throw RuntimeError(name + ": interleaved groups need a pointwise convolution (1x1, stride 1, no padding) "
+                       "with channel-quad input");
   d.constants = {shape.pixels, padded ? 1u : 0u, quads ? 1u : 0u, ob, out_quads ? 1u : 0u, w.bias ? 1u : 0u,
-                 residual ? 1u : 0u, cout_g <= kBlock / 2 ? 1u : 0u, flat_k ? 1u : 0u, pointwise ? 1u : 0u};
+                 residual ? 1u : 0u, cout_g <= kBlock / 2 ? 1u : 0u, flat_k ? 1u : 0u, pointwise ? 1u : 0u,
+                 uint32_t(interleave)};
   d.bindings = {{out, true}, {x, false, true, quads ? 4 : 1}, {w.packed, false, true, 4}, {w.bias ? *w.bias : w.packed, false},
                 {residual ? *residual : x, false}};
   d.push = {uint32_t(cin_g), uint32_t(x.h()), uint32_t(x.w()),
@@ -190,10 +198,11 @@ void conv2d(Program& program, const std::string& name, const Tensor& x, const Co
   const uint64_t pixels = uint64_t(want.h) * want.w;
   const uint64_t per_group = uint64_t(shape.local) * shape.pixels;
   // Output-channel blocks are the fastest-varying workgroup index, so consecutive workgroups
-  // (which CPU drivers run back to back) read the same input pixels while they are in cache.
+  // (which CPU drivers run back to back) read the same input pixels while they are in cache;
+  // the groups of an interleaved set come next, for the same reason.
   const uint32_t nblocks = uint32_t((cout_g + kBlock - 1) / kBlock);
-  d.groups = {(nblocks + ob - 1) / ob, uint32_t((pixels + per_group - 1) / per_group),
-              uint32_t(x.n() * g.groups)};
+  d.groups = {(nblocks + ob - 1) / ob * uint32_t(interleave), uint32_t((pixels + per_group - 1) / per_group),
+              uint32_t(x.n() * g.groups / interleave)};
   program.add(std::move(d));
 }
 

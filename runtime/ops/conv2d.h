@@ -48,6 +48,12 @@ struct Conv2dLayout {
   // GEMMs use it to read a suffix of each position's channels of a shared transform.
   int group_stride = 0;
   ChannelLayout output = ChannelLayout::Planar;  // also the residual's
+  // Groups whose channel-quad inputs are interleaved texel by texel in sets of `interleave` (1, 2
+  // or 4; a pointwise convolution with channel-quad input and groups a multiple of it):
+  // x[g / G][c / 4][pixel][g % G][4], a Winograd transform's positions. x then spans
+  // (groups - G) * group_stride + G * cin / groups channels of planes. A channel-quad output (and
+  // residual) is interleaved alike, out[g / G][co / 4][pixel][g % G][4]; a planar one is not.
+  int interleave = 1;
 };
 
 // out = act(conv(x) + bias + residual). `out` must have conv2d_output_shape(x) and may be a view.

@@ -2,7 +2,9 @@
 
 #include <algorithm>
 #include <array>
+#include <cstdlib>
 
+#include "runtime/context.h"
 #include "runtime/error.h"
 #include "runtime/ops/checks.h"
 
@@ -139,8 +141,25 @@ WinogradWeights winograd_weights(Program& program, const std::string& name, std:
   return w;
 }
 
+namespace {
+// Measured on lavapipe: with sets of 4 the input transforms of level 2's dense layers took
+// 0.48-0.58x the time (dytanvo-conv-bench --versus-env, F(4x4)) and the matcher 0.85-0.99x
+// (runs in pairs, each on its own core with one thread, 8 rounds); sets of 2 gained less on the transforms
+// (0.63-0.74x), sets of 6 or 12 (and 8 with F(6x6)) slowed the GEMMs 1.03-1.4x, and so did
+// interleaving by blocks of 8 tiles or of a GEMM workgroup's 96 (each workgroup's reads then skip
+// through memory instead of streaming).
+int position_group(const Context& context) {
+  const char* env = std::getenv("DYTANVO_WINOGRAD_INTERLEAVE");
+  if (!env || !*env) return context.info().is_cpu() ? 4 : 1;
+  const std::string v(env);
+  if (v == "1" || v == "2" || v == "4") return std::stoi(v);
+  throw RuntimeError("DYTANVO_WINOGRAD_INTERLEAVE must be 1, 2 or 4, not '" + v + "'");
+}
+}  // namespace
+
 WinogradScratch make_winograd_scratch(Program& program, const WinogradScratchSize& size) {
-  return {program.dedicated({1, 1, 1, int(size.v)}, "winograd.V"), program.dedicated({1, 1, 1, int(size.m)}, "winograd.M")};
+  return {program.dedicated({1, 1, 1, int(size.v)}, "winograd.V"), program.dedicated({1, 1, 1, int(size.m)}, "winograd.M"),
+          position_group(program.context())};
 }
 
 namespace {
@@ -158,22 +177,29 @@ Tiling tiling_of(int h, int w, int tile, int dilation) {
 // F(6x6,3x3) has its own variant of each transform (see shaders/CMakeLists.txt).
 std::string transform_shader(const char* shader, int tile) { return tile == 6 ? std::string(shader) + "_f6" : shader; }
 
+// The part of V (positions interleaved in sets of `group`) that channels [first_v, first_v +
+// channels) of every position occupy, `stride` channels per position: from that channel of the
+// first set to its end in the last, as planes of tiles.
+Tensor transformed_view(const Tensor& v, int group, int first_v, int stride, int channels, const Tiling& t) {
+  return flat_view(v, uint64_t(group) * first_v * t.tiles,
+                   {1, (t.positions - group) * stride + group * channels, 1, int(t.tiles)}, "transformed input");
+}
+
 // V = Bᵀ d B for the channels of `src`, into V's channels from `first_v` on, `stride` channels
 // per position; `padded` channels are written, those past src's as zeros.
 void record_input_transform(Program& program, const std::string& name, const Tensor& src, const Tensor& v,
-                            int first_v, int stride, int padded, const Tiling& t,
+                            int group, int first_v, int stride, int padded, const Tiling& t,
                             ChannelLayout layout = ChannelLayout::Planar) {
   const bool quads = layout == ChannelLayout::ChannelQuads;
   if (quads && (src.c() % 4 != 0 || src.offset_in_slot() % 4 != 0))
     throw RuntimeError(name + ": an input in channel quads needs a multiple of 4 channels (not " +
                        std::to_string(src.c()) + ") from a quad boundary");
-  const Tensor at = flat_view(v, uint64_t(first_v) * t.tiles,
-                              {1, (t.positions - 1) * stride + padded, 1, int(t.tiles)}, "transformed input");
+  const Tensor at = transformed_view(v, group, first_v, stride, padded, t);
   Dispatch in;
   in.name = name;
   in.shader = transform_shader("winograd_input", t.tile);
   in.local_size = {kLocal, 1, 1};
-  in.constants = {uint32_t(t.tile), quads ? 1u : 0u};
+  in.constants = {uint32_t(t.tile), quads ? 1u : 0u, uint32_t(group)};
   in.bindings = {{at, true}, {src, false, true, quads ? 4 : 1}};
   in.push = {uint32_t(src.h()), uint32_t(src.w()), t.tiles_w, uint32_t(t.tiles), uint32_t(src.c()),
              uint32_t(stride), uint32_t(t.dilation)};
@@ -192,13 +218,12 @@ bool products_in_quads(int cout) { return cout % 4 == 0; }
 // The products of every position: `gemm` (one chunk of padded channels) times V's channels
 // [first_v, first_v + padded) of each position, `stride` channels apart; summed into m when
 // `accumulate` (a later chunk).
-void record_products(Program& program, const std::string& name, const Tensor& v, int first_v, int stride,
+void record_products(Program& program, const std::string& name, const Tensor& v, int group, int first_v, int stride,
                      const WinogradWeights::Chunk& chunk, const Tensor& m, bool accumulate, const Tiling& t) {
-  const Tensor x = flat_view(v, uint64_t(first_v) * t.tiles,
-                             {1, (t.positions - 1) * stride + chunk.padded, 1, int(t.tiles)}, "transformed input");
+  const Tensor x = transformed_view(v, group, first_v, stride, chunk.padded, t);
   const bool quads = products_in_quads(chunk.gemm.cout / t.positions);
   const Conv2dLayout layout{ChannelLayout::ChannelQuads, stride,
-                            quads ? ChannelLayout::ChannelQuads : ChannelLayout::Planar};
+                            quads ? ChannelLayout::ChannelQuads : ChannelLayout::Planar, group};
   conv2d(program, name, x, chunk.gemm, m, {}, accumulate ? &m : nullptr, layout);
 }
 
@@ -211,10 +236,11 @@ bool row_stores(const Tensor& out, const Tensor* residual, const Tiling& t) {
   return t.tile == 4 && t.dilation == 1 && aligned(out) && (!residual || aligned(*residual));
 }
 
-// out = act(Aᵀ M A + bias + residual).
-void record_output_transform(Program& program, const std::string& name, const Tensor& m, const WinogradWeights& w,
-                             const Tensor& out, Epilogue epilogue, const Tensor* residual, const Tiling& t,
-                             ChannelLayout layout) {
+// out = act(Aᵀ M A + bias + residual); M's positions interleaved in sets of `group` where it is
+// in channel quads (as the GEMM writes it then).
+void record_output_transform(Program& program, const std::string& name, const Tensor& m, int group,
+                             const WinogradWeights& w, const Tensor& out, Epilogue epilogue, const Tensor* residual,
+                             const Tiling& t, ChannelLayout layout) {
   Dispatch o;
   o.name = name;
   o.shader = transform_shader("winograd_output", t.tile);
@@ -226,7 +252,7 @@ void record_output_transform(Program& program, const std::string& name, const Te
     throw RuntimeError(name + ": an output in channel quads needs a multiple of 4 output channels (not " +
                        std::to_string(w.cout) + "), and output and residual starting on a quad");
   o.constants = {uint32_t(t.tile), quads ? 1u : 0u, !out_quads && row_stores(out, residual, t) ? 1u : 0u,
-                 w.bias ? 1u : 0u, residual ? 1u : 0u, out_quads ? 1u : 0u};
+                 w.bias ? 1u : 0u, residual ? 1u : 0u, out_quads ? 1u : 0u, quads ? uint32_t(group) : 1u};
   o.bindings = {{out, true}, {m, false, true, quads ? 4 : 1}, {w.bias ? *w.bias : m, false},
                 {residual ? *residual : m, false}};
   o.push = {uint32_t(out.h()), uint32_t(out.w()), t.tiles_w, uint32_t(t.tiles), uint32_t(w.cout),
@@ -257,11 +283,13 @@ void conv2d_winograd(Program& program, const std::string& name, const Tensor& x,
     const auto& chunk = w.chunks[c];
     const std::string index = std::to_string(c);
     record_input_transform(program, name + ".winograd_in" + index, x.channels(chunk.begin, chunk.channels), scratch.v,
-                           0, chunk.padded, chunk.padded, t, layout.input);
+                           scratch.position_group, 0, chunk.padded, chunk.padded, t, layout.input);
     // The N² products, summed over this chunk's channels and added to the earlier chunks'.
-    record_products(program, name + ".winograd_gemm" + index, scratch.v, 0, chunk.padded, chunk, m, c > 0, t);
+    record_products(program, name + ".winograd_gemm" + index, scratch.v, scratch.position_group, 0, chunk.padded,
+                    chunk, m, c > 0, t);
   }
-  record_output_transform(program, name + ".winograd_out", m, w, out, epilogue, residual, t, layout.output);
+  record_output_transform(program, name + ".winograd_out", m, scratch.position_group, w, out, epilogue, residual, t,
+                          layout.output);
 }
 
 std::optional<WinogradInput> winograd_input(const Tensor& source, int begin, int tile, int dilation,
@@ -271,7 +299,7 @@ std::optional<WinogradInput> winograd_input(const Tensor& source, int begin, int
   if (begin < 0 || begin >= source.c())
     throw RuntimeError(source.name() + ": shared Winograd input from channel " + std::to_string(begin) +
                        " of " + std::to_string(source.c()));
-  WinogradInput in{source, begin, tile, dilation, scratch.v};
+  WinogradInput in{source, begin, tile, dilation, scratch.v, scratch.position_group};
   const Tiling t = tiling_of(source.h(), source.w(), tile, dilation);
   if (uint64_t(t.positions) * in.padded() * t.tiles > scratch.v.slot()->elements) return std::nullopt;
   return in;
@@ -297,8 +325,8 @@ void winograd_transform(Program& program, const std::string& name, const Winogra
                        ") of a shared Winograd input from channel " + std::to_string(in.begin) + " of " +
                        std::to_string(in.source.c()));
   const Tiling t = tiling_of(in.source.h(), in.source.w(), in.tile, in.dilation);
-  record_input_transform(program, name, in.source.channels(first, count), in.v, first - in.begin, in.padded(),
-                         quad_padded(count), t);
+  record_input_transform(program, name, in.source.channels(first, count), in.v, in.position_group, first - in.begin,
+                         in.padded(), quad_padded(count), t);
 }
 
 void conv2d_winograd_transformed(Program& program, const std::string& name, const WinogradInput& in, int first,
@@ -312,8 +340,10 @@ void conv2d_winograd_transformed(Program& program, const std::string& name, cons
                        std::to_string(in.source.c()) + ") for this convolution");
   const Tiling t = tiling_of(x.h(), x.w(), w.tile, w.dilation);
   const Tensor m = flat_view(scratch.m, 0, {1, t.positions * w.cout, 1, int(t.tiles)}, "products");
-  record_products(program, name + ".winograd_gemm", in.v, first - in.begin, in.padded(), w.chunks[0], m, false, t);
-  record_output_transform(program, name + ".winograd_out", m, w, out, epilogue, residual, t, output);
+  record_products(program, name + ".winograd_gemm", in.v, in.position_group, first - in.begin, in.padded(),
+                  w.chunks[0], m, false, t);
+  record_output_transform(program, name + ".winograd_out", m, in.position_group, w, out, epilogue, residual, t,
+                          output);
 }
 
 }  // namespace dytanvo::rt::ops

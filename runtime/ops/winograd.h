@@ -58,9 +58,15 @@ struct WinogradScratchSize {
 };
 WinogradScratchSize winograd_scratch_size(const WinogradWeights& w, int h, int w_out);
 
-// Scratch shared by every Winograd convolution of a program (each is used in turn).
+// Scratch shared by every Winograd convolution of a program (each is used in turn). V holds the
+// transform positions in sets of `position_group` interleaved texel by texel,
+// V[k / G][c / 4][tile][k % G][c % 4], and so do the products M where they are in channel quads:
+// G = 4 on CPU drivers, where the transforms' stores and loads then run in 9 (F(4x4)) or 16
+// (F(6x6)) streams instead of 36 or 64, and 1 elsewhere.
+// DYTANVO_WINOGRAD_INTERLEAVE=1|2|4 overrides it, for tuning.
 struct WinogradScratch {
   Tensor v, m;  // flat dedicated tensors
+  int position_group = 1;
 };
 WinogradScratch make_winograd_scratch(Program& program, const WinogradScratchSize& size);
 
@@ -90,6 +96,7 @@ struct WinogradInput {
   int begin = 0;  // the lowest channel any convolution reads
   int tile = 2, dilation = 1;
   Tensor v;       // the scratch's V
+  int position_group = 1;  // the scratch's
   int padded() const { return quad_padded(source.c() - begin); }
 };
 // The shared input of source channels [begin, c), or none when their transform does not fit the

@@ -302,6 +302,90 @@ TEST_F(GpuTest, Conv2dRejectsWrongShapes) {
   EXPECT_NO_THROW(rt::ops::conv2d(program, "grouped", x5, w2, y, {}, nullptr, {rt::ops::ChannelLayout::Planar, 3}));
 }
 
+// Groups interleaved texel by texel in sets of 2 or 4 (a Winograd transform's positions): each
+// group's 1x1 convolution reads its own channels, against a reference on the host, and writes a
+// planar output, or a channel-quad one interleaved alike. Eight groups of 8 channels, 12 apart,
+// so two or four sets and the group stride are exercised.
+TEST_F(GpuTest, Conv2dReadsInterleavedGroups) {
+  constexpr int kGroups = 8, kCin = 8, kCout = 8, kStride = 12, kH = 3, kW = 5, kPixels = kH * kW;
+  // The texel of `quad` at `pixel` in group g, `quads` quads per group.
+  auto texel_of = [](int set, int g, int quads, int quad, int pixel) {
+    return size_t(g - g % set) * quads * kPixels + size_t(set) * (quad * kPixels + pixel) + g % set;
+  };
+  std::vector<float> weight(kGroups * kCout * kCin);
+  for (size_t i = 0; i < weight.size(); ++i) weight[i] = float((i * 7919) % 23) / 11.0f - 1.0f;
+  auto value = [](int g, int c, int pixel) { return float((g * 131 + c * 17 + pixel * 5) % 29) / 7.0f - 2.0f; };
+  std::vector<float> expected(kGroups * kCout * kPixels, 0.0f);
+  for (int g = 0; g < kGroups; ++g)
+    for (int o = 0; o < kCout; ++o)
+      for (int pixel = 0; pixel < kPixels; ++pixel) {
+        double sum = 0;
+        for (int c = 0; c < kCin; ++c) sum += double(weight[(g * kCout + o) * kCin + c]) * value(g, c, pixel);
+        expected[(g * kCout + o) * kPixels + pixel] = float(sum);
+      }
+  for (int set : {2, 4}) {
+    rt::Program program(context(), "conv2d_interleaved");
+    auto w = rt::ops::conv2d_weights(program, "conv", weight, {}, kGroups * kCout, kGroups * kCin,
+                                     rt::ops::Conv2dGeometry::square(1, 1, 0, 1, kGroups));
+    const int channels = (kGroups - set) * kStride + set * kCin;
+    rt::Tensor x = program.persistent({1, channels, kH, kW}, "x");
+    rt::Tensor y = program.persistent({1, kGroups * kCout, kH, kW}, "y");
+    rt::Tensor y_quads = program.persistent({1, kGroups * kCout, kH, kW}, "y_quads");
+    const auto quads = rt::ops::ChannelLayout::ChannelQuads;
+    rt::ops::conv2d(program, "conv", x, w, y, {}, nullptr, {quads, kStride, rt::ops::ChannelLayout::Planar, set});
+    rt::ops::conv2d(program, "conv_quads", x, w, y_quads, {}, nullptr, {quads, kStride, quads, set});
+    program.finalize();
+    std::vector<float> data(size_t(channels) * kPixels, std::nanf(""));  // the gaps must not be read
+    for (int g = 0; g < kGroups; ++g)
+      for (int c = 0; c < kCin; ++c)
+        for (int pixel = 0; pixel < kPixels; ++pixel) {
+          data[texel_of(set, g, kStride / 4, c / 4, pixel) * 4 + c % 4] = value(g, c, pixel);
+        }
+    program.write(x, data);
+    program.run();
+    expect_close(program.read(y), expected, kRtol, "interleaved in sets of " + std::to_string(set));
+    const std::vector<float> got_quads = program.read(y_quads);
+    std::vector<float> planar(got_quads.size());
+    for (int g = 0; g < kGroups; ++g)
+      for (int o = 0; o < kCout; ++o)
+        for (int pixel = 0; pixel < kPixels; ++pixel) {
+          planar[(g * kCout + o) * kPixels + pixel] = got_quads[texel_of(set, g, kCout / 4, o / 4, pixel) * 4 + o % 4];
+        }
+    expect_close(planar, expected, kRtol, "interleaved quads in sets of " + std::to_string(set));
+  }
+}
+
+// Interleaved groups: sets of 1, 2 or 4 dividing the groups, on pointwise channel-quad inputs only.
+TEST_F(GpuTest, Conv2dRefusesInterleavesItCannotRead) {
+  rt::Program program(context(), "conv2d_interleave_refused");
+  auto grouped = [&](int k, int groups) {
+    return rt::ops::conv2d_weights(program, "g", std::vector<float>(size_t(8) * 4 * k * k, 0.0f), {}, 8, 4 * groups,
+                                   rt::ops::Conv2dGeometry::square(k, 1, 0, 1, groups));
+  };
+  const auto w1 = grouped(1, 2), w3 = grouped(3, 2);
+  rt::Tensor x = program.persistent({1, 8, 5, 5}, "x");
+  rt::Tensor y = program.persistent({1, 8, 5, 5}, "y"), y3 = program.persistent({1, 8, 3, 3}, "y3");
+  const auto quads = rt::ops::ChannelLayout::ChannelQuads, planar = rt::ops::ChannelLayout::Planar;
+  EXPECT_NO_THROW(rt::ops::conv2d(program, "ok", x, w1, y, {}, nullptr, {quads, 4, planar, 2}));
+  EXPECT_THROW(rt::ops::conv2d(program, "three", x, w1, y, {}, nullptr, {quads, 4, planar, 3}), rt::RuntimeError);
+  EXPECT_THROW(rt::ops::conv2d(program, "four", x, w1, y, {}, nullptr, {quads, 4, planar, 4}), rt::RuntimeError);
+  EXPECT_THROW(rt::ops::conv2d(program, "planar", x, w1, y, {}, nullptr, {planar, 4, planar, 2}), rt::RuntimeError);
+  EXPECT_THROW(rt::ops::conv2d(program, "3x3", x, w3, y3, {}, nullptr, {quads, 4, planar, 2}), rt::RuntimeError);
+}
+
+// DYTANVO_WINOGRAD_INTERLEAVE sets the scratch's position sets, and anything but 1, 2 or 4 is refused.
+TEST_F(GpuTest, WinogradInterleaveFromTheEnvironment) {
+  rt::Program program(context(), "winograd_interleave");
+  const auto w = rt::ops::winograd_weights(program, "conv", std::vector<float>(4 * 4 * 9, 0.0f), {}, 4, 4, 4, 1, 4);
+  const auto size = rt::ops::winograd_scratch_size(w, 8, 8);
+  {
+    ScopedEnv set("DYTANVO_WINOGRAD_INTERLEAVE", "2");
+    EXPECT_EQ(rt::ops::make_winograd_scratch(program, size).position_group, 2);
+  }
+  ScopedEnv bad("DYTANVO_WINOGRAD_INTERLEAVE", "3");
+  EXPECT_THROW(rt::ops::make_winograd_scratch(program, size), rt::RuntimeError);
+}
+
 // A shared Winograd input serves only channel suffixes it can hold, transforms only aligned
 // ranges, and is refused when its transform does not fit the scratch.
 TEST_F(GpuTest, WinogradSharedInputRefusesWhatItCannotServe) {

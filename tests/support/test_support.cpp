@@ -6,8 +6,16 @@
 #include <fstream>
 #include <iostream>
 #include <memory>
+#include <utility>
 
 namespace dytanvo::test {
+
+ScopedEnv::ScopedEnv(std::string name, const std::string& value) : name_(std::move(name)) {
+  if (const char* before = std::getenv(name_.c_str())) saved_ = before;
+  setenv(name_.c_str(), value.c_str(), 1);
+}
+
+ScopedEnv::~ScopedEnv() { saved_ ? setenv(name_.c_str(), saved_->c_str(), 1) : unsetenv(name_.c_str()); }
 
 rt::Context& context() {
   static std::unique_ptr<rt::Context> ctx = [] {

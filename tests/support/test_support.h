@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -25,6 +26,20 @@ class GpuTest : public ::testing::Test {
 
  private:
   uint64_t messages_before_ = 0;
+};
+
+// Sets an environment variable for its lifetime, then restores it (the DYTANVO_ tuning
+// variables are read when a program is recorded).
+class ScopedEnv {
+ public:
+  ScopedEnv(std::string name, const std::string& value);
+  ~ScopedEnv();
+  ScopedEnv(const ScopedEnv&) = delete;
+  ScopedEnv& operator=(const ScopedEnv&) = delete;
+
+ private:
+  std::string name_;
+  std::optional<std::string> saved_;
 };
 
 struct FixtureCase {
