@@ -24,6 +24,7 @@
 #include "dytanvo/frames.h"
 #include "dytanvo/manifests.h"
 #include "dytanvo/odometry.h"
+#include "runtime/ops/winograd.h"
 #include "runtime/weights/safetensors.h"
 
 namespace {
@@ -225,10 +226,13 @@ int main(int argc, char** argv) {
                 ctx.info().name.c_str(), ctx.info().type.c_str(), ctx.info().driver.c_str(), threads,
                 bench::git_commit().c_str(), H, W, pairs, warmup, fp16 ? "fp16" : "fp32");
     const uint64_t device_bytes = vo.arena_bytes() + vo.scratch_bytes() + vo.weight_bytes();
-    std::printf("arena %.1f MiB, scratch %.1f MiB, weights %.1f MiB: %.1f MiB of device memory%s\n\n",
+    const int position_group = rt::ops::winograd_position_group(ctx);
+    std::printf("arena %.1f MiB, scratch %.1f MiB, weights %.1f MiB: %.1f MiB of device memory%s; "
+                "Winograd positions in sets of %d\n\n",
                 vo.arena_bytes() / 1048576.0, vo.scratch_bytes() / 1048576.0, vo.weight_bytes() / 1048576.0,
                 device_bytes / 1048576.0,
-                ctx.info().host_pointer_import ? " (buffers of 2 MiB and more in huge-page host memory)" : "");
+                ctx.info().host_pointer_import ? " (buffers of 2 MiB and more in huge-page host memory)" : "",
+                position_group);
     // PyTorch's time per stage: the median of its rounds' medians.
     nlohmann::json peer;
     for (const char* key : {"matching_ms", "pose_ms", "pair_ms"}) {
@@ -245,6 +249,7 @@ int main(int argc, char** argv) {
                           {"arena_bytes", vo.arena_bytes()},
                           {"weight_bytes", vo.weight_bytes()}, {"scratch_bytes", vo.scratch_bytes()},
                           {"device_bytes", device_bytes}, {"huge_pages", ctx.info().host_pointer_import},
+                          {"winograd_position_group", position_group},
                           {"stages", nlohmann::json::object()}};
     auto row = [&](const std::string& name, const std::vector<double>& v, double macs, const char* peer_key) {
       const auto s = bench::stats(v);

@@ -141,25 +141,23 @@ WinogradWeights winograd_weights(Program& program, const std::string& name, std:
   return w;
 }
 
-namespace {
 // Measured on lavapipe: with sets of 4 the input transforms of level 2's dense layers took
 // 0.47-0.98x the time (dytanvo-conv-bench --versus-env, F(4x4), two runs) and the matcher
 // 0.85-0.99x (runs in pairs, each on its own core with one thread, 8 rounds); sets of 2 gained
 // less on the transforms (0.63-0.74x), sets of 6 or 12 (and 8 with F(6x6)) slowed the GEMMs
 // 1.03-1.4x, and so did interleaving by blocks of 8 tiles or of a GEMM workgroup's 96 (each
 // workgroup's reads then skip through memory instead of streaming).
-int position_group(const Context& context) {
+int winograd_position_group(const Context& context) {
   const char* env = std::getenv("DYTANVO_WINOGRAD_INTERLEAVE");
   if (!env || !*env) return context.info().is_cpu() ? 4 : 1;
   const std::string v(env);
   if (v == "1" || v == "2" || v == "4") return std::stoi(v);
   throw RuntimeError("DYTANVO_WINOGRAD_INTERLEAVE must be 1, 2 or 4, not '" + v + "'");
 }
-}  // namespace
 
 WinogradScratch make_winograd_scratch(Program& program, const WinogradScratchSize& size) {
   return {program.dedicated({1, 1, 1, int(size.v)}, "winograd.V"), program.dedicated({1, 1, 1, int(size.m)}, "winograd.M"),
-          position_group(program.context())};
+          winograd_position_group(program.context())};
 }
 
 namespace {

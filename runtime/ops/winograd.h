@@ -68,6 +68,8 @@ struct WinogradScratch {
   Tensor v, m;  // flat dedicated tensors
   int position_group = 1;
 };
+// The sets a scratch made now on `context` gets (throws on a bad DYTANVO_WINOGRAD_INTERLEAVE).
+int winograd_position_group(const Context& context);
 WinogradScratch make_winograd_scratch(Program& program, const WinogradScratchSize& size);
 
 // How a Winograd convolution's input and output are ordered. Channel quads (channel counts a

@@ -27,6 +27,7 @@ def main():
         return
     result = json.load(open(out))
     check(isinstance(result.get("huge_pages"), bool), "says whether device buffers are in huge pages")
+    check(result.get("winograd_position_group") in (1, 2, 4), "says the Winograd position sets")
     rounds = result.get("rounds", [])
     check(len(rounds) == 2, "two rounds recorded")
     keys = ("matching_ms", "pose_ms", "pair_ms")

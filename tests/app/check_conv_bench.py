@@ -25,6 +25,7 @@ def run(binary, args, out):
 
 def check_layer(result, a_name, b_name, b_kinds):
     check(isinstance(result.get("huge_pages"), bool), "says whether device buffers are in huge pages")
+    check(result.get("winograd_position_group") in (1, 2, 4), "says the Winograd position sets")
     check(result["a"] == a_name and result["b"] == b_name, "variants named %s and %s" % (a_name, b_name))
     layers = result["layers"]
     check(len(layers) == 1 and layers[0]["name"] == "conv6b", "one layer, conv6b")
