@@ -199,7 +199,8 @@ void conv2d(Program& program, const std::string& name, const Tensor& x, const Co
   const uint64_t per_group = uint64_t(shape.local) * shape.pixels;
   // Output-channel blocks are the fastest-varying workgroup index, so consecutive workgroups
   // (which CPU drivers run back to back) read the same input pixels while they are in cache;
-  // the groups of an interleaved set come next, for the same reason.
+  // with interleaved groups the x index is (block, group of the set), the set's groups fastest,
+  // so they read and write the cache lines they share in turn.
   const uint32_t nblocks = uint32_t((cout_g + kBlock - 1) / kBlock);
   d.groups = {(nblocks + ob - 1) / ob * uint32_t(interleave), uint32_t((pixels + per_group - 1) / per_group),
               uint32_t(x.n() * g.groups / interleave)};
