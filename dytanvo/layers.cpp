@@ -77,9 +77,13 @@ int winograd_tile_for(int cin, int cout, int out_pixels, bool fp16) {
 // each tile, the smallest time of each dispatch kind): level 2's dense block, flow predictor and
 // dc_conv1 (112x160, one shared transform) took 64 and 73 ms less in their GEMMs and 37 and 41 ms
 // more in their transforms (two such sets), so about 30 ms less per frame pair. Where each layer
-// transforms its own input the transforms decide: the pyramid's 224x320 and 112x160 layers and
-// dc_conv6 were within the noise in the matcher, and 1.05-1.29x slower alone
-// (dytanvo-conv-bench); the 56x80 maps, which tiles of 6 overcover by 12 %, lost too.
+// transforms its own input the transforms decide: with the positions in separate planes the
+// pyramid's 224x320 and 112x160 layers and dc_conv6 were 1.05-1.29x slower alone
+// (dytanvo-conv-bench); with them interleaved in sets (winograd_position_group, CPU drivers),
+// which made F(6x6)'s input transform cheaper than F(4x4)'s, they took 0.92-0.99x F(4x4)'s time
+// (`--winograd 4 --versus 6`, pairs of turns: conv1aa 0.985, conv1b 0.961, conv2aa 0.983,
+// conv2b 0.991, dc_conv6 0.923), so they take it there too. The 56x80 maps, which tiles of 6
+// overcover by 12 %, lose either way (1.2x).
 bool f6_pays(int out_h, int out_w, int dilation) {
   auto covered = [&](int tile) { return double((out_h + tile - 1) / tile * tile) * ((out_w + tile - 1) / tile * tile); };
   return dilation == 1 && out_h * out_w >= 16384 && covered(6) <= 1.04 * covered(4);
@@ -87,7 +91,10 @@ bool f6_pays(int out_h, int out_w, int dilation) {
 }  // namespace
 
 ConvLoader::ConvLoader(rt::Program& program)
-    : program_(program), winograd_enabled_(winograd_wanted(program.context())), forced_tile_(forced_winograd_tile()) {}
+    : program_(program),
+      winograd_enabled_(winograd_wanted(program.context())),
+      forced_tile_(forced_winograd_tile()),
+      f6_alone_(rt::ops::winograd_position_group(program.context()) > 1) {}
 
 ConvLayer ConvLoader::load(const weights::WeightStore& store, const std::string& key, int out_h, int out_w, int stride,
                            int pad, int dilation) {
@@ -106,7 +113,7 @@ ConvLayer ConvLoader::load_choosing(const weights::WeightStore& store, const std
   int tile = winograd_enabled_ && rt::ops::winograd_applies(g)
                  ? winograd_tile_for(int(w.shape[1]), int(w.shape[0]), out_h * out_w, program_.storage() == rt::Element::F16)
                  : 0;
-  if (shared_input && tile == 4 && f6_pays(out_h, out_w, dilation)) tile = 6;
+  if ((shared_input || f6_alone_) && tile == 4 && f6_pays(out_h, out_w, dilation)) tile = 6;
   if (tile && forced_tile_) tile = forced_tile_;
   return load_with_tile(store, w, key, out_h, out_w, g, tile);
 }

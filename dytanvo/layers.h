@@ -102,6 +102,9 @@ class ConvLoader {
   rt::Program& program_;
   bool winograd_enabled_;
   int forced_tile_;  // DYTANVO_WINOGRAD_TILE, 0 if unset
+  // F(6x6,3x3) also for layers that transform their own input: with the positions interleaved
+  // (see f6_pays in layers.cpp).
+  bool f6_alone_;
   rt::ops::WinogradScratchSize scratch_size_;
   std::optional<rt::ops::WinogradScratch> scratch_;
 

@@ -71,13 +71,14 @@ Outputs run_block(rt::Context& ctx, const weights::WeightStore& store, int size,
   layers[3] = convs.load(store, kLayers[3].key, size, size);
   layers[4] = convs.load_like(store, "predict", size, size, layers[0]);
   // 16x16 maps get F(2x2,3x3), 32x32 F(4x4,3x3), and 132x132 F(6x6,3x3) where the transform is
-  // shared (layers.cpp).
+  // shared or its positions are interleaved (layers.cpp).
+  const bool interleaved = rt::ops::winograd_position_group(ctx) > 1;
   for (size_t i = 0; i < std::size(layers); ++i) {
     const auto& l = layers[i];
     EXPECT_TRUE(l.winograd.has_value()) << "the test wants Winograd layers";
     if (l.winograd) {
       const bool shared = i != 3;
-      EXPECT_EQ(l.winograd->tile, size >= 132 ? (shared ? 6 : 4) : size >= 32 ? 4 : 2) << kLayers[i].key;
+      EXPECT_EQ(l.winograd->tile, size >= 132 ? (shared || interleaved ? 6 : 4) : size >= 32 ? 4 : 2) << kLayers[i].key;
     }
   }
 
