@@ -305,11 +305,12 @@ int main(int argc, char** argv) {
     rt::Context ctx({.verbose = false});
     std::string how;
     const double nominal = bench::nominal_cpu_peak_gflops(threads, &how);
+    const int position_group = rt::ops::winograd_position_group(ctx);
     std::printf("device: %s (%s), driver %s\nthreads: %d   commit: %s%s   Winograd positions in sets of %d\n",
                 ctx.info().name.c_str(), ctx.info().type.c_str(), ctx.info().driver.c_str(), threads,
                 bench::git_commit().c_str(),
                 ctx.info().host_pointer_import ? "   device buffers of 2 MiB and more in huge-page host memory" : "",
-                rt::ops::winograd_position_group(ctx));
+                position_group);
     // %peak is of the measured peak where there is one: the nominal figure assumes the base clock.
     const bench::CpuPeak measured = ctx.info().is_cpu() ? bench::measure_cpu_peak(threads) : bench::CpuPeak{};
     const double peak = measured.fma_gflops > 0 ? measured.fma_gflops : nominal;
@@ -345,8 +346,7 @@ int main(int argc, char** argv) {
     std::printf("\n");
     nlohmann::json out = {{"device", ctx.info().name}, {"driver", ctx.info().driver}, {"threads", threads},
                           {"commit", bench::git_commit()}, {"huge_pages", ctx.info().host_pointer_import},
-                          {"winograd_position_group", rt::ops::winograd_position_group(ctx)},
-                          {"layers", nlohmann::json::array()}};
+                          {"winograd_position_group", position_group}, {"layers", nlohmann::json::array()}};
     if (nominal > 0) out["cpu_nominal_gflops"] = nominal;
     if (measured.fma_gflops > 0) out["cpu_peak_gflops"] = {{"fma", measured.fma_gflops}, {"fma_kind", measured.fma_kind},
                                                            {"mul_add_8_lanes", measured.mul_add8_gflops}};

@@ -94,7 +94,7 @@ ConvLoader::ConvLoader(rt::Program& program)
     : program_(program),
       winograd_enabled_(winograd_wanted(program.context())),
       forced_tile_(forced_winograd_tile()),
-      f6_alone_(rt::ops::winograd_position_group(program.context()) > 1) {}
+      position_group_(rt::ops::winograd_position_group(program.context())) {}
 
 ConvLayer ConvLoader::load(const weights::WeightStore& store, const std::string& key, int out_h, int out_w, int stride,
                            int pad, int dilation) {
@@ -113,7 +113,7 @@ ConvLayer ConvLoader::load_choosing(const weights::WeightStore& store, const std
   int tile = winograd_enabled_ && rt::ops::winograd_applies(g)
                  ? winograd_tile_for(int(w.shape[1]), int(w.shape[0]), out_h * out_w, program_.storage() == rt::Element::F16)
                  : 0;
-  if ((shared_input || f6_alone_) && tile == 4 && f6_pays(out_h, out_w, dilation)) tile = 6;
+  if ((shared_input || position_group_ > 1) && tile == 4 && f6_pays(out_h, out_w, dilation)) tile = 6;
   if (tile && forced_tile_) tile = forced_tile_;
   return load_with_tile(store, w, key, out_h, out_w, g, tile);
 }
@@ -186,7 +186,7 @@ void ConvLoader::record(const std::string& name, const rt::Tensor& x, const Conv
     direct_layout.output = layout.output;
     return rt::ops::conv2d(program_, name, x, *layer.direct, out, epilogue, residual, direct_layout);
   }
-  if (!scratch_) scratch_ = rt::ops::make_winograd_scratch(program_, scratch_size_);
+  if (!scratch_) scratch_ = rt::ops::make_winograd_scratch(program_, scratch_size_, position_group_);
   if (sharing_ && layout.input == ChannelLayout::Planar) {  // the shared source is planar
     if (record_shared(name, x, *layer.winograd, out, epilogue, residual, layout.output)) return;
     sharing_->input.reset();  // the scratch is about to hold another transform

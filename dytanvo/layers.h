@@ -102,9 +102,9 @@ class ConvLoader {
   rt::Program& program_;
   bool winograd_enabled_;
   int forced_tile_;  // DYTANVO_WINOGRAD_TILE, 0 if unset
-  // F(6x6,3x3) also for layers that transform their own input: with the positions interleaved
-  // (see f6_pays in layers.cpp).
-  bool f6_alone_;
+  // The scratch's Winograd position sets: with sets of more than 1, F(6x6,3x3) also for layers
+  // that transform their own input (see f6_pays in layers.cpp).
+  int position_group_;
   rt::ops::WinogradScratchSize scratch_size_;
   std::optional<rt::ops::WinogradScratch> scratch_;
 

@@ -5,6 +5,7 @@
 #endif
 #include "storage.glsl"
 #include "activation.glsl"
+#include "position_sets.glsl"
 // Direct convolution as an implicit GEMM, register-blocked: each invocation computes OB blocks of
 // 8 output channels (blocks of the packed weights) for PIX output pixels. Output pixels run across
 // lanes, so the only per-lane loads are input pixels; the weights an invocation reads depend only
@@ -284,8 +285,7 @@ void main() {
       if (HAS_BIAS)
         v += vec4(float(bias[p.off_b + oc]), float(bias[p.off_b + oc + 1u]), float(bias[p.off_b + oc + 2u]),
                   float(bias[p.off_b + oc + 3u]));
-      const uint quad = ((g - g % INTERLEAVE) * (p.cout_g / 4u) + (co / 4u) * INTERLEAVE) * npix +
-                        INTERLEAVE * pix + g % INTERLEAVE;  // (oc / 4) * npix + pix without sets
+      const uint quad = set_texel(g, INTERLEAVE, p.cout_g / 4u, co / 4u, npix, pix);
       if (HAS_RESIDUAL) v += vec4(res4[r4b + quad]);
       v = activate(v, p.act, p.slope);
       y4[y4b + quad] = store_t4(v);

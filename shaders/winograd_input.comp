@@ -1,6 +1,7 @@
 #version 450
 #extension GL_GOOGLE_include_directive : require
 #include "storage.glsl"
+#include "position_sets.glsl"
 // Winograd F(MxM, 3x3) input transform (M = 2 or 4; M = 6 in the _f6 variant, built with
 // DYTANVO_WINOGRAD_F6): V = Bᵀ d B for every NxN input tile d
 // (N = M + 2, tiles M apart, zero padding 1) of a chunk of channels, stored as
@@ -90,8 +91,7 @@ vec4[kMaxN] transform(const vec4 d[kMaxN]) {
 void main() {
   const uint t = gl_GlobalInvocationID.x, q = gl_GlobalInvocationID.y;  // tile, channel quad
   if (t >= p.tiles) return;  // the grid's y covers the padded quads exactly
-  const uint stride = p.stride / 4u * p.tiles;  // texels of one position's channels
-  const uint at = p.off_v / 4u + INTERLEAVE * (q * p.tiles + t);
+  const uint quads = p.stride / 4u;  // channel quads of V per position
   const int d = int(p.dilation);
   const int y0 = tile_origin(t / p.tiles_w, d) - d, x0 = tile_origin(t % p.tiles_w, d) - d;
   const int H = int(p.H), W = int(p.W);
@@ -129,9 +129,6 @@ void main() {
     vec4 row[kMaxN];
     for (uint j = 0; j < kMaxN; ++j) row[j] = j < N ? cols[j][i] : vec4(0.0);
     const vec4 r[kMaxN] = transform(row);  // (Bᵀ d B) row i
-    for (uint j = 0; j < N; ++j) {
-      const uint k = i * N + j;
-      v4[at + (k - k % INTERLEAVE) * stride + k % INTERLEAVE] = store_t4(r[j]);
-    }
+    for (uint j = 0; j < N; ++j) v4[p.off_v / 4u + set_texel(i * N + j, INTERLEAVE, quads, q, p.tiles, t)] = store_t4(r[j]);
   }
 }

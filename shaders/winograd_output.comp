@@ -2,6 +2,7 @@
 #extension GL_GOOGLE_include_directive : require
 #include "storage.glsl"
 #include "activation.glsl"
+#include "position_sets.glsl"
 // Winograd F(MxM, 3x3) output transform (M = 2 or 4; M = 6 in the _f6 variant, built with
 // DYTANVO_WINOGRAD_F6): Y = Aᵀ Q A for every tile, from
 // Q = M[k][co][t] (the grouped 1x1 products summed over input channels, k over the N x N
@@ -96,8 +97,7 @@ void main() {
     for (uint i = 0; i < kMaxN; ++i) column[i] = vec4(0.0);
     for (uint i = 0; i < N; ++i) {
       const uint k = i * N + j;  // position
-      const uint quad = p.off_m / 4u + ((k - k % INTERLEAVE) * (p.cout / 4u) + (co0 / 4u) * INTERLEAVE) * p.tiles +
-                        INTERLEAVE * t + k % INTERLEAVE;
+      const uint quad = p.off_m / 4u + set_texel(k, INTERLEAVE, p.cout / 4u, co0 / 4u, p.tiles, t);
       column[i] = Q_QUADS ? texelFetch(m, int(quad)) : vec4(texelFetch(m, int(p.off_m + (k * p.cout + co0) * p.tiles + t)).x);
     }
     cols[j] = transform(column);

@@ -156,8 +156,15 @@ int winograd_position_group(const Context& context) {
 }
 
 WinogradScratch make_winograd_scratch(Program& program, const WinogradScratchSize& size) {
+  return make_winograd_scratch(program, size, winograd_position_group(program.context()));
+}
+
+WinogradScratch make_winograd_scratch(Program& program, const WinogradScratchSize& size, int position_group) {
+  if (!(position_group == 1 || position_group == 2 || position_group == 4))
+    throw RuntimeError("Winograd scratch: positions in sets of " + std::to_string(position_group) +
+                       ", not 1, 2 or 4");
   return {program.dedicated({1, 1, 1, int(size.v)}, "winograd.V"), program.dedicated({1, 1, 1, int(size.m)}, "winograd.M"),
-          winograd_position_group(program.context())};
+          position_group};
 }
 
 namespace {

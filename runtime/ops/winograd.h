@@ -71,6 +71,8 @@ struct WinogradScratch {
 // The sets a scratch made now on `context` gets (throws on a bad DYTANVO_WINOGRAD_INTERLEAVE).
 int winograd_position_group(const Context& context);
 WinogradScratch make_winograd_scratch(Program& program, const WinogradScratchSize& size);
+// With the sets given (1, 2 or 4), for a caller that chose its tiles for them.
+WinogradScratch make_winograd_scratch(Program& program, const WinogradScratchSize& size, int position_group);
 
 // How a Winograd convolution's input and output are ordered. Channel quads (channel counts a
 // multiple of 4) let a chain of Winograd convolutions hand over their tensors as RGBA texels: the
