@@ -69,24 +69,34 @@ int winograd_tile_for(int cin, int cout, int out_pixels, bool fp16) {
 }
 
 // F(6x6,3x3) instead of F(4x4,3x3) for layers that read a shared input transform (a dense
-// block's), on large undilated maps that its tiles of 6 cover with little waste: 64 products per
-// 36 outputs instead of 36 per 16, so 19-21 % fewer multiply-adds in the GEMM, but costlier
-// transforms (8x8 tiles). Its error on the PWC-Net layer fixtures is 4-7e-6 of the output's
-// largest magnitude (F(4x4): 2-5e-6; the tolerance, as for the direct kernel, is 1e-5).
+// block's), or that transform their own with the positions interleaved in sets (CPU drivers), where
+// its GEMM does less work: 64 products per 36 outputs instead of 36 per 16 (19-21 % fewer
+// multiply-adds on well-covered maps), counted over the tiles that the GEMM's lanes compute
+// (whole tiles per sub-lattice, whole workgroups), idle ones included, and at most 0.92x F(4x4)'s
+// to pay for its costlier transforms (8x8 tiles). Its error on the PWC-Net layer fixtures is 4-7e-6
+// of the output's largest magnitude (F(4x4): 2-5e-6; the tolerance, as for the direct kernel, is
+// 1e-5).
 // Measured in the matcher at 448x640 (lavapipe, 2 threads, three alternating --profile runs of
 // each tile, the smallest time of each dispatch kind): level 2's dense block, flow predictor and
-// dc_conv1 (112x160, one shared transform) took 64 and 73 ms less in their GEMMs and 37 and 41 ms
-// more in their transforms (two such sets), so about 30 ms less per frame pair. Where each layer
-// transforms its own input the transforms decide: with the positions in separate planes the
-// pyramid's 224x320 and 112x160 layers and dc_conv6 were 1.05-1.29x slower alone
-// (dytanvo-conv-bench); with them interleaved in sets (winograd_position_group, CPU drivers),
-// which made F(6x6)'s input transform cheaper than F(4x4)'s, they took 0.92-0.99x F(4x4)'s time
-// (`--winograd 4 --versus 6`, pairs of turns: conv1aa 0.985, conv1b 0.961, conv2aa 0.983,
-// conv2b 0.991, dc_conv6 0.923), so they take it there too. The 56x80 maps, which tiles of 6
-// overcover by 12 %, lose either way (1.2x).
-bool f6_pays(int out_h, int out_w, int dilation) {
-  auto covered = [&](int tile) { return double((out_h + tile - 1) / tile * tile) * ((out_w + tile - 1) / tile * tile); };
-  return dilation == 1 && out_h * out_w >= 16384 && covered(6) <= 1.04 * covered(4);
+// dc_conv1 (112x160, one shared transform, 0.80x F(4x4)'s lane work) took 64 and 73 ms less in
+// their GEMMs and 37 and 41 ms more in their transforms (two such sets), so about 30 ms less per
+// frame pair. Where each layer transforms its own input the transforms decide: with the positions
+// in separate planes the pyramid's 224x320 and 112x160 layers and dc_conv6 were 1.05-1.29x slower
+// alone (dytanvo-conv-bench); interleaved, which made F(6x6)'s input transform cheaper than
+// F(4x4)'s, they took 0.92-0.99x F(4x4)'s time (`--winograd 4 --versus 6`: conv1aa 0.985, conv1b
+// 0.961, conv2aa 0.983, conv2b 0.991, dc_conv6 0.923). The 56x80 maps (1.19x the lane work: 140
+// tiles of 6 leave a quarter of two workgroups idle) lost (1.1-1.2x), and so did the context
+// network's dilation-8 and -16 layers (1.02x and 1.19x the work; dc_conv4 1.10x, dc_conv5 1.27x
+// the time), while its dilation-2 and -4 layers (560 tiles of 6 against 1120 of 4: 0.89x the
+// work) took 0.966x and 0.968x alone (AMD EPYC Zen 3, 2 threads); in the matcher their GEMMs fell
+// from 67.4-69.4 to 60.0-61.0 ms per pair, the transforms as they were (three alternating
+// --profile runs each).
+bool f6_pays(const rt::Context& ctx, int out_h, int out_w, int dilation) {
+  auto lane_products = [&](int tile) {
+    const uint64_t tiles = rt::ops::winograd_tiles(out_h, out_w, dilation, tile);
+    return double((tile + 2) * (tile + 2)) * double(rt::ops::conv2d_lane_pixels(ctx, tiles));
+  };
+  return lane_products(6) <= 0.92 * lane_products(4);
 }
 }  // namespace
 
@@ -113,7 +123,7 @@ ConvLayer ConvLoader::load_choosing(const weights::WeightStore& store, const std
   int tile = winograd_enabled_ && rt::ops::winograd_applies(g)
                  ? winograd_tile_for(int(w.shape[1]), int(w.shape[0]), out_h * out_w, program_.storage() == rt::Element::F16)
                  : 0;
-  if ((shared_input || position_group_ > 1) && tile == 4 && f6_pays(out_h, out_w, dilation)) tile = 6;
+  if ((shared_input || position_group_ > 1) && tile == 4 && f6_pays(program_.context(), out_h, out_w, dilation)) tile = 6;
   if (tile && forced_tile_) tile = forced_tile_;
   return load_with_tile(store, w, key, out_h, out_w, g, tile);
 }

@@ -60,6 +60,10 @@ struct Conv2dLayout {
 void conv2d(Program& program, const std::string& name, const Tensor& x, const Conv2dWeights& w, const Tensor& out,
             Epilogue epilogue = {}, const Tensor* residual = nullptr, const Conv2dLayout& layout = {});
 
+// Output pixels that conv2d's workgroups cover for a map of `output_pixels` on this device, whole
+// workgroups: what its lanes compute, the idle lanes of the last workgroup included.
+uint64_t conv2d_lane_pixels(const Context& ctx, uint64_t output_pixels);
+
 // Multiply-accumulates of one conv2d call, for GFLOP/s reports.
 double conv2d_macs(const Shape& input, const Conv2dWeights& w);
 

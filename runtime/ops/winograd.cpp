@@ -81,6 +81,8 @@ uint64_t tiles_of(int h, int w, int dilation, int tile) {
 }
 }  // namespace
 
+uint64_t winograd_tiles(int h, int w, int dilation, int tile) { return tiles_of(h, w, dilation, tile); }
+
 int winograd_chunk_channels(int h, int w, int cin, int dilation, int tile, uint64_t max_chunk_elements) {
   const uint64_t per_channel = positions_of(tile) * tiles_of(h, w, dilation, tile);
   const uint64_t fit = max_chunk_elements / per_channel;

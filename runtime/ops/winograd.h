@@ -35,6 +35,10 @@ struct WinogradWeights {
   int tile = 2;  // output tile: 2 for F(2x2,3x3), 4 for F(4x4,3x3), 6 for F(6x6,3x3)
 };
 
+// Tiles of an h x w output (per sub-lattice of a dilated layer, whole tiles): the pixels of the
+// GEMM.
+uint64_t winograd_tiles(int h, int w, int dilation, int tile);
+
 // Default cap on one chunk's transformed input, in bytes: one dedicated buffer well under
 // lavapipe's 128 MiB storage-buffer range.
 constexpr uint64_t kWinogradMaxChunkBytes = 96u << 20;
