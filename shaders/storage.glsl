@@ -1,12 +1,14 @@
 // Element type of the storage buffers that hold tensors. Every shader is compiled twice: as is
 // (fp32) and with DYTANVO_FP16 defined (fp16 storage: tensors are IEEE halves in memory, all
-// arithmetic stays fp32). Loads convert with float()/vec4(), stores with store_t()/store_t4().
+// arithmetic stays fp32). Loads convert with float()/vec2()/vec4(), stores with store_t()/store_t2()/store_t4().
 // Texel-buffer reads need nothing: the view's format (R16F or R32F) does the conversion.
 #ifdef DYTANVO_FP16
 #extension GL_EXT_shader_16bit_storage : require
 #define store_t float16_t
+#define store_t2 f16vec2
 #define store_t4 f16vec4
 #else
 #define store_t float
+#define store_t2 vec2
 #define store_t4 vec4
 #endif

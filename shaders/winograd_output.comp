@@ -19,6 +19,7 @@ layout(constant_id = 4) const bool Q_QUADS = false;
 // True: each tile row is written as one 4-wide store (and the residual read so): F(4x4,3x3)
 // without dilation, with output (and residual) offsets and width multiples of 4. On lavapipe
 // every store at per-lane addresses is a loop over the lanes, so this is a quarter of them.
+// F(6x6,3x3) rows go as 3 pairs of 2-wide stores (offsets and width even): half of them.
 layout(constant_id = 5) const bool ROW_STORES = false;
 // Bias and residual where present (specialization constants: see conv2d.comp's HAS_BIAS).
 layout(constant_id = 6) const bool HAS_BIAS = false;
@@ -38,11 +39,13 @@ const uint kMaxN = 6, kMaxM = 4;
 const uint C = Q_QUADS ? 4u : 1u;  // output channels per invocation
 
 layout(std430, binding = 0) writeonly buffer Out { store_t y[]; };
-layout(std430, binding = 0) writeonly buffer Out4 { store_t4 y4[]; };  // ROW_STORES, Y_QUADS
+layout(std430, binding = 0) writeonly buffer Out4 { store_t4 y4[]; };  // ROW_STORES (M = 4), Y_QUADS
+layout(std430, binding = 0) writeonly buffer Out2 { store_t2 y2[]; };  // ROW_STORES (M = 6)
 layout(binding = 1) uniform samplerBuffer m;  // RGBA texels with Q_QUADS, else R32F
 layout(std430, binding = 2) readonly buffer Bias { store_t bias[]; };
 layout(std430, binding = 3) readonly buffer Residual { store_t res[]; };
-layout(std430, binding = 3) readonly buffer Residual4 { store_t4 res4[]; };  // ROW_STORES, Y_QUADS
+layout(std430, binding = 3) readonly buffer Residual4 { store_t4 res4[]; };  // ROW_STORES (M = 4), Y_QUADS
+layout(std430, binding = 3) readonly buffer Residual2 { store_t2 res2[]; };  // ROW_STORES (M = 6)
 
 layout(push_constant) uniform Params {
   uint off_y, off_m, off_b, off_r;
@@ -127,7 +130,19 @@ void main() {
       if (ROW_STORES) {
         const uint yy = oy + i;
         if (yy >= p.OH) break;
-        const uint index = plane + yy * p.OW + ox;  // a multiple of 4
+        const uint index = plane + yy * p.OW + ox;  // a multiple of 4 (M = 4) or of 2 (M = 6)
+#ifdef DYTANVO_WINOGRAD_F6
+        if (M == 6u) {  // the row as 3 pairs, each one 2-wide store
+          for (uint j = 0; j < M; j += 2u) {
+            if (ox + j >= p.OW) continue;  // OW is even: both of a pair or neither
+            vec2 v = vec2(tile_row[j][c], tile_row[j + 1u][c]) + b[c];
+            if (HAS_RESIDUAL) v += vec2(res2[(p.off_r + index + j) / 2u]);
+            v = activate(vec4(v, 0.0, 0.0), p.act, p.slope).xy;
+            y2[(p.off_y + index + j) / 2u] = store_t2(v);
+          }
+          continue;
+        }
+#endif
         vec4 v = vec4(tile_row[0][c], tile_row[1][c], tile_row[2][c], tile_row[3][c]) + b[c];
         if (HAS_RESIDUAL) v += vec4(res4[(p.off_r + index) / 4u]);
         v = activate(v, p.act, p.slope);

@@ -234,13 +234,14 @@ void record_products(Program& program, const std::string& name, const Tensor& v,
   conv2d(program, name, x, chunk.gemm, m, {}, accumulate ? &m : nullptr, layout);
 }
 
-// Whether the output transform may write each F(4x4) tile row with one 4-wide store: rows of 4
-// adjacent outputs (no dilation) starting on a multiple of 4, in output and residual alike. The
-// element offsets are known only after finalize(); slots start 64-byte aligned, so the views'
-// offsets in their slots decide.
+// Whether the output transform may write each tile row with wide stores, one 4-wide store per
+// F(4x4) row or three 2-wide ones per F(6x6) row: rows of adjacent outputs (no dilation) starting
+// on a multiple of 4 (of 2), in output and residual alike. The element offsets are known only
+// after finalize(); slots start 64-byte aligned, so the views' offsets in their slots decide.
 bool row_stores(const Tensor& out, const Tensor* residual, const Tiling& t) {
-  auto aligned = [](const Tensor& v) { return v.offset_in_slot() % 4 == 0 && v.w() % 4 == 0; };
-  return t.tile == 4 && t.dilation == 1 && aligned(out) && (!residual || aligned(*residual));
+  const int width = t.tile == 4 ? 4 : t.tile == 6 ? 2 : 0;
+  auto aligned = [&](const Tensor& v) { return v.offset_in_slot() % width == 0 && v.w() % width == 0; };
+  return width && t.dilation == 1 && aligned(out) && (!residual || aligned(*residual));
 }
 
 // out = act(Aᵀ M A + bias + residual); M's positions interleaved in sets of `group` where it is

@@ -118,9 +118,9 @@ INSTANTIATE_TEST_SUITE_P(Fixtures, WinogradTest,
                            return std::get<0>(info.param) + "_F" + std::to_string(std::get<1>(info.param));
                          });
 
-// F(4x4,3x3) into whole, aligned tensors: the output transform then writes each tile row with
-// one 4-wide store where the width allows (the guarded outputs above start off a multiple of 4,
-// which keeps it to one store per value).
+// Into whole, aligned tensors: the output transform then writes each F(4x4,3x3) tile row with
+// one 4-wide store and each F(6x6,3x3) row with three 2-wide ones where the width allows (the
+// guarded outputs above start off a multiple of 4, which keeps F(4x4) to one store per value).
 TEST_P(WinogradTest, AlignedOutputMatchesPyTorch) {
   const auto& [name, tile] = GetParam();
   const FixtureCase c = load_case("conv2d", name);
