@@ -24,7 +24,10 @@ layout(constant_id = 3) const bool OUT_QUADS = false;
 
 layout(std430, binding = 0) writeonly buffer Out { store_t y[]; };
 layout(std430, binding = 0) writeonly buffer Out4 { store_t4 y4[]; };  // OUT_QUADS
-layout(std430, binding = 1) readonly buffer In { store_t x[]; };
+// The features come through a texel buffer: on CPU drivers a texel fetch at per-lane addresses
+// is one gather, a storage-buffer load a loop over the lanes (the matcher's warps took half the
+// time; see conv2d.comp).
+layout(binding = 1) uniform samplerBuffer x;
 layout(std430, binding = 2) readonly buffer Flow { store_t f[]; };
 layout(std430, binding = 3) writeonly buffer Mask { store_t mask[]; };
 
@@ -48,7 +51,11 @@ struct Corners {
 // One channel (from element xi) sampled at the corners, zero where a corner is outside the map.
 float sample_channel(uint xi, const Corners k) {
   float v[4];
-  for (uint i = 0; i < 4u; ++i) v[i] = k.inside[i] ? float(x[xi + k.offset[i]]) : 0.0;
+  // Loaded from the clamped corner, then selected: a NaN or Inf there stays out of the zeros.
+  for (uint i = 0; i < 4u; ++i) {
+    const float loaded = texelFetch(x, int(xi + k.offset[i])).x;
+    v[i] = k.inside[i] ? loaded : 0.0;
+  }
   precise float r = v[0] * k.weight[0] + v[1] * k.weight[1];
   r = r + v[2] * k.weight[2];
   r = r + v[3] * k.weight[3];

@@ -28,7 +28,7 @@ void warp(Program& program, const std::string& name, const Tensor& features, con
     throw RuntimeError(name + ": output '" + out.name() + "' in channel quads needs a multiple of 4 channels (not " +
                        std::to_string(s.c) + ") and a tensor starting on a quad");
   d.constants = {quads ? 1u : 0u};
-  d.bindings = {{out, true}, {features, false}, {flow, false}, {o.mask_out ? *o.mask_out : out, true}};
+  d.bindings = {{out, true}, {features, false, true}, {flow, false}, {o.mask_out ? *o.mask_out : out, true}};
   const uint32_t flags = (o.mode == WarpMode::Rigidmask ? 1u : 0u) | (o.mask_out ? 2u : 0u);
   d.push = {uint32_t(s.c), uint32_t(s.h), uint32_t(s.w), kChunk,
             uint32_t(out.batch_stride()), uint32_t(features.batch_stride()), uint32_t(flow.batch_stride()),
