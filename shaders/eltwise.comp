@@ -13,8 +13,11 @@ layout(local_size_x_id = 0, local_size_y_id = 1, local_size_z_id = 2) in;
 layout(constant_id = 3) const uint OP = 0;
 
 layout(std430, binding = 0) writeonly buffer Out { store_t y[]; };
-layout(std430, binding = 1) readonly buffer A { store_t a[]; };
-layout(std430, binding = 2) readonly buffer B { store_t b[]; };
+// The inputs come through texel buffers: on CPU drivers a texel fetch at per-lane addresses is one
+// gather, a storage-buffer load a loop over the lanes (the decoders' feature copies took about half
+// the time).
+layout(binding = 1) uniform samplerBuffer a;
+layout(binding = 2) uniform samplerBuffer b;
 
 layout(push_constant) uniform Params {
   uint off_y, off_a, off_b;
@@ -86,10 +89,10 @@ void main() {
                    gl_LocalInvocationID.x;
   if (idx >= p.total) return;
   const uint n = gl_WorkGroupID.z;
-  const float v = float(a[p.off_a + n * p.bstride_a + idx]);
+  const float v = texelFetch(a, int(p.off_a + n * p.bstride_a + idx)).x;
   float bv = 0.0;
   if (OP == 1u || OP == 2u || OP == 8u)
-    bv = float(b[p.off_b + n * p.bstride_b + (p.bcast_c != 0u ? idx % p.plane : idx)]);
+    bv = texelFetch(b, int(p.off_b + n * p.bstride_b + (p.bcast_c != 0u ? idx % p.plane : idx))).x;
   float r;
   if (OP == 0u) r = v;
   else if (OP == 1u) r = v + bv;

@@ -65,7 +65,7 @@ void eltwise(Program& program, const std::string& name, EltwiseOp op, const Tens
   d.shader = "eltwise";
   d.local_size = {kLocalSize, 1, 1};
   d.constants = {uint32_t(op)};
-  d.bindings = {{out, true}, {x, false}, {b ? *b : x, false}};
+  d.bindings = {{out, true}, {x, false, true}, {b ? *b : x, false, true}};
   d.push = {uint32_t(total), uint32_t(x.shape().plane()), uint32_t(out.batch_stride()), uint32_t(x.batch_stride()),
             b_bstride, b_bcast_c, f32_bits(p0), f32_bits(p1)};
   d.groups = {gx, gy, uint32_t(x.n())};
