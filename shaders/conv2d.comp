@@ -171,6 +171,13 @@ void main() {
   const int dh = int(p.dilation & 0xffffu), dw = int(p.dilation >> 16);
   const int H = int(p.H), W = int(p.W);
 
+  // Each block's bias, read before the first branch: every lane reads the same address, which
+  // lavapipe then loads once for all lanes (inside a branch or loop it loads lane by lane).
+  float block_bias[kMaxOB][8];
+  for (uint b = 0; b < OB; ++b)
+    for (uint c = 0; c < 8u; ++c)
+      block_bias[b][c] = HAS_BIAS ? float(bias[p.off_b + g * p.cout_g + min((block0 + b) * 8u + c, p.cout_g - 1u)]) : 0.0;
+
   int iy0[kMaxPix], ix0[kMaxPix];
   vec4 acc_lo[kMaxOB][kMaxPix], acc_hi[kMaxOB][kMaxPix];
   const uint first = gl_WorkGroupID.y * gl_WorkGroupSize.x * PIX + gl_LocalInvocationID.x;
@@ -283,8 +290,7 @@ void main() {
       const uint oc = g * p.cout_g + co;
       vec4 v = h == 0u ? acc_lo[b][j] : acc_hi[b][j];
       if (HAS_BIAS)
-        v += vec4(float(bias[p.off_b + oc]), float(bias[p.off_b + oc + 1u]), float(bias[p.off_b + oc + 2u]),
-                  float(bias[p.off_b + oc + 3u]));
+        v += vec4(block_bias[b][4u * h], block_bias[b][4u * h + 1u], block_bias[b][4u * h + 2u], block_bias[b][4u * h + 3u]);
       const uint quad = set_texel(g, INTERLEAVE, p.cout_g / 4u, co / 4u, npix, pix);
       if (HAS_RESIDUAL) v += vec4(res4[r4b + quad]);
       v = activate(v, p.act, p.slope);
@@ -300,7 +306,7 @@ void main() {
       if (pix >= npix || co >= p.cout_g) continue;
       const uint oc = g * p.cout_g + co;
       float v = c < 4u ? acc_lo[b][j][c] : acc_hi[b][j][c - 4u];
-      if (HAS_BIAS) v += float(bias[p.off_b + oc]);
+      if (HAS_BIAS) v += block_bias[b][c];
       const uint plane_index = oc * npix + pix;
       if (HAS_RESIDUAL) v += float(res[p.off_r + n * p.bstride_r + plane_index]);
       v = activate(v, p.act, p.slope);

@@ -93,6 +93,10 @@ vec4[kMaxM] transform(const vec4 q[kMaxN]) {
 
 void main() {
   const uint t = gl_GlobalInvocationID.x, co0 = gl_GlobalInvocationID.y * C;
+  // The bias before the first branch: the same address in every lane, loaded once for all of
+  // them (inside a branch lavapipe loads it lane by lane).
+  float b[4];
+  for (uint c = 0; c < C; ++c) b[c] = HAS_BIAS ? float(bias[p.off_b + min(co0 + c, p.cout - 1u)]) : 0.0;
   if (t >= p.tiles || co0 >= p.cout) return;
   vec4 cols[kMaxN][kMaxM];  // cols[j] = Aᵀ applied to column j of Q
   for (uint j = 0; j < N; ++j) {
@@ -107,8 +111,6 @@ void main() {
   }
   const uint d = p.dilation;
   const uint oy = tile_origin(t / p.tiles_w, d), ox = tile_origin(t % p.tiles_w, d);
-  float b[4];
-  for (uint c = 0; c < C; ++c) b[c] = HAS_BIAS ? float(bias[p.off_b + co0 + c]) : 0.0;
   for (uint i = 0; i < M; ++i) {
     vec4 row[kMaxN];
     for (uint j = 0; j < kMaxN; ++j) row[j] = j < N ? cols[j][i] : vec4(0.0);
