@@ -13,8 +13,10 @@ layout(constant_id = 3) const uint KS = 8;
 layout(constant_id = 4) const uint OPG = 8;  // outputs per workgroup
 
 layout(std430, binding = 0) writeonly buffer Out { store_t y[]; };
-layout(std430, binding = 1) readonly buffer In { store_t x[]; };
-layout(std430, binding = 2) readonly buffer Weights { store_t4 wt4[]; };  // [IN/4][OUTP][4]
+// Input and weights come through texel buffers: on CPU drivers a texel fetch is one gather (or
+// four plain loads for an RGBA texel), a storage-buffer load in a loop a loop over the lanes.
+layout(binding = 1) uniform samplerBuffer x;
+layout(binding = 2) uniform samplerBuffer wt4;  // RGBA texels: [IN/4][OUTP][4]
 layout(std430, binding = 3) readonly buffer Bias { store_t bias[]; };
 
 layout(push_constant) uniform Params {
@@ -37,14 +39,14 @@ void main() {
   const uint kq_count = (p.IN + 3u) / 4u;
   float acc0 = 0.0, acc1 = 0.0;
   for (uint kq = ks; kq < kq_count; kq += KS) {
-    const vec4 wv = vec4(wt4[(p.off_w >> 2) + kq * p.OUTP + oc]);
+    const vec4 wv = texelFetch(wt4, int((p.off_w >> 2) + kq * p.OUTP + oc));
     const uint k = kq * 4u;
     // Past IN the weights are zero padding; x is read at a clamped index and replaced by 0
     // so that an Inf/NaN in the last element does not leak in through 0 * Inf.
-    const float x0 = float(x[xb + k]);
-    const float x1 = k + 1u < p.IN ? float(x[xb + min(k + 1u, p.IN - 1u)]) : 0.0;
-    const float x2 = k + 2u < p.IN ? float(x[xb + min(k + 2u, p.IN - 1u)]) : 0.0;
-    const float x3 = k + 3u < p.IN ? float(x[xb + min(k + 3u, p.IN - 1u)]) : 0.0;
+    const float x0 = texelFetch(x, int(xb + k)).x;
+    const float x1 = k + 1u < p.IN ? texelFetch(x, int(xb + min(k + 1u, p.IN - 1u))).x : 0.0;
+    const float x2 = k + 2u < p.IN ? texelFetch(x, int(xb + min(k + 2u, p.IN - 1u))).x : 0.0;
+    const float x3 = k + 3u < p.IN ? texelFetch(x, int(xb + min(k + 3u, p.IN - 1u))).x : 0.0;
     acc0 = fma(x0, wv.x, acc0);
     acc1 = fma(x1, wv.y, acc1);
     acc0 = fma(x2, wv.z, acc0);

@@ -68,7 +68,7 @@ void linear(Program& program, const std::string& name, const Tensor& x, const Li
   const uint32_t opg = kOutputsPerGroup;
   d.local_size = {opg * ks, 1, 1};
   d.constants = {ks, opg};
-  d.bindings = {{out, true}, {x, false}, {w.packed, false}, {w.bias, false}};
+  d.bindings = {{out, true}, {x, false, true}, {w.packed, false, true, 4}, {w.bias, false}};
   d.push = {uint32_t(w.in), uint32_t(w.out), uint32_t(outp), uint32_t(x.batch_stride()), uint32_t(out.batch_stride()),
             uint32_t(epilogue.act), f32_bits(epilogue.slope)};
   d.groups = {uint32_t((w.out + opg - 1) / opg), uint32_t(x.n()), 1};
