@@ -92,10 +92,7 @@ int winograd_tile_for(int cin, int cout, int out_pixels, bool fp16) {
 // from 67.4-69.4 to 60.0-61.0 ms per pair, the transforms as they were (three alternating
 // --profile runs each).
 bool f6_pays(const rt::Context& ctx, int out_h, int out_w, int dilation) {
-  auto lane_products = [&](int tile) {
-    const uint64_t tiles = rt::ops::winograd_tiles(out_h, out_w, dilation, tile);
-    return double((tile + 2) * (tile + 2)) * double(rt::ops::conv2d_lane_pixels(ctx, tiles));
-  };
+  auto lane_products = [&](int tile) { return double(rt::ops::winograd_lane_products(ctx, out_h, out_w, dilation, tile)); };
   return lane_products(6) <= 0.92 * lane_products(4);
 }
 }  // namespace

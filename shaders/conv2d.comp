@@ -173,10 +173,13 @@ void main() {
 
   // Each block's bias, read before the first branch: every lane reads the same address, which
   // lavapipe then loads once for all lanes (inside a branch or loop it loads lane by lane).
-  float block_bias[kMaxOB][8];
+  vec4 bias_lo[kMaxOB], bias_hi[kMaxOB];  // as the accumulators: channels 0-3 and 4-7 of a block
   for (uint b = 0; b < OB; ++b)
-    for (uint c = 0; c < 8u; ++c)
-      block_bias[b][c] = HAS_BIAS ? float(bias[p.off_b + g * p.cout_g + min((block0 + b) * 8u + c, p.cout_g - 1u)]) : 0.0;
+    for (uint c = 0; c < 4u; ++c) {
+      const uint first_oc = g * p.cout_g, last = p.cout_g - 1u, co = (block0 + b) * 8u + c;
+      bias_lo[b][c] = HAS_BIAS ? float(bias[p.off_b + first_oc + min(co, last)]) : 0.0;
+      bias_hi[b][c] = HAS_BIAS ? float(bias[p.off_b + first_oc + min(co + 4u, last)]) : 0.0;
+    }
 
   int iy0[kMaxPix], ix0[kMaxPix];
   vec4 acc_lo[kMaxOB][kMaxPix], acc_hi[kMaxOB][kMaxPix];
@@ -287,10 +290,8 @@ void main() {
       const uint pix = first + j * gl_WorkGroupSize.x;
       const uint co = (block0 + b) * 8u + h * 4u;
       if (pix >= npix || co >= p.cout_g) continue;
-      const uint oc = g * p.cout_g + co;
       vec4 v = h == 0u ? acc_lo[b][j] : acc_hi[b][j];
-      if (HAS_BIAS)
-        v += vec4(block_bias[b][4u * h], block_bias[b][4u * h + 1u], block_bias[b][4u * h + 2u], block_bias[b][4u * h + 3u]);
+      if (HAS_BIAS) v += h == 0u ? bias_lo[b] : bias_hi[b];
       const uint quad = set_texel(g, INTERLEAVE, p.cout_g / 4u, co / 4u, npix, pix);
       if (HAS_RESIDUAL) v += vec4(res4[r4b + quad]);
       v = activate(v, p.act, p.slope);
@@ -306,7 +307,7 @@ void main() {
       if (pix >= npix || co >= p.cout_g) continue;
       const uint oc = g * p.cout_g + co;
       float v = c < 4u ? acc_lo[b][j][c] : acc_hi[b][j][c - 4u];
-      if (HAS_BIAS) v += block_bias[b][c];
+      if (HAS_BIAS) v += c < 4u ? bias_lo[b][c] : bias_hi[b][c - 4u];
       const uint plane_index = oc * npix + pix;
       if (HAS_RESIDUAL) v += float(res[p.off_r + n * p.bstride_r + plane_index]);
       v = activate(v, p.act, p.slope);

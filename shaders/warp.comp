@@ -25,8 +25,8 @@ layout(constant_id = 3) const bool OUT_QUADS = false;
 layout(std430, binding = 0) writeonly buffer Out { store_t y[]; };
 layout(std430, binding = 0) writeonly buffer Out4 { store_t4 y4[]; };  // OUT_QUADS
 // The features come through a texel buffer: on CPU drivers a texel fetch at per-lane addresses
-// is one gather, a storage-buffer load a loop over the lanes (the matcher's warps took half the
-// time; see conv2d.comp).
+// is one gather, a storage-buffer load a loop over the lanes (the matcher's warps took a quarter
+// of the time; see conv2d.comp).
 layout(binding = 1) uniform samplerBuffer x;
 layout(std430, binding = 2) readonly buffer Flow { store_t f[]; };
 layout(std430, binding = 3) writeonly buffer Mask { store_t mask[]; };

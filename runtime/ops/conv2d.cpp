@@ -60,14 +60,6 @@ WorkShape work_shape(const Context& ctx, uint64_t output_pixels) {
   return s;
 }
 
-}  // namespace
-
-uint64_t conv2d_lane_pixels(const Context& ctx, uint64_t output_pixels) {
-  const WorkShape s = work_shape(ctx, output_pixels);
-  return covered(output_pixels, s.local, s.pixels);
-}
-
-namespace {
 // Blocks of 8 output channels per invocation (1, 2 or 4): each input load feeds 8 per block.
 // Measured on lavapipe, paired runs of all 55 PWC-Net convolutions (direct): 2 blocks took
 // 0.73-0.81x the time of 1, and 4 blocks 0.79-0.87x the time of 2 (8 were 1.2-1.5x slower than
@@ -103,6 +95,11 @@ bool shuffle_weights(const Context& ctx, uint32_t local) {
 uint32_t pack2(int lo, int hi) { return uint32_t(lo) | (uint32_t(hi) << 16); }
 
 }  // namespace
+
+uint64_t conv2d_lane_pixels(const Context& ctx, uint64_t output_pixels) {
+  const WorkShape s = work_shape(ctx, output_pixels);
+  return covered(output_pixels, s.local, s.pixels);
+}
 
 Conv2dWeights conv2d_weights(Program& program, const std::string& name, std::span<const float> weight,
                              std::span<const float> bias, int cout, int cin, Conv2dGeometry g) {

@@ -81,7 +81,9 @@ uint64_t tiles_of(int h, int w, int dilation, int tile) {
 }
 }  // namespace
 
-uint64_t winograd_tiles(int h, int w, int dilation, int tile) { return tiles_of(h, w, dilation, tile); }
+uint64_t winograd_lane_products(const Context& ctx, int h, int w, int dilation, int tile) {
+  return uint64_t(positions_of(tile)) * conv2d_lane_pixels(ctx, tiles_of(h, w, dilation, tile));
+}
 
 int winograd_chunk_channels(int h, int w, int cin, int dilation, int tile, uint64_t max_chunk_elements) {
   const uint64_t per_channel = positions_of(tile) * tiles_of(h, w, dilation, tile);

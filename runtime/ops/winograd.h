@@ -35,9 +35,10 @@ struct WinogradWeights {
   int tile = 2;  // output tile: 2 for F(2x2,3x3), 4 for F(4x4,3x3), 6 for F(6x6,3x3)
 };
 
-// Tiles of an h x w output (per sub-lattice of a dilated layer, whole tiles): the pixels of the
-// GEMM.
-uint64_t winograd_tiles(int h, int w, int dilation, int tile);
+// Products the GEMM's lanes compute for an h x w output: positions times the tiles (whole tiles
+// per sub-lattice of a dilated layer) that conv2d's workgroups cover on this device, the idle
+// lanes of the last workgroup included. Comparable across tile sizes, for choosing one.
+uint64_t winograd_lane_products(const Context& ctx, int h, int w, int dilation, int tile);
 
 // Default cap on one chunk's transformed input, in bytes: one dedicated buffer well under
 // lavapipe's 128 MiB storage-buffer range.
