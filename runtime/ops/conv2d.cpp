@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cstdlib>
+#include <thread>
 
 #include "runtime/context.h"
 #include "runtime/error.h"
@@ -94,6 +95,47 @@ bool shuffle_weights(const Context& ctx, uint32_t local) {
 
 uint32_t pack2(int lo, int hi) { return uint32_t(lo) | (uint32_t(hi) << 16); }
 
+// The threads a CPU driver runs workgroups on: lavapipe's LP_NUM_THREADS, else one per core.
+uint32_t cpu_threads() {
+  const uint32_t cores = std::max(1u, std::thread::hardware_concurrency());
+  return tuning("LP_NUM_THREADS", cores);
+}
+
+// Blocks per invocation and pixels per lane of one dispatch, and the workgroups they make.
+struct Split {
+  uint32_t ob, pixels;
+};
+uint64_t workgroups(Split s, uint32_t nblocks, uint64_t pixels, uint32_t local, uint64_t other_groups) {
+  return uint64_t((nblocks + s.ob - 1) / s.ob) * ((pixels + uint64_t(local) * s.pixels - 1) / (uint64_t(local) * s.pixels)) *
+         other_groups;
+}
+
+// CPU drivers give each thread a contiguous share of a dispatch's workgroups, so a dispatch of
+// fewer workgroups than twice the threads leaves threads idle (the coarsest level's conv6_4 was
+// one workgroup: one thread of two idle; conv6_2 three, 2 + 1). There fewer blocks per
+// invocation (halved) or fewer pixels per lane (down to half) take their place where the busiest
+// thread then has less work (its workgroups x blocks x pixels), the larger workgroups on a tie.
+// The sums stay the same, so the results are bit-identical. conv6_4 (2 blocks of 2 instead of
+// one of 4) took 0.9-1.0 -> 0.6 ms per pair (three alternating --profile runs each); the other
+// small ones (conv6_2, conv5_4, predict_flow6, upfeat6) moved within the noise. Left alone where
+// DYTANVO_CONV_OB or DYTANVO_CONV_PIX force the split.
+Split balance_small_dispatch(const Context& ctx, Split chosen, uint32_t nblocks, uint64_t pixels, uint32_t local,
+                             uint64_t other_groups) {
+  if (!ctx.info().is_cpu() || std::getenv("DYTANVO_CONV_OB") || std::getenv("DYTANVO_CONV_PIX")) return chosen;
+  const uint64_t threads = cpu_threads();
+  if (workgroups(chosen, nblocks, pixels, local, other_groups) >= 2 * threads) return chosen;
+  auto busiest = [&](Split s) {
+    return (workgroups(s, nblocks, pixels, local, other_groups) + threads - 1) / threads * s.ob * s.pixels;
+  };
+  Split best = chosen;
+  for (uint32_t ob = chosen.ob; ob >= 1; ob /= 2)
+    for (uint32_t px = chosen.pixels; px >= 1 && 2 * px >= chosen.pixels; --px) {
+      const Split s{ob, px};
+      if (busiest(s) < busiest(best)) best = s;
+    }
+  return best;
+}
+
 }  // namespace
 
 uint64_t conv2d_lane_pixels(const Context& ctx, uint64_t output_pixels) {
@@ -169,7 +211,7 @@ void conv2d(Program& program, const std::string& name, const Tensor& x, const Co
 
   Dispatch d;
   d.name = name;
-  const WorkShape shape = work_shape(program.context(), uint64_t(want.h) * want.w);
+  WorkShape shape = work_shape(program.context(), uint64_t(want.h) * want.w);
   d.shader = shuffle_weights(program.context(), shape.local) ? "conv2d_shuffle" : "conv2d";
   d.local_size = {shape.local, 1, 1};
   const bool padded = g.pad_h > 0 || g.pad_w > 0;  // without padding every tap is inside the input
@@ -182,7 +224,12 @@ void conv2d(Program& program, const std::string& name, const Tensor& x, const Co
   if (out_quads && (cout_g % 4 != 0 || !whole_quads(out) || (residual && !whole_quads(*residual))))
     throw RuntimeError(name + ": channel-quad output needs output channels per group (" + std::to_string(cout_g) +
                        ") in multiples of 4, and output and residual starting on a quad");
-  const uint32_t ob = output_blocks(program.context(), cout_g);
+  const uint32_t nblocks = uint32_t((cout_g + kBlock - 1) / kBlock);
+  const Split split = balance_small_dispatch(program.context(), {output_blocks(program.context(), cout_g), shape.pixels},
+                                             nblocks, uint64_t(want.h) * want.w, shape.local,
+                                             uint64_t(interleave) * (x.n() * g.groups / interleave));
+  const uint32_t ob = split.ob;
+  shape.pixels = split.pixels;
   const bool flat_k = !quads && cin_g < kUnroll;  // taps and channels as one index (see conv2d.comp)
   const bool pointwise = g.kh == 1 && g.kw == 1 && g.stride_h == 1 && g.stride_w == 1 && !padded;
   if (interleave != 1 && (!quads || !pointwise))
@@ -206,7 +253,6 @@ void conv2d(Program& program, const std::string& name, const Tensor& x, const Co
   // (which CPU drivers run back to back) read the same input pixels while they are in cache;
   // with interleaved groups the x index is (block, group of the set), the set's groups fastest,
   // so they read and write the cache lines they share in turn.
-  const uint32_t nblocks = uint32_t((cout_g + kBlock - 1) / kBlock);
   d.groups = {(nblocks + ob - 1) / ob * uint32_t(interleave), uint32_t((pixels + per_group - 1) / per_group),
               uint32_t(x.n() * g.groups / interleave)};
   program.add(std::move(d));
