@@ -60,9 +60,14 @@ int forced_winograd_tile() {
 // same core, alternating): F(4x4,3x3) also wins on the pyramid's 16- and 32-channel layers at
 // 224x320 and 112x160 (conv1aa/b 0.75-0.80x, conv2aa/b 0.60x the direct time) and on dc_conv6
 // (64 to 32, 0.92x); in fp16 F(2x2,3x3) loses there (1.1-1.3x), so those stay direct.
-int winograd_tile_for(int cin, int cout, int out_pixels, bool fp16) {
+// Remeasured on CPU drivers with the GEMM's positions interleaved in sets (AMD EPYC, 2 threads,
+// `--winograd 2 --versus 4` and `--winograd 4 --versus 0`): on the 14x20 maps F(4x4,3x3) now
+// wins too, 0.87-0.94x F(2x2)'s time on conv5_0..3 (its GEMM computes 36 positions of 24 lanes'
+// tiles against 16 of 72) and 0.72x the direct time on conv5_4 (32 outputs from 629 inputs), so
+// CPU drivers take it there from the same channel counts as on the larger maps.
+int winograd_tile_for(int cin, int cout, int out_pixels, bool fp16, bool cpu) {
   const bool wide = cin >= 64 && (cout >= 64 || (cout >= 32 && cin >= 256));
-  if (out_pixels >= 1024 && wide) return fp16 ? 2 : 4;
+  if ((out_pixels >= 1024 || (cpu && out_pixels >= 256)) && wide) return fp16 ? 2 : 4;
   if (out_pixels >= 1024 && cin >= 16 && cout >= 16 && !fp16) return 4;
   if (cin >= 64 && out_pixels >= 256 && cout >= 64) return 2;
   return 0;
@@ -118,7 +123,8 @@ ConvLayer ConvLoader::load_choosing(const weights::WeightStore& store, const std
   const auto& w = weight_of_rank(store, key, 4);
   const rt::ops::Conv2dGeometry g{int(w.shape[2]), int(w.shape[3]), stride, stride, pad, pad, dilation, dilation, 1};
   int tile = winograd_enabled_ && rt::ops::winograd_applies(g)
-                 ? winograd_tile_for(int(w.shape[1]), int(w.shape[0]), out_h * out_w, program_.storage() == rt::Element::F16)
+                 ? winograd_tile_for(int(w.shape[1]), int(w.shape[0]), out_h * out_w, program_.storage() == rt::Element::F16,
+                                     program_.context().info().is_cpu())
                  : 0;
   if ((shared_input || position_group_ > 1) && tile == 4 && f6_pays(program_.context(), out_h, out_w, dilation)) tile = 6;
   if (tile && forced_tile_) tile = forced_tile_;

@@ -6,7 +6,9 @@
 
 #include <cstring>
 #include <filesystem>
+#include <optional>
 #include <random>
+#include <string>
 
 #include "dytanvo/layers.h"
 #include "runtime/weights/safetensors.h"
@@ -60,25 +62,35 @@ struct Outputs {
   int transformed_channels = 0;  // summed over the input-transform dispatches
 };
 
+// A map size, and the Winograd tile forced on every layer (DYTANVO_WINOGRAD_TILE), or 0.
+struct MapCase {
+  int size, forced_tile;
+};
+
 // Records dense0, dense1, (other,) last, predict on a size x size map, sharing the transform
 // when asked.
-Outputs run_block(rt::Context& ctx, const weights::WeightStore& store, int size, bool share, bool interrupt) {
+Outputs run_block(rt::Context& ctx, const weights::WeightStore& store, MapCase map, bool share, bool interrupt) {
+  const int size = map.size;
   rt::Program program(ctx, "dense_block");
+  std::optional<ScopedEnv> forced;
+  if (map.forced_tile) forced.emplace("DYTANVO_WINOGRAD_TILE", std::to_string(map.forced_tile));
   ConvLoader convs(program);
   ConvLayer layers[std::size(kLayers)];
   // The block's layers as readers of a shared transform, `other` on its own.
   for (size_t i = 0; i < 3; ++i) layers[i] = convs.load_shared(store, kLayers[i].key, size, size);
   layers[3] = convs.load(store, kLayers[3].key, size, size);
   layers[4] = convs.load_like(store, "predict", size, size, layers[0]);
-  // 16x16 maps get F(2x2,3x3), 32x32 F(4x4,3x3), and 132x132 F(6x6,3x3) where the transform is
-  // shared or its positions are interleaved (layers.cpp).
+  // 16x16 maps get F(2x2,3x3) (F(4x4,3x3) on CPU drivers), 32x32 F(4x4,3x3), and 132x132
+  // F(6x6,3x3) where the transform is shared or its positions are interleaved (layers.cpp).
   const bool interleaved = rt::ops::winograd_position_group(ctx) > 1;
+  const int small_tile = ctx.info().is_cpu() ? 4 : 2;
   for (size_t i = 0; i < std::size(layers); ++i) {
     const auto& l = layers[i];
     EXPECT_TRUE(l.winograd.has_value()) << "the test wants Winograd layers";
     if (l.winograd) {
       const bool shared = i != 3;
-      EXPECT_EQ(l.winograd->tile, size >= 132 ? (shared || interleaved ? 6 : 4) : size >= 32 ? 4 : 2) << kLayers[i].key;
+      const int chosen = size >= 132 ? (shared || interleaved ? 6 : 4) : size >= 32 ? 4 : small_tile;
+      EXPECT_EQ(l.winograd->tile, map.forced_tile ? map.forced_tile : chosen) << kLayers[i].key;
     }
   }
 
@@ -108,10 +120,14 @@ Outputs run_block(rt::Context& ctx, const weights::WeightStore& store, int size,
   return out;
 }
 
-class ConvLoaderSharing : public GpuTest, public ::testing::WithParamInterface<int> {
+std::string case_name(MapCase map) {
+  return "map" + std::to_string(map.size) + (map.forced_tile ? "_f" + std::to_string(map.forced_tile) : "");
+}
+
+class ConvLoaderSharing : public GpuTest, public ::testing::WithParamInterface<MapCase> {
  protected:
   std::filesystem::path weights_path() const {
-    return std::filesystem::temp_directory_path() / ("dytanvo_conv_loader_" + std::to_string(GetParam()) + ".safetensors");
+    return std::filesystem::temp_directory_path() / ("dytanvo_conv_loader_" + case_name(GetParam()) + ".safetensors");
   }
 };
 
@@ -140,8 +156,10 @@ TEST_P(ConvLoaderSharing, TransformsAgainAfterAnotherWinogradConvolution) {
   std::filesystem::remove(weights_path());
 }
 
-INSTANTIATE_TEST_SUITE_P(MapSizes, ConvLoaderSharing, ::testing::Values(16, 32, 132),
-                         [](const auto& info) { return "map" + std::to_string(info.param); });
+// map16_f2 keeps F(2x2,3x3) covered where the device would choose F(4x4,3x3).
+INSTANTIATE_TEST_SUITE_P(MapSizes, ConvLoaderSharing,
+                         ::testing::Values(MapCase{16, 0}, MapCase{16, 2}, MapCase{32, 0}, MapCase{132, 0}),
+                         [](const auto& info) { return case_name(info.param); });
 
 }  // namespace
 }  // namespace dytanvo::test
