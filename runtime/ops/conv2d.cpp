@@ -1,6 +1,7 @@
 #include "runtime/ops/conv2d.h"
 
 #include <algorithm>
+#include <array>
 #include <cstdlib>
 #include <thread>
 
@@ -101,14 +102,31 @@ uint32_t cpu_threads() {
   return tuning("LP_NUM_THREADS", cores);
 }
 
-// Blocks per invocation and pixels per lane of one dispatch, and the workgroups they make.
+// Blocks per invocation and pixels per lane of one dispatch.
 struct Split {
   uint32_t ob, pixels;
 };
-uint64_t workgroups(Split s, uint32_t nblocks, uint64_t pixels, uint32_t local, uint64_t other_groups) {
-  return uint64_t((nblocks + s.ob - 1) / s.ob) * ((pixels + uint64_t(local) * s.pixels - 1) / (uint64_t(local) * s.pixels)) *
-         other_groups;
-}
+
+// What a conv2d dispatch covers: output-channel blocks, output pixels, lanes per workgroup, groups
+// per interleaved set, and the sets of all batch items.
+struct DispatchExtent {
+  uint32_t nblocks;
+  uint64_t pixels;
+  uint32_t local, interleave, sets;
+
+  // Output-channel blocks are the fastest-varying workgroup index, so consecutive workgroups
+  // (which CPU drivers run back to back) read the same input pixels while they are in cache;
+  // with interleaved groups the x index is (block, group of the set), the set's groups fastest,
+  // so they read and write the cache lines they share in turn.
+  std::array<uint32_t, 3> grid(Split s) const {
+    const uint64_t per_group = uint64_t(local) * s.pixels;
+    return {(nblocks + s.ob - 1) / s.ob * interleave, uint32_t((pixels + per_group - 1) / per_group), sets};
+  }
+  uint64_t workgroups(Split s) const {
+    const auto g = grid(s);
+    return uint64_t(g[0]) * g[1] * g[2];
+  }
+};
 
 // CPU drivers give each thread a contiguous share of a dispatch's workgroups, so a dispatch of
 // fewer workgroups than twice the threads leaves threads idle (the coarsest level's conv6_4 was
@@ -119,14 +137,11 @@ uint64_t workgroups(Split s, uint32_t nblocks, uint64_t pixels, uint32_t local, 
 // one of 4) took 0.9-1.0 -> 0.6 ms per pair (three alternating --profile runs each); the other
 // small ones (conv6_2, conv5_4, predict_flow6, upfeat6) moved within the noise. Left alone where
 // DYTANVO_CONV_OB or DYTANVO_CONV_PIX force the split.
-Split balance_small_dispatch(const Context& ctx, Split chosen, uint32_t nblocks, uint64_t pixels, uint32_t local,
-                             uint64_t other_groups) {
+Split balance_small_dispatch(const Context& ctx, Split chosen, const DispatchExtent& extent) {
   if (!ctx.info().is_cpu() || std::getenv("DYTANVO_CONV_OB") || std::getenv("DYTANVO_CONV_PIX")) return chosen;
   const uint64_t threads = cpu_threads();
-  if (workgroups(chosen, nblocks, pixels, local, other_groups) >= 2 * threads) return chosen;
-  auto busiest = [&](Split s) {
-    return (workgroups(s, nblocks, pixels, local, other_groups) + threads - 1) / threads * s.ob * s.pixels;
-  };
+  if (extent.workgroups(chosen) >= 2 * threads) return chosen;
+  auto busiest = [&](Split s) { return (extent.workgroups(s) + threads - 1) / threads * s.ob * s.pixels; };
   Split best = chosen;
   for (uint32_t ob = chosen.ob; ob >= 1; ob /= 2)
     for (uint32_t px = chosen.pixels; px >= 1 && 2 * px >= chosen.pixels; --px) {
@@ -211,7 +226,7 @@ void conv2d(Program& program, const std::string& name, const Tensor& x, const Co
 
   Dispatch d;
   d.name = name;
-  WorkShape shape = work_shape(program.context(), uint64_t(want.h) * want.w);
+  const WorkShape shape = work_shape(program.context(), uint64_t(want.h) * want.w);
   d.shader = shuffle_weights(program.context(), shape.local) ? "conv2d_shuffle" : "conv2d";
   d.local_size = {shape.local, 1, 1};
   const bool padded = g.pad_h > 0 || g.pad_w > 0;  // without padding every tap is inside the input
@@ -224,18 +239,16 @@ void conv2d(Program& program, const std::string& name, const Tensor& x, const Co
   if (out_quads && (cout_g % 4 != 0 || !whole_quads(out) || (residual && !whole_quads(*residual))))
     throw RuntimeError(name + ": channel-quad output needs output channels per group (" + std::to_string(cout_g) +
                        ") in multiples of 4, and output and residual starting on a quad");
-  const uint32_t nblocks = uint32_t((cout_g + kBlock - 1) / kBlock);
-  const Split split = balance_small_dispatch(program.context(), {output_blocks(program.context(), cout_g), shape.pixels},
-                                             nblocks, uint64_t(want.h) * want.w, shape.local,
-                                             uint64_t(interleave) * (x.n() * g.groups / interleave));
-  const uint32_t ob = split.ob;
-  shape.pixels = split.pixels;
+  const DispatchExtent extent{uint32_t((cout_g + kBlock - 1) / kBlock), uint64_t(want.h) * want.w, shape.local,
+                              uint32_t(interleave), uint32_t(x.n() * g.groups / interleave)};
+  const Split split =
+      balance_small_dispatch(program.context(), {output_blocks(program.context(), cout_g), shape.pixels}, extent);
   const bool flat_k = !quads && cin_g < kUnroll;  // taps and channels as one index (see conv2d.comp)
   const bool pointwise = g.kh == 1 && g.kw == 1 && g.stride_h == 1 && g.stride_w == 1 && !padded;
   if (interleave != 1 && (!quads || !pointwise))
     throw RuntimeError(name + ": interleaved groups need a pointwise convolution (1x1, stride 1, no padding) "
                        "with channel-quad input");
-  d.constants = {shape.pixels, padded ? 1u : 0u, quads ? 1u : 0u, ob, out_quads ? 1u : 0u, w.bias ? 1u : 0u,
+  d.constants = {split.pixels, padded ? 1u : 0u, quads ? 1u : 0u, split.ob, out_quads ? 1u : 0u, w.bias ? 1u : 0u,
                  residual ? 1u : 0u, cout_g <= kBlock / 2 ? 1u : 0u, flat_k ? 1u : 0u, pointwise ? 1u : 0u,
                  uint32_t(interleave)};
   d.bindings = {{out, true}, {x, false, true, quads ? 4 : 1}, {w.packed, false, true, 4}, {w.bias ? *w.bias : w.packed, false},
@@ -247,14 +260,7 @@ void conv2d(Program& program, const std::string& name, const Tensor& x, const Co
             uint32_t(g.groups), uint32_t(uint64_t(group_stride) * x.h() * x.w()),
             uint32_t(x.batch_stride()), uint32_t(out.batch_stride()), uint32_t(residual ? residual->batch_stride() : 0),
             uint32_t(epilogue.act), f32_bits(epilogue.slope)};
-  const uint64_t pixels = uint64_t(want.h) * want.w;
-  const uint64_t per_group = uint64_t(shape.local) * shape.pixels;
-  // Output-channel blocks are the fastest-varying workgroup index, so consecutive workgroups
-  // (which CPU drivers run back to back) read the same input pixels while they are in cache;
-  // with interleaved groups the x index is (block, group of the set), the set's groups fastest,
-  // so they read and write the cache lines they share in turn.
-  d.groups = {(nblocks + ob - 1) / ob * uint32_t(interleave), uint32_t((pixels + per_group - 1) / per_group),
-              uint32_t(x.n() * g.groups / interleave)};
+  d.groups = extent.grid(split);
   program.add(std::move(d));
 }
 

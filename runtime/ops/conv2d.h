@@ -61,7 +61,8 @@ void conv2d(Program& program, const std::string& name, const Tensor& x, const Co
             Epilogue epilogue = {}, const Tensor* residual = nullptr, const Conv2dLayout& layout = {});
 
 // Output pixels that conv2d's workgroups cover for a map of `output_pixels` on this device, whole
-// workgroups: what its lanes compute, the idle lanes of the last workgroup included.
+// workgroups: what its lanes compute, the idle lanes of the last workgroup included (before the
+// finer split of dispatches too small to occupy a CPU driver's threads).
 uint64_t conv2d_lane_pixels(const Context& ctx, uint64_t output_pixels);
 
 // Multiply-accumulates of one conv2d call, for GFLOP/s reports.
