@@ -206,7 +206,8 @@ void Program::plan_memory() {
       throw RuntimeError("program '" + name_ + "': dedicated tensor '" + s.name + "' exceeds maxTexelBufferElements");
     s.offset = 0;
     s.buffer = static_cast<uint32_t>(dedicated_.size());
-    const uint64_t bytes = align_up(std::max<uint64_t>(s.elements * element_bytes(s.element), 4), 4);
+    // Whole slots, as in the arena: an RGBA texel view then reaches the last elements too.
+    const uint64_t bytes = align_up(std::max<uint64_t>(s.elements * element_bytes(s.element), 4), kSlotAlignment);
     dedicated_.push_back(std::make_unique<Buffer>(ctx_, bytes, Buffer::Kind::Device,
                                                   name_ + "." + s.name));
   }

@@ -23,15 +23,25 @@ layout(constant_id = 3) const uint M = 2;  // output tile size
 // per tile position instead of 4 gathers.
 layout(constant_id = 4) const bool X_QUADS = false;
 layout(constant_id = 5) const uint INTERLEAVE = 1;  // G above: 1, 2 or 4, dividing N²
+// > 0: a planar x read through an RGBA view, each tile row of a channel as the ROW_TEXELS
+// texels that cover it ((N - 1) * ROW_DILATION + 1 elements from any offset in the first texel),
+// instead of N one-element gathers: on lavapipe a per-lane R32F fetch is one hardware gather, and a
+// per-lane RGBA fetch of four elements cost about 1.3 of them (perf, AMD Zen 3), so F(6x6)'s 8x8
+// tile of a channel takes 24 fetches instead of 64 (planar transforms 0.82-0.90x the time, the
+// stores now most of it). ROW_DILATION is the layer's dilation (a constant here
+// so that each element's place in the row is known when the shader is compiled).
+layout(constant_id = 6) const uint ROW_TEXELS = 0;
+layout(constant_id = 7) const uint ROW_DILATION = 1;
 const uint N = M + 2u;                     // input tile size
 #ifdef DYTANVO_WINOGRAD_F6
 const uint kMaxN = 8;  // its own variant: 8x8 arrays slowed the smaller tiles' code by 7-15 %
 #else
 const uint kMaxN = 6;
 #endif
+const uint kMaxRowTexels = 5;  // (8 - 1) * 2 + 1 elements from any offset: F(6x6) with dilation 2
 
 layout(std430, binding = 0) writeonly buffer V { store_t4 v4[]; };
-layout(binding = 1) uniform samplerBuffer x;  // R32F, or RGBA with X_QUADS; texel reads: branch-free gathers on CPU drivers
+layout(binding = 1) uniform samplerBuffer x;  // R32F, or RGBA with X_QUADS or ROW_TEXELS; texel reads: branch-free gathers on CPU drivers
 
 layout(push_constant) uniform Params {
   uint off_v, off_x;  // off_v a multiple of 4
@@ -42,6 +52,31 @@ layout(push_constant) uniform Params {
                   // V's offset (off_v) is that of channel 0 of position 0 times INTERLEAVE
   uint dilation;
 } p;
+
+// The tile row at image row y (columns x0, x0 + d, ...) of the 4 channel planes starting at
+// elements plane[c], zero outside the image (see ROW_TEXELS). The row's first element sits at some offset 0-3 in its first texel, per lane;
+// each element is picked by that offset from the 4 candidates. Texel indices are clamped to the
+// view: a clamped texel only ever holds elements of columns outside the image, which are zeroed.
+void fetch_row(const uint plane[4], const bool real[4], int y, int x0, out vec4 row[kMaxN]) {
+  const int H = int(p.H), W = int(p.W), d = int(ROW_DILATION);
+  const bool row_inside = y >= 0 && y < H;
+  const int last = textureSize(x) - 1;
+  for (uint c = 0; c < 4u; ++c) {
+    const int first = int(plane[c]) + clamp(y, 0, H - 1) * W + x0;  // may be negative at the top left
+    const int texel = first >> 2, shift = first & 3;
+    float e[4u * kMaxRowTexels];
+    for (uint k = 0; k < ROW_TEXELS; ++k) {
+      const vec4 t = texelFetch(x, clamp(texel + int(k), 0, last));
+      for (uint u = 0; u < 4u; ++u) e[4u * k + u] = t[u];
+    }
+    for (uint j = 0; j < N; ++j) {
+      const uint at = j * ROW_DILATION;
+      const float picked = shift == 0 ? e[at] : shift == 1 ? e[at + 1u] : shift == 2 ? e[at + 2u] : e[at + 3u];
+      const int xx = x0 + int(j) * d;
+      row[j][c] = row_inside && xx >= 0 && xx < W && real[c] ? picked : 0.0;
+    }
+  }
+}
 
 int tile_origin(uint t, int d) { return int(t / uint(d)) * int(M) * d + int(t % uint(d)); }
 
@@ -104,11 +139,14 @@ void main() {
     real[i] = c < p.channels;
     plane[i] = p.off_x + min(c, p.channels - 1u) * uint(H * W);
   }
+  vec4 rows[kMaxN][kMaxN];  // ROW_TEXELS: the tile, rows[i][j]
+  for (uint i = 0; ROW_TEXELS > 0u && i < N; ++i) fetch_row(plane, real, y0 + int(i) * d, x0, rows[i]);
   vec4 cols[kMaxN][kMaxN];  // cols[j] = Bᵀ applied to column j of the tile
   for (uint j = 0; j < N; ++j) {
     vec4 column[kMaxN];
     for (uint i = 0; i < kMaxN; ++i) column[i] = vec4(0.0);
-    for (uint i = 0; i < N; ++i) {
+    for (uint i = 0; ROW_TEXELS > 0u && i < N; ++i) column[i] = rows[i][j];
+    for (uint i = 0; ROW_TEXELS == 0u && i < N; ++i) {
       const int yy = y0 + int(i) * d, xx = x0 + int(j) * d;
       const bool inside = yy >= 0 && yy < H && xx >= 0 && xx < W;
       const uint pixel = uint(clamp(yy, 0, H - 1) * W + clamp(xx, 0, W - 1));

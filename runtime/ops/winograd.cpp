@@ -194,6 +194,16 @@ Tensor transformed_view(const Tensor& v, int group, int first_v, int stride, int
                    {1, (t.positions - group) * stride + group * channels, 1, int(t.tiles)}, "transformed input");
 }
 
+// The RGBA texels that cover a tile row of a planar input from any offset in the first
+// (winograd_input.comp's ROW_TEXELS), or 0 where the row's N one-element gathers are no more
+// fetches (dilation 4 and more) or the input does not start on a texel. DYTANVO_NO_ROW_FETCH
+// keeps the gathers, for comparison.
+uint32_t texels_per_row(const Tensor& src, const Tiling& t) {
+  if (std::getenv("DYTANVO_NO_ROW_FETCH")) return 0;
+  const int n = t.tile + 2, texels = ((n - 1) * t.dilation + 7) / 4;
+  return texels < n && texels <= 5 && src.offset_in_slot() % 4 == 0 ? uint32_t(texels) : 0u;
+}
+
 // V = Bᵀ d B for the channels of `src`, into V's channels from `first_v` on, `stride` channels
 // per position; `padded` channels are written, those past src's as zeros.
 void record_input_transform(Program& program, const std::string& name, const Tensor& src, const Tensor& v,
@@ -208,8 +218,9 @@ void record_input_transform(Program& program, const std::string& name, const Ten
   in.name = name;
   in.shader = transform_shader("winograd_input", t.tile);
   in.local_size = {kLocal, 1, 1};
-  in.constants = {uint32_t(t.tile), quads ? 1u : 0u, uint32_t(group)};
-  in.bindings = {{at, true}, {src, false, true, quads ? 4 : 1}};
+  const uint32_t row_texels = quads ? 0u : texels_per_row(src, t);
+  in.constants = {uint32_t(t.tile), quads ? 1u : 0u, uint32_t(group), row_texels, uint32_t(t.dilation)};
+  in.bindings = {{at, true}, {src, false, true, quads || row_texels ? 4 : 1}};
   in.push = {uint32_t(src.h()), uint32_t(src.w()), t.tiles_w, uint32_t(t.tiles), uint32_t(src.c()),
              uint32_t(stride), uint32_t(t.dilation)};
   if (at.offset_in_slot() % 4 != 0 || stride % 4 != 0 || padded % 4 != 0)
