@@ -139,6 +139,29 @@ TEST_P(WinogradTest, AlignedOutputMatchesPyTorch) {
   expect_close(program.read(y), c.floats("expected"), kRtol, name + " (Winograd, aligned output)");
 }
 
+// A planar input in a buffer of its own, transformed as one chunk: the input transform reads its
+// tile rows through an RGBA view (winograd_input.comp's ROW_TEXELS) from element 0 on (the top
+// left tile's row starts before it), and odd_3to5_k3's 189 elements end in a partial texel.
+TEST_F(GpuTest, WinogradRowFetchReachesBothEndsOfABuffer) {
+  for (const std::string name : {"odd_3to5_k3", "dilation2_6to10"})
+    for (const int tile : {2, 4, 6}) {
+      const FixtureCase c = load_case("conv2d", name);
+      const rt::Shape xs = c.shape("x"), ys = c.shape("expected");
+      ASSERT_FALSE(c.has("residual")) << name;
+      rt::Program program(context(), "winograd_row_fetch");
+      auto w = rt::ops::winograd_weights(program, "conv", c.floats("weight"), bias_of(c), ys.c, xs.c, xs.c,
+                                         geometry_of(c.params).dil_h, tile);
+      auto scratch = rt::ops::make_winograd_scratch(program, rt::ops::winograd_scratch_size(w, xs.h, xs.w));
+      rt::Tensor x = program.dedicated(xs, "x");
+      rt::Tensor y = program.persistent(ys, "y");
+      rt::ops::conv2d_winograd(program, "conv", x, w, y, scratch, {activation(c.params["act"]), c.params["slope"]});
+      program.finalize();
+      program.write(x, c.floats("x"));
+      program.run();
+      expect_close(program.read(y), c.floats("expected"), kRtol, name + " F" + std::to_string(tile) + " (dedicated input)");
+    }
+}
+
 // Input, output and residual in channel quads (WinogradLayout: PWC-Net's context network hands
 // its activations from one Winograd layer to the next so), on every fixture whose input and
 // output channels fill quads, with every dilation: the planar results, reordered.
