@@ -9,8 +9,11 @@
 # Shaders listed in F6_VARIANTS get `a_f6` and `a_f6_fp16`, compiled with DYTANVO_WINOGRAD_F6:
 # the Winograd transforms for F(6x6,3x3), whose 8x8 tiles would otherwise enlarge the arrays and
 # code of the smaller tiles' variants.
+# Shaders listed in WIDE_VARIANTS get a `_w64` twin of each fp32 variant (`a_w64`, `a_f6_w64`,
+# `a_shuffle_w64`), compiled with DYTANVO_WIDE_STORES: they store pairs of floats as 64-bit integers, so their
+# SPIR-V declares the Int64 capability, which only devices with shaderInt64 may load.
 function(dytanvo_add_shaders)
-  cmake_parse_arguments(ARG "" "TARGET" "SOURCES;INCLUDES;SHUFFLE_VARIANTS;F6_VARIANTS" ${ARGN})
+  cmake_parse_arguments(ARG "" "TARGET" "SOURCES;INCLUDES;SHUFFLE_VARIANTS;F6_VARIANTS;WIDE_VARIANTS" ${ARGN})
   set(gen_dir ${CMAKE_CURRENT_BINARY_DIR}/spirv)
   file(MAKE_DIRECTORY ${gen_dir})
   set(glslang_flags -V --target-env vulkan1.1 -Os -I${CMAKE_CURRENT_SOURCE_DIR})
@@ -28,6 +31,13 @@ function(dytanvo_add_shaders)
     if(src IN_LIST ARG_F6_VARIANTS)
       list(APPEND variants "_f6" "_f6_fp16")
     endif()
+    if(src IN_LIST ARG_WIDE_VARIANTS)
+      set(fp32_variants "${variants}")
+      list(FILTER fp32_variants EXCLUDE REGEX "_fp16$")
+      foreach(v IN LISTS fp32_variants)
+        list(APPEND variants "${v}_w64")
+      endforeach()
+    endif()
     foreach(variant IN LISTS variants)
       set(name ${base}${variant})
       set(defines)
@@ -39,6 +49,9 @@ function(dytanvo_add_shaders)
       endif()
       if(variant MATCHES "^_f6")
         list(APPEND defines -DDYTANVO_WINOGRAD_F6)
+      endif()
+      if(variant MATCHES "_w64$")
+        list(APPEND defines -DDYTANVO_WIDE_STORES)
       endif()
       set(spv ${gen_dir}/${name}.spv)
       set(words ${gen_dir}/${name}.spv.inc)

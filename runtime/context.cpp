@@ -250,6 +250,9 @@ void Context::choose_device(const std::string& wanted, bool verbose) {
   info_.max_texel_buffer_elements = p.limits.maxTexelBufferElements;
   info_.timestamp_period_ns = p.limits.timestampPeriod;
   info_.fp16_storage = supports_fp16_storage(physical_, p.apiVersion);
+  VkPhysicalDeviceFeatures features{};
+  vkGetPhysicalDeviceFeatures(physical_, &features);
+  info_.shader_int64 = features.shaderInt64 == VK_TRUE;
   info_.host_pointer_import = supports_host_pointer_import(physical_, p.deviceType, p.apiVersion);
   vkGetPhysicalDeviceMemoryProperties(physical_, &memory_);
   if (verbose)
@@ -284,6 +287,9 @@ void Context::create_device() {
   if (info_.fp16_storage) di.pNext = &storage16;
   di.queueCreateInfoCount = 1;
   di.pQueueCreateInfos = &qi;
+  VkPhysicalDeviceFeatures enabled{};
+  enabled.shaderInt64 = info_.shader_int64 ? VK_TRUE : VK_FALSE;
+  di.pEnabledFeatures = &enabled;
   const char* host_import = VK_EXT_EXTERNAL_MEMORY_HOST_EXTENSION_NAME;
   if (info_.host_pointer_import) {
     di.enabledExtensionCount = 1;

@@ -47,6 +47,9 @@ struct DeviceInfo {
   bool timestamps = false;
   // fp16 storage programs: 16-bit storage-buffer access plus R16F and RGBA16F uniform texel buffers.
   bool fp16_storage = false;
+  // 64-bit integers in shaders (shaderInt64), enabled where supported: the _w64 shader variants
+  // store pairs of floats as one 64-bit value (see shaders/CMakeLists.txt).
+  bool shader_int64 = false;
   // Device buffers of kHostImportMinBytes and more live in host memory the runtime maps with
   // huge pages and imports (VK_EXT_external_memory_host; see host_memory.h): CPU drivers only,
   // where device memory is host memory anyway. DYTANVO_HUGE_PAGES=0 turns it off.

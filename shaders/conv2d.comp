@@ -71,6 +71,9 @@ const uint kMaxOB = 4;
 
 layout(std430, binding = 0) writeonly buffer Out { store_t y[]; };
 layout(std430, binding = 0) writeonly buffer Out4 { store_t4 y4[]; };  // OUTPUT_QUADS
+#ifdef DYTANVO_WIDE_STORES  // OUTPUT_QUADS with half as many scalars per store (see storage.glsl)
+layout(std430, binding = 0) writeonly buffer Out128 { u64vec2 y128[]; };
+#endif
 layout(binding = 1) uniform samplerBuffer x;  // R32F, or RGBA with INPUT_QUADS
 layout(binding = 2) uniform samplerBuffer w4;  // RGBA32F texels: [g][block][ky][kx][ci][8]
 layout(std430, binding = 3) readonly buffer Bias { store_t bias[]; };
@@ -295,7 +298,11 @@ void main() {
       const uint quad = set_texel(g, INTERLEAVE, p.cout_g / 4u, co / 4u, npix, pix);
       if (HAS_RESIDUAL) v += vec4(res4[r4b + quad]);
       v = activate(v, p.act, p.slope);
+#ifdef DYTANVO_WIDE_STORES
+      y128[y4b + quad] = wide2(v);
+#else
       y4[y4b + quad] = store_t4(v);
+#endif
     }
     return;
   }

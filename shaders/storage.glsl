@@ -12,3 +12,10 @@
 #define store_t2 vec2
 #define store_t4 vec4
 #endif
+#ifdef DYTANVO_WIDE_STORES  // the _w64 variants (fp32 only)
+#extension GL_ARB_gpu_shader_int64 : require
+// Floats a and b as one 64-bit word, a in the low half: in memory (little-endian) a, then b.
+uint64_t wide(float a, float b) { return packUint2x32(uvec2(floatBitsToUint(a), floatBitsToUint(b))); }
+u64vec2 wide2(vec4 v) { return u64vec2(wide(v.x, v.y), wide(v.z, v.w)); }
+u64vec4 wide4(vec4 a, vec4 b) { return u64vec4(wide(a.x, a.y), wide(a.z, a.w), wide(b.x, b.y), wide(b.z, b.w)); }
+#endif

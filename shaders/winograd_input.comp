@@ -41,6 +41,13 @@ const uint kMaxN = 6;
 const uint kMaxRowTexels = 5;  // (8 - 1) * 2 + 1 elements from any offset: F(6x6) with dilation 2
 
 layout(std430, binding = 0) writeonly buffer V { store_t4 v4[]; };
+#ifdef DYTANVO_WIDE_STORES
+// The _w64 variant (INTERLEAVE even, off_v a multiple of 8): positions k and k + 1 (k even) are
+// adjacent texels, stored as one element of four 64-bit words. On lavapipe a store at per-lane
+// addresses is a loop over the lanes with a bounds check per scalar it writes, so writing 32 bytes
+// as 4 scalars instead of 8 nearly halves the transform's stores.
+layout(std430, binding = 0) writeonly buffer V64 { u64vec4 v64[]; };
+#endif
 layout(binding = 1) uniform samplerBuffer x;  // R32F, or RGBA with X_QUADS or ROW_TEXELS; texel reads: branch-free gathers on CPU drivers
 
 layout(push_constant) uniform Params {
@@ -167,6 +174,11 @@ void main() {
     vec4 row[kMaxN];
     for (uint j = 0; j < kMaxN; ++j) row[j] = j < N ? cols[j][i] : vec4(0.0);
     const vec4 r[kMaxN] = transform(row);  // (Bᵀ d B) row i
+#ifdef DYTANVO_WIDE_STORES
+    for (uint j = 0; j < N; j += 2u)
+      v64[(p.off_v / 4u + set_texel(i * N + j, INTERLEAVE, quads, q, p.tiles, t)) / 2u] = wide4(r[j], r[j + 1u]);
+#else
     for (uint j = 0; j < N; ++j) v4[p.off_v / 4u + set_texel(i * N + j, INTERLEAVE, quads, q, p.tiles, t)] = store_t4(r[j]);
+#endif
   }
 }

@@ -41,6 +41,10 @@ const uint C = Q_QUADS ? 4u : 1u;  // output channels per invocation
 layout(std430, binding = 0) writeonly buffer Out { store_t y[]; };
 layout(std430, binding = 0) writeonly buffer Out4 { store_t4 y4[]; };  // ROW_STORES (M = 4), Y_QUADS
 layout(std430, binding = 0) writeonly buffer Out2 { store_t2 y2[]; };  // ROW_STORES (M = 6)
+#ifdef DYTANVO_WIDE_STORES  // the same stores with half as many scalars (see storage.glsl)
+layout(std430, binding = 0) writeonly buffer Out64 { uint64_t y64[]; };
+layout(std430, binding = 0) writeonly buffer Out128 { u64vec2 y128[]; };
+#endif
 layout(binding = 1) uniform samplerBuffer m;  // RGBA texels with Q_QUADS, else R32F
 layout(std430, binding = 2) readonly buffer Bias { store_t bias[]; };
 layout(std430, binding = 3) readonly buffer Residual { store_t res[]; };
@@ -123,7 +127,11 @@ void main() {
         vec4 v = tile_row[j] + vec4(b[0], b[1], b[2], b[3]);
         if (HAS_RESIDUAL) v += vec4(res4[p.off_r / 4u + texel]);
         v = activate(v, p.act, p.slope);
+#ifdef DYTANVO_WIDE_STORES
+        y128[p.off_y / 4u + texel] = wide2(v);
+#else
         y4[p.off_y / 4u + texel] = store_t4(v);
+#endif
       }
       continue;
     }
@@ -140,7 +148,11 @@ void main() {
             vec2 v = vec2(tile_row[j][c], tile_row[j + 1u][c]) + b[c];
             if (HAS_RESIDUAL) v += vec2(res2[(p.off_r + index + j) / 2u]);
             v = activate(vec4(v, 0.0, 0.0), p.act, p.slope).xy;
+#ifdef DYTANVO_WIDE_STORES
+            y64[(p.off_y + index + j) / 2u] = wide(v.x, v.y);
+#else
             y2[(p.off_y + index + j) / 2u] = store_t2(v);
+#endif
           }
           continue;
         }
@@ -148,7 +160,11 @@ void main() {
         vec4 v = vec4(tile_row[0][c], tile_row[1][c], tile_row[2][c], tile_row[3][c]) + b[c];
         if (HAS_RESIDUAL) v += vec4(res4[(p.off_r + index) / 4u]);
         v = activate(v, p.act, p.slope);
+#ifdef DYTANVO_WIDE_STORES
+        y128[(p.off_y + index) / 4u] = wide2(v);
+#else
         y4[(p.off_y + index) / 4u] = store_t4(v);
+#endif
         continue;
       }
       for (uint j = 0; j < M; ++j) {

@@ -8,6 +8,7 @@
 #include "runtime/context.h"
 #include "runtime/error.h"
 #include "runtime/ops/checks.h"
+#include "runtime/ops/variants.h"
 
 namespace dytanvo::rt::ops {
 namespace {
@@ -228,6 +229,7 @@ void conv2d(Program& program, const std::string& name, const Tensor& x, const Co
   d.name = name;
   const WorkShape shape = work_shape(program.context(), uint64_t(want.h) * want.w);
   d.shader = shuffle_weights(program.context(), shape.local) ? "conv2d_shuffle" : "conv2d";
+  if (layout.output == ChannelLayout::ChannelQuads) d.shader = with_wide_stores(program, d.shader);
   d.local_size = {shape.local, 1, 1};
   const bool padded = g.pad_h > 0 || g.pad_w > 0;  // without padding every tap is inside the input
   const bool quads = layout.input == ChannelLayout::ChannelQuads;

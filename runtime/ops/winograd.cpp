@@ -7,6 +7,7 @@
 #include "runtime/context.h"
 #include "runtime/error.h"
 #include "runtime/ops/checks.h"
+#include "runtime/ops/variants.h"
 
 namespace dytanvo::rt::ops {
 namespace {
@@ -216,7 +217,9 @@ void record_input_transform(Program& program, const std::string& name, const Ten
   const Tensor at = transformed_view(v, group, first_v, stride, padded, t);
   Dispatch in;
   in.name = name;
-  in.shader = transform_shader("winograd_input", t.tile);
+  // The wide variant stores two positions' texels at once: adjacent in sets of an even size.
+  const std::string shader = transform_shader("winograd_input", t.tile);
+  in.shader = group % 2 == 0 && at.offset_in_slot() % 8 == 0 ? with_wide_stores(program, shader) : shader;
   in.local_size = {kLocal, 1, 1};
   const uint32_t row_texels = quads ? 0u : texels_per_row(src, t);
   in.constants = {uint32_t(t.tile), quads ? 1u : 0u, uint32_t(group), row_texels, uint32_t(t.dilation)};
@@ -264,7 +267,7 @@ void record_output_transform(Program& program, const std::string& name, const Te
                              const Tiling& t, ChannelLayout layout) {
   Dispatch o;
   o.name = name;
-  o.shader = transform_shader("winograd_output", t.tile);
+  o.shader = with_wide_stores(program, transform_shader("winograd_output", t.tile));
   o.local_size = {kLocal, 1, 1};
   const bool quads = products_in_quads(w.cout);  // then 4 output channels per invocation
   const bool out_quads = layout == ChannelLayout::ChannelQuads;

@@ -121,8 +121,7 @@ INSTANTIATE_TEST_SUITE_P(Fixtures, WinogradTest,
 // Into whole, aligned tensors: the output transform then writes each F(4x4,3x3) tile row with
 // one 4-wide store and each F(6x6,3x3) row with three 2-wide ones where the width allows (the
 // guarded outputs above start off a multiple of 4, which keeps F(4x4) to one store per value).
-TEST_P(WinogradTest, AlignedOutputMatchesPyTorch) {
-  const auto& [name, tile] = GetParam();
+void check_aligned_output(const std::string& name, int tile) {
   const FixtureCase c = load_case("conv2d", name);
   const rt::Shape ys = c.shape("expected");
   rt::Program program(context(), "winograd_aligned");
@@ -137,6 +136,11 @@ TEST_P(WinogradTest, AlignedOutputMatchesPyTorch) {
   if (residual.valid()) program.write(residual, c.floats("residual"));
   program.run();
   expect_close(program.read(y), c.floats("expected"), kRtol, name + " (Winograd, aligned output)");
+}
+
+TEST_P(WinogradTest, AlignedOutputMatchesPyTorch) {
+  const auto& [name, tile] = GetParam();
+  check_aligned_output(name, tile);
 }
 
 // A planar input in a buffer of its own, transformed as one chunk: the input transform reads its
@@ -165,11 +169,11 @@ TEST_F(GpuTest, WinogradRowFetchReachesBothEndsOfABuffer) {
 // Input, output and residual in channel quads (WinogradLayout: PWC-Net's context network hands
 // its activations from one Winograd layer to the next so), on every fixture whose input and
 // output channels fill quads, with every dilation: the planar results, reordered.
-TEST_P(WinogradTest, QuadInputAndOutputMatchPyTorch) {
-  const auto& [name, tile] = GetParam();
+// False where the fixture's channels do not fill quads.
+bool check_quads(const std::string& name, int tile) {
   const FixtureCase c = load_case("conv2d", name);
   const rt::Shape xs = c.shape("x"), ys = c.shape("expected");
-  if (xs.c % 4 != 0 || ys.c % 4 != 0) GTEST_SKIP() << name << ": channels do not fill quads";
+  if (xs.c % 4 != 0 || ys.c % 4 != 0) return false;
   rt::Program program(context(), "winograd_quads");
   const rt::ops::WinogradLayout quads{rt::ops::ChannelLayout::ChannelQuads, rt::ops::ChannelLayout::ChannelQuads};
   const RecordConv record = winograd_conv(program, c, tile, quads);
@@ -183,6 +187,31 @@ TEST_P(WinogradTest, QuadInputAndOutputMatchPyTorch) {
   if (residual.valid()) program.write(residual, planar_to_quads(c.floats("residual"), ys));
   program.run();
   expect_close(quads_to_planar(program.read(y), ys), c.floats("expected"), kRtol, name + " (Winograd, quads in and out)");
+  return true;
+}
+
+TEST_P(WinogradTest, QuadInputAndOutputMatchPyTorch) {
+  const auto& [name, tile] = GetParam();
+  if (!check_quads(name, tile)) GTEST_SKIP() << name << ": channels do not fill quads";
+}
+
+// The plain store variants, which GPUs run, where the CPU driver here picks the _w64 ones
+// (runtime/ops/variants.h): every store path of the transforms and the GEMM once more, on the
+// small fixtures.
+TEST_F(GpuTest, WinogradPlainStoreVariantsMatchPyTorch) {
+  ScopedEnv plain("DYTANVO_WIDE_STORES", "0");
+  int quad_cases = 0;
+  for (const std::string& name : winograd_cases()) {
+    if (name.rfind("pwc_", 0) == 0) continue;
+    for (const int tile : {2, 4, 6}) {
+      const FixtureCase c = load_case("conv2d", name);
+      rt::Program program(context(), "winograd_plain");
+      check_conv_case(c, program, winograd_conv(program, c, tile), name + " F" + std::to_string(tile) + " (plain stores)");
+      check_aligned_output(name, tile);
+      quad_cases += check_quads(name, tile) ? 1 : 0;
+    }
+  }
+  EXPECT_GT(quad_cases, 0);
 }
 
 // A quad input must be cut on quad boundaries, and quad outputs need whole quads of channels.

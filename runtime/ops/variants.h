@@ -1,0 +1,25 @@
+// Shader variants that more than one op picks from the device and the program's precision.
+#pragma once
+
+#include <cstdlib>
+#include <string>
+
+#include "runtime/context.h"
+#include "runtime/program.h"
+
+namespace dytanvo::rt::ops {
+
+// `shader`'s _w64 variant (shaders/storage.glsl: pairs of floats stored as one 64-bit word) where
+// it pays: on CPU drivers, where lavapipe runs each store at per-lane addresses as a loop over the
+// lanes with a bounds check per scalar written, so that halving the scalars cut a Winograd input
+// transform's time by 13-32 %; fp32 programs on devices with shaderInt64 only.
+// DYTANVO_WIDE_STORES=0 keeps the plain variants, for comparison.
+inline std::string with_wide_stores(const Program& program, std::string shader) {
+  const DeviceInfo& info = program.context().info();
+  const char* env = std::getenv("DYTANVO_WIDE_STORES");
+  const bool wide = info.is_cpu() && info.shader_int64 && program.storage() == Element::F32 &&
+                    !(env && std::string(env) == "0");
+  return wide ? shader + "_w64" : shader;
+}
+
+}  // namespace dytanvo::rt::ops
