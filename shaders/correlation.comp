@@ -15,12 +15,24 @@ layout(constant_id = 4) const int PX = 4;
 // writes it then: its window is one RGBA fetch per pixel and quad instead of 4 gathers, and the
 // sums are carried (written back through a masked blend on lavapipe) once per quad.
 layout(constant_id = 5) const bool B_QUADS = false;
+// True (PX = 4, rows of whole texels: W, the plane and a's offsets multiples of 4): a is read
+// through an RGBA view, the PX pixels of a channel as one texel (a per-lane RGBA fetch costs
+// about as much as one of the 4 gathers it replaces on lavapipe).
+layout(constant_id = 6) const bool A_ROWS = false;
+// True (PX = 4, whole rows of whole texels, y's offsets multiples of 4): each displacement's PX
+// outputs are one store (on lavapipe one loop over the lanes instead of 4; the _w64 variant
+// writes them as two 64-bit words, see storage.glsl).
+layout(constant_id = 7) const bool Y_ROWS = false;
 const int K = 2 * D + 1;
 const int WIN = PX + 2 * D;
 
 layout(std430, binding = 0) writeonly buffer Out { store_t y[]; };
+layout(std430, binding = 0) writeonly buffer Out4 { store_t4 y4[]; };  // Y_ROWS
+#ifdef DYTANVO_WIDE_STORES
+layout(std430, binding = 0) writeonly buffer Out128 { u64vec2 y128[]; };  // Y_ROWS
+#endif
 // Per-lane reads through texel buffers: branch-free gathers on CPU drivers (see conv2d.comp).
-layout(binding = 1) uniform samplerBuffer a;
+layout(binding = 1) uniform samplerBuffer a;  // R32F, or RGBA with A_ROWS
 layout(binding = 2) uniform samplerBuffer b;  // R32F, or RGBA with B_QUADS
 
 layout(push_constant) uniform Params {
@@ -31,6 +43,14 @@ layout(push_constant) uniform Params {
   uint flags;  // bits 0-1 activation (0 none, 1 relu, 2 leaky)
   float slope;
 } p;
+
+// a's PX pixels of the channel plane starting at element `plane_start` (see A_ROWS).
+vec4 a_row(uint plane_start, const uint oa[PX]) {
+  if (A_ROWS) return texelFetch(a, int((plane_start + oa[0]) / 4u));
+  vec4 v = vec4(0.0);
+  for (int j = 0; j < min(PX, 4); ++j) v[j] = texelFetch(a, int(plane_start + oa[j])).x;
+  return v;
+}
 
 void main() {
   const uint t = gl_GlobalInvocationID.x;
@@ -66,8 +86,15 @@ void main() {
     ib /= 4u;  // a texel index
     for (uint k = 0; k < p.C; k += 4u, ia += 4u * plane, ib += plane) {
       vec4 va[PX], vb[WIN];
-      for (int j = 0; j < PX; ++j)
-        for (uint c = 0; c < 4u; ++c) va[j][c] = texelFetch(a, int(ia + c * plane + oa[j])).x;
+      if (A_ROWS) {
+        for (uint c = 0; c < 4u; ++c) {
+          const vec4 pixels = a_row(ia + c * plane, oa);
+          for (int j = 0; j < PX; ++j) va[j][c] = pixels[j];
+        }
+      } else {
+        for (int j = 0; j < PX; ++j)
+          for (uint c = 0; c < 4u; ++c) va[j][c] = texelFetch(a, int(ia + c * plane + oa[j])).x;
+      }
       for (int j = 0; j < WIN; ++j) vb[j] = uintBitsToFloat(floatBitsToUint(texelFetch(b, int(ib + ob[j]))) & uvec4(keep[j]));
       for (int j = 0; j < PX; ++j)
         for (int i = 0; i < K; ++i) acc[j * K + i] += dot(va[j], vb[j + i]);
@@ -75,7 +102,12 @@ void main() {
   }
   for (uint k = 0; !B_QUADS && k < p.C; ++k, ia += plane, ib += plane) {
     float va[PX], vb[WIN];
-    for (int j = 0; j < PX; ++j) va[j] = texelFetch(a, int(ia + oa[j])).x;
+    if (A_ROWS) {
+      const vec4 pixels = a_row(ia, oa);
+      for (int j = 0; j < PX; ++j) va[j] = pixels[j];
+    } else {
+      for (int j = 0; j < PX; ++j) va[j] = texelFetch(a, int(ia + oa[j])).x;
+    }
     for (int j = 0; j < WIN; ++j) vb[j] = uintBitsToFloat(floatBitsToUint(texelFetch(b, int(ib + ob[j])).x) & keep[j]);
     for (int j = 0; j < PX; ++j)
       for (int i = 0; i < K; ++i) acc[j * K + i] = fma(va[j], vb[j + i], acc[j * K + i]);
@@ -84,6 +116,19 @@ void main() {
   const float cf = float(p.C);
   const uint act = p.flags & 3u;
   const uint yb = p.off_y + n * p.bstride_y + uint(dy + D) * uint(K) * plane + uint(row * W);
+  if (Y_ROWS) {
+    for (int i = 0; i < K; ++i) {
+      vec4 v = vec4(acc[i], acc[K + i], acc[2 * K + i], acc[3 * K + i]) / cf;
+      v = activate(v, act, p.slope);
+      const uint at = (yb + uint(i) * plane + uint(x0)) / 4u;
+#ifdef DYTANVO_WIDE_STORES
+      y128[at] = wide2(v);
+#else
+      y4[at] = store_t4(v);
+#endif
+    }
+    return;
+  }
   for (int j = 0; j < PX; ++j) {
     if (x0 + j >= W) break;
     for (int i = 0; i < K; ++i) {

@@ -2,6 +2,7 @@
 
 #include "runtime/error.h"
 #include "runtime/ops/checks.h"
+#include "runtime/ops/variants.h"
 
 namespace dytanvo::rt::ops {
 namespace {
@@ -27,14 +28,21 @@ void correlation(Program& program, const std::string& name, const Tensor& f1, co
   const uint32_t tiles = uint32_t((f1.w() + kPixelsPerInvocation - 1) / kPixelsPerInvocation);
   Dispatch disp;
   disp.name = name;
-  disp.shader = "correlation";
   disp.local_size = {kLocalSize, 1, 1};
   const bool quads = o.f2_layout == ChannelLayout::ChannelQuads;
   if (quads && (f1.c() % 4 != 0 || f2.offset_in_slot() % 4 != 0 || f2.batch_stride() % 4 != 0 || !f2.contiguous()))
     throw RuntimeError(name + ": f2 '" + f2.name() + "' in channel quads needs a multiple of 4 channels (not " +
                        std::to_string(f1.c()) + ") and a whole tensor starting on a quad");
-  disp.constants = {uint32_t(d), uint32_t(kPixelsPerInvocation), quads ? 1u : 0u};
-  disp.bindings = {{out, true}, {f1, false, true}, {f2, false, true, quads ? 4 : 1}};
+  // Rows of whole texels (the shader's A_ROWS and Y_ROWS): every invocation's pixels inside the
+  // row, every channel plane and batch on a texel boundary.
+  auto whole_texels = [](const Tensor& t) {
+    return t.offset_in_slot() % 4 == 0 && t.batch_stride() % 4 == 0 && (uint64_t(t.h()) * t.w()) % 4 == 0;
+  };
+  const bool rows = kPixelsPerInvocation == 4 && f1.w() % 4 == 0;
+  const bool a_rows = rows && whole_texels(f1), y_rows = rows && whole_texels(out);
+  disp.shader = y_rows ? with_wide_stores(program, "correlation") : "correlation";
+  disp.constants = {uint32_t(d), uint32_t(kPixelsPerInvocation), quads ? 1u : 0u, a_rows ? 1u : 0u, y_rows ? 1u : 0u};
+  disp.bindings = {{out, true}, {f1, false, true, a_rows ? 4 : 1}, {f2, false, true, quads ? 4 : 1}};
   disp.push = {uint32_t(f1.c()), uint32_t(f1.h()), uint32_t(f1.w()), tiles,
                uint32_t(out.batch_stride()), uint32_t(f1.batch_stride()), uint32_t(f2.batch_stride()),
                uint32_t(o.epilogue.act), f32_bits(o.epilogue.slope)};

@@ -24,29 +24,45 @@ rt::ops::Activation activation(const std::string& name) {
   return rt::ops::Activation::None;
 }
 
-TEST_P(CorrelationTest, MatchesPyTorch) {
-  const FixtureCase c = load_case("correlation", GetParam());
+// The fixture from channel views of larger tensors into a guarded output (a view starting off a
+// texel), or with `whole_output` into a whole tensor (whose rows of 4 pixels the shader then
+// stores at once where the width allows); the PWC-Net shapes timed.
+void check_correlation(const std::string& name, const std::string& what, bool whole_output = false) {
+  const FixtureCase c = load_case("correlation", name);
   const auto& p = c.params;
   const rt::Shape fs = c.shape("f1"), ys = c.shape("expected");
-  const bool timed = GetParam().rfind("pwc_", 0) == 0;
+  const bool timed = name.rfind("pwc_", 0) == 0;
   const int fb = p["f_before"], fa = p["f_after"];
 
   rt::Program program(context(), "correlation_test");
   rt::Tensor f1 = program.persistent({fs.n, fs.c + fb + fa, fs.h, fs.w}, "f1").channels(fb, fs.c);
   rt::Tensor f2 = program.persistent({fs.n, fs.c + fa, fs.h, fs.w}, "f2").channels(fa, fs.c);
   GuardedOutput out = guarded_output(program, ys, "cost", p["slice_before"], p["slice_after"]);
+  rt::Tensor whole = program.persistent(ys, "whole_cost");
   rt::ops::CorrelationOptions options;
   options.max_displacement = p["d"];
   options.epilogue = {activation(p["act"]), p["slope"]};
-  rt::ops::correlation(program, "corr", f1, f2, out.view, options);
+  rt::ops::correlation(program, "corr", f1, f2, whole_output ? whole : out.view, options);
   program.finalize(timed);
   program.write(f1, c.floats("f1"));
   program.write(f2, c.floats("f2"));
   plant_sentinels(program, out);
   program.run();
-  expect_close(read_checked(program, out), c.floats("expected"), kRtol, GetParam());
-  if (timed) print_best_time(program, "correlation " + GetParam() + " " + fs.str() + " -> " + ys.str());
+  expect_close(whole_output ? program.read(whole) : read_checked(program, out), c.floats("expected"), kRtol, name + what);
+  if (timed) print_best_time(program, "correlation " + name + what + " " + fs.str() + " -> " + ys.str());
 }
+
+TEST_P(CorrelationTest, MatchesPyTorch) { check_correlation(GetParam(), ""); }
+
+// The plain store variant, which GPUs run, where the CPU driver here picks the _w64 one
+// (runtime/ops/variants.h).
+TEST_P(CorrelationTest, MatchesPyTorchWithPlainStores) {
+  ScopedEnv plain("DYTANVO_WIDE_STORES", "0");
+  check_correlation(GetParam(), " (plain stores)");
+  check_correlation(GetParam(), " (plain stores, whole output)", true);
+}
+
+TEST_P(CorrelationTest, MatchesPyTorchIntoWholeOutput) { check_correlation(GetParam(), " (whole output)", true); }
 
 // The same cases with f2 in channel quads (as the decoder's warp writes it), where C allows.
 TEST_P(CorrelationTest, MatchesPyTorchWithF2InQuads) {
