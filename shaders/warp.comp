@@ -24,6 +24,9 @@ layout(constant_id = 3) const bool OUT_QUADS = false;
 
 layout(std430, binding = 0) writeonly buffer Out { store_t y[]; };
 layout(std430, binding = 0) writeonly buffer Out4 { store_t4 y4[]; };  // OUT_QUADS
+#ifdef DYTANVO_WIDE_STORES
+layout(std430, binding = 0) writeonly buffer Out128 { u64vec2 y128[]; };  // OUT_QUADS, see storage.glsl
+#endif
 // The features come through a texel buffer: on CPU drivers a texel fetch at per-lane addresses
 // is one gather, a storage-buffer load a loop over the lanes (the matcher's warps took a quarter
 // of the time; see conv2d.comp).
@@ -120,7 +123,11 @@ void main() {
     for (uint c = c0; c < c1; c += 4u, y4i += plane) {
       vec4 q;
       for (uint i = 0; i < 4u; ++i, xi += plane) q[i] = sample_channel(xi, k) * m;
+#ifdef DYTANVO_WIDE_STORES
+      y128[y4i] = wide2(q);
+#else
       y4[y4i] = store_t4(q);
+#endif
     }
     return;
   }

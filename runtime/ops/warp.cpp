@@ -2,6 +2,7 @@
 
 #include "runtime/error.h"
 #include "runtime/ops/checks.h"
+#include "runtime/ops/variants.h"
 
 namespace dytanvo::rt::ops {
 namespace {
@@ -21,7 +22,7 @@ void warp(Program& program, const std::string& name, const Tensor& features, con
 
   Dispatch d;
   d.name = name;
-  d.shader = "warp";
+  d.shader = o.output == ChannelLayout::ChannelQuads ? with_wide_stores(program, "warp") : "warp";
   d.local_size = {kLocalSize, 1, 1};
   const bool quads = o.output == ChannelLayout::ChannelQuads;
   if (quads && (s.c % 4 != 0 || out.offset_in_slot() % 4 != 0 || out.batch_stride() % 4 != 0))

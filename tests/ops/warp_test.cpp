@@ -64,11 +64,10 @@ TEST_P(WarpTest, MatchesPyTorch) {
 
 // The same cases with the output in channel quads (the decoder's f2 for the correlation), where
 // the channels allow: the same values, bit for bit, in the other layout.
-TEST_P(WarpTest, WritesChannelQuads) {
-  const FixtureCase c = load_case("warp", GetParam());
+void check_quads(const std::string& name, const std::string& what) {
+  const FixtureCase c = load_case("warp", name);
   const auto& p = c.params;
   const rt::Shape xs = c.shape("x");
-  if (xs.c % 4 != 0) GTEST_SKIP() << xs.c << " channels do not fill quads";
   rt::Program program(context(), "warp_quads_test");
   rt::Tensor x = program.persistent(xs, "x");
   rt::Tensor flow = program.persistent({xs.n, 2, xs.h, xs.w}, "flow");
@@ -82,7 +81,20 @@ TEST_P(WarpTest, WritesChannelQuads) {
   program.write(x, c.floats("x"));
   program.write(flow, c.floats("flow"));
   program.run();
-  expect_close(quads_to_planar(program.read(out), xs), c.floats("expected"), kRtol, GetParam() + " (quads)");
+  expect_close(quads_to_planar(program.read(out), xs), c.floats("expected"), kRtol, name + what);
+}
+
+TEST_P(WarpTest, WritesChannelQuads) {
+  if (load_case("warp", GetParam()).shape("x").c % 4 != 0) GTEST_SKIP() << "channels do not fill quads";
+  check_quads(GetParam(), " (quads)");
+}
+
+// The plain store variant, which GPUs run, where the CPU driver here picks the _w64 one
+// (runtime/ops/variants.h).
+TEST_P(WarpTest, WritesChannelQuadsWithPlainStores) {
+  if (load_case("warp", GetParam()).shape("x").c % 4 != 0) GTEST_SKIP() << "channels do not fill quads";
+  ScopedEnv plain("DYTANVO_WIDE_STORES", "0");
+  check_quads(GetParam(), " (quads, plain stores)");
 }
 
 INSTANTIATE_TEST_SUITE_P(Fixtures, WarpTest, ::testing::ValuesIn(case_names("warp")),
