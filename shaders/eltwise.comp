@@ -11,12 +11,20 @@
 // Vulkan leaves at 3 + 2|x| ulp and whose results at 0, Inf and NaN it leaves undefined).
 layout(local_size_x_id = 0, local_size_y_id = 1, local_size_z_id = 2) in;
 layout(constant_id = 3) const uint OP = 0;
+// True (copies whose element counts, offsets and batch strides are multiples of 4): four elements
+// per invocation, one RGBA fetch and one 4-wide store (two 64-bit words in the _w64 variant), so
+// a quarter of the per-lane loops; p.total then counts texels.
+layout(constant_id = 4) const bool COPY_QUADS = false;
 
 layout(std430, binding = 0) writeonly buffer Out { store_t y[]; };
+layout(std430, binding = 0) writeonly buffer Out4 { store_t4 y4[]; };  // COPY_QUADS
+#ifdef DYTANVO_WIDE_STORES
+layout(std430, binding = 0) writeonly buffer Out128 { u64vec2 y128[]; };  // COPY_QUADS, see storage.glsl
+#endif
 // The inputs come through texel buffers: on CPU drivers a texel fetch at per-lane addresses is one
 // gather, a storage-buffer load a loop over the lanes (the decoders' feature copies took about half
 // the time).
-layout(binding = 1) uniform samplerBuffer a;
+layout(binding = 1) uniform samplerBuffer a;  // R32F, or RGBA with COPY_QUADS
 layout(binding = 2) uniform samplerBuffer b;
 
 layout(push_constant) uniform Params {
@@ -89,6 +97,16 @@ void main() {
                    gl_LocalInvocationID.x;
   if (idx >= p.total) return;
   const uint n = gl_WorkGroupID.z;
+  if (COPY_QUADS) {
+    const vec4 q = texelFetch(a, int((p.off_a + n * p.bstride_a) / 4u + idx));
+    const uint at = (p.off_y + n * p.bstride_y) / 4u + idx;
+#ifdef DYTANVO_WIDE_STORES
+    y128[at] = wide2(q);
+#else
+    y4[at] = store_t4(q);
+#endif
+    return;
+  }
   const float v = texelFetch(a, int(p.off_a + n * p.bstride_a + idx)).x;
   float bv = 0.0;
   if (OP == 1u || OP == 2u || OP == 8u)

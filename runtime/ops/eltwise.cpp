@@ -4,6 +4,7 @@
 
 #include "runtime/error.h"
 #include "runtime/ops/checks.h"
+#include "runtime/ops/variants.h"
 
 namespace dytanvo::rt::ops {
 namespace {
@@ -56,17 +57,21 @@ void eltwise(Program& program, const std::string& name, EltwiseOp op, const Tens
 
   const uint64_t total = uint64_t(x.c()) * x.shape().plane();
   if (total >= (uint64_t(1) << 32)) throw RuntimeError(what + ": tensor '" + x.name() + "' is too large");
-  const uint64_t groups = std::max<uint64_t>(1, (total + kLocalSize - 1) / kLocalSize);
+  // A copy of whole texels moves 4 elements per invocation (eltwise.comp's COPY_QUADS).
+  auto on_texels = [](const Tensor& t) { return t.offset_in_slot() % 4 == 0 && t.batch_stride() % 4 == 0; };
+  const bool quads = op == EltwiseOp::Copy && total % 4 == 0 && on_texels(x) && on_texels(out);
+  const uint64_t invocations = quads ? total / 4 : total;
+  const uint64_t groups = std::max<uint64_t>(1, (invocations + kLocalSize - 1) / kLocalSize);
   const uint32_t gx = uint32_t(std::min<uint64_t>(groups, 32768));
   const uint32_t gy = uint32_t((groups + gx - 1) / gx);
 
   Dispatch d;
   d.name = name;
-  d.shader = "eltwise";
+  d.shader = quads ? with_wide_stores(program, "eltwise") : "eltwise";
   d.local_size = {kLocalSize, 1, 1};
-  d.constants = {uint32_t(op)};
-  d.bindings = {{out, true}, {x, false, true}, {b ? *b : x, false, true}};
-  d.push = {uint32_t(total), uint32_t(x.shape().plane()), uint32_t(out.batch_stride()), uint32_t(x.batch_stride()),
+  d.constants = {uint32_t(op), quads ? 1u : 0u};
+  d.bindings = {{out, true}, {x, false, true, quads ? 4 : 1}, {b ? *b : x, false, true}};
+  d.push = {uint32_t(invocations), uint32_t(x.shape().plane()), uint32_t(out.batch_stride()), uint32_t(x.batch_stride()),
             b_bstride, b_bcast_c, f32_bits(p0), f32_bits(p1)};
   d.groups = {gx, gy, uint32_t(x.n())};
   program.add(std::move(d));

@@ -96,6 +96,32 @@ TEST_P(EltwiseTest, MatchesPyTorch) {
 INSTANTIATE_TEST_SUITE_P(Fixtures, EltwiseTest, ::testing::ValuesIn(case_names("eltwise")),
                          [](const auto& info) { return info.param; });
 
+// A copy of whole texels (element count, offsets and batch strides multiples of 4, as the
+// decoders' feature copies) moves 4 elements per invocation; into a channel slice of a larger
+// tensor, whose other channels stay as they were; with the wide and the plain stores.
+TEST_F(GpuTest, EltwiseCopiesWholeTexels) {
+  for (const char* wide : {"1", "0"}) {
+    ScopedEnv stores("DYTANVO_WIDE_STORES", wide);
+    rt::Program program(context(), "eltwise_copy_texels");
+    rt::Tensor x = program.persistent({2, 3, 4, 8}, "x");
+    rt::Tensor parent = program.persistent({2, 5, 4, 8}, "parent");
+    rt::ops::copy(program, "copy", x, parent.channels(1, 3));
+    program.finalize();
+    std::vector<float> values(size_t(x.shape().numel()));
+    for (size_t i = 0; i < values.size(); ++i) values[i] = float(i) * 0.25f - 7.0f;
+    program.write(x, values);
+    program.write(parent, std::vector<float>(size_t(parent.shape().numel()), -1.0f));
+    program.run();
+    const std::vector<float> got = program.read(parent);
+    for (int n = 0; n < 2; ++n)
+      for (int c = 0; c < 5; ++c)
+        for (int i = 0; i < 32; ++i) {
+          const float want = c >= 1 && c < 4 ? values[size_t((n * 3 + c - 1) * 32 + i)] : -1.0f;
+          ASSERT_EQ(got[size_t((n * 5 + c) * 32 + i)], want) << "wide " << wide << ", item " << n << ", channel " << c;
+        }
+  }
+}
+
 // pose-voflowres.md section 1: [flow with mask > 0 pixels zeroed, 1 - mask, intrinsics], each
 // producer writing its channel slice of the 5-channel input.
 TEST_F(GpuTest, EltwisePoseInputAssembly) {
