@@ -65,10 +65,16 @@ int forced_winograd_tile() {
 // wins too, 0.87-0.94x F(2x2)'s time on conv5_0..3 (its GEMM computes 36 positions of 24 lanes'
 // tiles against 16 of 72) and 0.72x the direct time on conv5_4 (32 outputs from 629 inputs), so
 // CPU drivers take it there from the same channel counts as on the larger maps.
+// Remeasured once the transforms stored pairs of floats as 64-bit words and read planar rows as
+// RGBA texels (AMD EPYC, 2 threads, `--winograd 6 --versus 0` and `--winograd 4 --versus 0`):
+// the context network's last layer (32 inputs, 2 outputs at 112x160), whose direct kernel does 8
+// per-lane gathers for every 16 useful multiply-adds, took 0.54x the direct time with F(6x6,3x3)
+// and 0.58x with F(4x4,3x3), so CPU drivers take Winograd for such narrow layers on large maps.
 int winograd_tile_for(int cin, int cout, int out_pixels, bool fp16, bool cpu) {
   const bool wide = cin >= 64 && (cout >= 64 || (cout >= 32 && cin >= 256));
   if ((out_pixels >= 1024 || (cpu && out_pixels >= 256)) && wide) return fp16 ? 2 : 4;
   if (out_pixels >= 1024 && cin >= 16 && cout >= 16 && !fp16) return 4;
+  if (cpu && out_pixels >= 4096 && cin >= 32 && !fp16) return 4;
   if (cin >= 64 && out_pixels >= 256 && cout >= 64) return 2;
   return 0;
 }

@@ -499,7 +499,7 @@ std::vector<DispatchTiming> Program::timings(int segment) const {
   for (size_t i = 0; i < dispatches_.size(); ++i) {
     if (segment >= 0 && dispatch_segment_[i] != segment) continue;
     const size_t q = query_of_dispatch(i);  // the previous stamp (q - 1) ends the prior dispatch or starts the segment
-    out.push_back({dispatches_[i].name, double(stamps[q] - stamps[q - 1]) * ns * 1e-6});
+    out.push_back({dispatches_[i].name, double(stamps[q] - stamps[q - 1]) * ns * 1e-6, dispatches_[i].shader});
   }
   return out;
 }

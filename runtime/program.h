@@ -61,6 +61,7 @@ uint32_t f32_bits(float v);
 struct DispatchTiming {
   std::string name;
   double ms = 0;
+  std::string shader;  // the kernel variant it ran (Dispatch::shader)
 };
 
 class Program {

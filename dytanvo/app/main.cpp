@@ -40,7 +40,7 @@ void add_run_options(CLI::App& run, RunOptions& o) {
       ->capture_default_str()
       ->check(CLI::IsMember({"tartanair", "kitti", "airdos", "tum"}));
   run.add_option("--max-frames", o.max_frames, "stop after this many frames (0: all)")->check(CLI::NonNegativeNumber);
-  run.add_flag("--profile", o.profile, "per-stage device timings");
+  run.add_flag("--profile", o.profile, "per-stage device timings, the costliest dispatches and the time per shader");
   run.add_flag("--fp16", o.fp16,
                "store every tensor as fp16 (arithmetic stays fp32): half the memory and bandwidth, for GPUs; "
                "needs 16-bit storage buffers");

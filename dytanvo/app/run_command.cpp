@@ -86,17 +86,31 @@ class Profile {
   // a sum over a short run would charge to whichever dispatches came first.
   void add_pair_dispatches(const std::vector<rt::DispatchTiming>& times) {
     std::map<std::string, double> pair;
-    for (const auto& d : times) pair[d.name] += d.ms;
+    std::map<std::string, std::pair<double, size_t>> per_shader;  // ms and dispatches
+    for (const auto& d : times) {
+      pair[d.name] += d.ms;
+      auto& [ms, count] = per_shader[d.shader];
+      ms += d.ms, ++count;
+    }
     for (const auto& [name, ms] : pair) dispatch_ms_[name].push_back(ms);
+    for (const auto& [shader, totals] : per_shader) {
+      shader_ms_[shader].push_back(totals.first);
+      shader_dispatches_[shader] = totals.second;
+    }
+  }
+  // The same medians summed per kernel variant: where a pair's time goes by kind of work.
+  void print_shaders() const {
+    double total = 0;
+    const auto rows = by_median(shader_ms_, total);
+    std::fprintf(stderr, "\n%-40s %12s %7s %11s   (median device time per frame pair)\n", "shader", "ms", "share",
+                 "dispatches");
+    for (const auto& [ms, shader] : rows)
+      std::fprintf(stderr, "%-40s %12.1f %6.1f%% %11zu\n", shader.c_str(), ms, 100 * ms / total,
+                   shader_dispatches_.at(shader));
   }
   void print_top_dispatches(size_t count) const {
-    std::vector<std::pair<double, std::string>> rows;
     double total = 0;
-    for (const auto& [name, times] : dispatch_ms_) {
-      const double ms = median(times);
-      rows.push_back({ms, name}), total += ms;
-    }
-    std::sort(rows.rbegin(), rows.rend());
+    const auto rows = by_median(dispatch_ms_, total);
     std::fprintf(stderr, "\n%-40s %12s %7s   (median device time per frame pair)\n", "dispatch", "ms", "share");
     for (size_t i = 0; i < std::min(count, rows.size()); ++i)
       std::fprintf(stderr, "%-40s %12.1f %6.1f%%\n", rows[i].second.c_str(), rows[i].first, 100 * rows[i].first / total);
@@ -116,7 +130,21 @@ class Profile {
     std::sort(v.begin(), v.end());
     return v[v.size() / 2];
   }
+  // (median, name) of each entry, costliest first; `total` gets the medians' sum.
+  static std::vector<std::pair<double, std::string>> by_median(const std::map<std::string, std::vector<double>>& times,
+                                                               double& total) {
+    std::vector<std::pair<double, std::string>> rows;
+    total = 0;
+    for (const auto& [name, v] : times) {
+      rows.push_back({median(v), name});
+      total += rows.back().first;
+    }
+    std::sort(rows.rbegin(), rows.rend());
+    return rows;
+  }
   std::map<std::string, std::vector<double>> dispatch_ms_;
+  std::map<std::string, std::vector<double>> shader_ms_;
+  std::map<std::string, size_t> shader_dispatches_;  // per pair
   std::map<std::string, std::vector<double>> stages_;
   std::vector<std::string> order_;
 };
@@ -277,6 +305,7 @@ int run_sequence(const RunOptions& o) {
   if (o.profile) {
     profile.print();
     profile.print_top_dispatches(25);
+    profile.print_shaders();
   }
   if (!o.quiet) std::fprintf(stderr, "dytanvo: %zu frame pairs, results in %s\n", motions.size(), out.dir.c_str());
   return status;

@@ -151,6 +151,22 @@ def check_profile(binary, fixture, frames, intr, work):
         check(0 < sum(rows) <= float(wall.group(1)),
               "the 25 dispatches' medians sum to %.1f ms, within one pair's median wall time %s ms"
               % (sum(rows), wall.group(1)))
+    shaders = log[log.find("\nshader "):]
+    kernels = [(m.group(1), float(m.group(2)), int(m.group(3)))
+               for m in re.finditer(r"^(\S+)\s+([\d.]+)\s+[\d.]+%\s+(\d+)$", shaders, re.M)]
+    names = {k[0] for k in kernels}
+    check(all(any(n.startswith(kernel) for n in names) for kernel in ("conv2d", "correlation", "warp")),
+          "--profile's per-shader table names the matcher's kernels: %s" % sorted(names))
+    dispatches = sum(k[2] for k in kernels)
+    check(dispatches > len(rows), "the per-shader table counts every dispatch of a pair (%d)" % dispatches)
+    # A shader's time in a pair holds its dispatches' times and lies within the pair's, so its
+    # median lies between its costliest dispatch's median and the pair's median wall time.
+    if wall and kernels and rows:
+        check(all(0 < k[1] <= float(wall.group(1)) for k in kernels),
+              "each shader's median lies within one pair's median wall time %s ms" % wall.group(1))
+        check(max(k[1] for k in kernels) >= max(rows),
+              "the costliest shader (%.1f ms) holds at least the costliest dispatch (%.1f ms)"
+              % (max(k[1] for k in kernels), max(rows)))
 
 
 if __name__ == "__main__":
