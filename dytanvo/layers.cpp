@@ -5,6 +5,7 @@
 
 #include "runtime/context.h"
 #include "runtime/error.h"
+#include "runtime/ops/variants.h"
 
 namespace dytanvo {
 namespace {
@@ -213,10 +214,11 @@ void ConvLoader::record(const std::string& name, const rt::Tensor& x, const Conv
   rt::ops::conv2d_winograd(program_, name, x, *layer.winograd, out, *scratch_, epilogue, residual, layout);
 }
 
-rt::ops::ChannelLayout ConvLoader::handover(const ConvLayer& producer, const ConvLayer& consumer) {
+rt::ops::ChannelLayout ConvLoader::handover(const ConvLayer& producer, const ConvLayer& consumer) const {
   const bool single_stores = producer.direct || producer.winograd->dilation > 1;
-  return consumer.winograd && single_stores && producer.cout % 4 == 0 ? rt::ops::ChannelLayout::ChannelQuads
-                                                                        : rt::ops::ChannelLayout::Planar;
+  const bool quads_pay = single_stores || rt::ops::wide_stores(program_);
+  return consumer.winograd && quads_pay && producer.cout % 4 == 0 ? rt::ops::ChannelLayout::ChannelQuads
+                                                                    : rt::ops::ChannelLayout::Planar;
 }
 
 void ConvLoader::share_input_transform(const rt::Tensor& source, int begin) {

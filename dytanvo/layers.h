@@ -73,10 +73,16 @@ class ConvLoader {
   // The layout in which `producer` hands its output to `consumer` (its only reader): channel
   // quads when the consumer is a Winograd layer (its input transform then fetches 4 channels per
   // texel) and the producer would otherwise store each value on its own (the direct kernel, or a
-  // dilated Winograd layer, whose tile rows are not adjacent pixels); else planar. Undilated
-  // Winograd layers keep their planar row stores: quads from them were 1.06-1.15x slower in the
-  // pyramid (lanes 4 pixels apart then store 64 bytes apart).
-  static rt::ops::ChannelLayout handover(const ConvLayer& producer, const ConvLayer& consumer);
+  // dilated Winograd layer, whose tile rows are not adjacent pixels), or where the program takes
+  // the wide stores (rt::ops::wide_stores: a pixel's 4 channels as two 64-bit words, against
+  // three words per tile row and channel of F(6x6)'s planar rows); else planar. Without the wide
+  // stores undilated Winograd layers keep their planar row stores: quads from them were
+  // 1.06-1.15x slower in the pyramid (lanes 4 pixels apart then store 64 bytes apart). With them
+  // the handed-over outputs and inputs (the pyramid's conv_aa to conv_b, dc_conv1 to dc_conv2,
+  // dc_conv6 to dc_conv7, the pose network's conv1 to conv2) took 36-41 ms per pair against
+  // 40-59 (AMD EPYC, 2 threads, three alternating `--profile` runs each; 67-82 against 87-106
+  // with a test run beside them).
+  rt::ops::ChannelLayout handover(const ConvLayer& producer, const ConvLayer& consumer) const;
   // Until end_input_sharing(), Winograd convolutions whose input is a channel suffix [s, c) of
   // `source`, s >= `begin`, share one input transform: each channel is transformed once (a dense
   // block, where each layer writes in front of the channels it reads, transforms only the new

@@ -79,17 +79,17 @@ void PoseNet::record(const Tensor& flow, const Tensor& mask, const Tensor& raw, 
   rt::ops::zero_where_mask(program_, tag + ".mask_flow", flow, mask, input_.channels(0, 2));
   rt::ops::one_minus(program_, tag + ".one_minus_mask", mask, input_.channels(2, 1));
 
-  // The stride-2 layers hand their outputs to a Winograd consumer in channel quads
-  // (ConvLoader::handover); the rest stays planar.
+  // A layer hands its output to a Winograd consumer in channel quads where ConvLoader::handover
+  // says so; the rest stays planar.
   using rt::ops::ChannelLayout;
-  const ChannelLayout first_out = ConvLoader::handover(first_[0], first_[1]);
-  Tensor x = make({1, 32, half_up(h_), half_up(w_)}, "firstconv_0", first_out);
-  conv(tag + ".firstconv.0", input_, first_[0], x, true, nullptr, {ChannelLayout::Planar, first_out});
+  ChannelLayout layout = convs_.handover(first_[0], first_[1]);
+  Tensor x = make({1, 32, half_up(h_), half_up(w_)}, "firstconv_0", layout);
+  conv(tag + ".firstconv.0", input_, first_[0], x, true, nullptr, {ChannelLayout::Planar, layout});
   for (int k = 1; k < 3; ++k) {
-    Tensor y = make(x.shape(), "firstconv_" + std::to_string(k));
-    conv(tag + ".firstconv." + std::to_string(k), x, first_[k], y, true, nullptr,
-         {k == 1 ? first_out : ChannelLayout::Planar, ChannelLayout::Planar});
-    x = y;
+    const ChannelLayout out_layout = k == 1 ? convs_.handover(first_[1], first_[2]) : ChannelLayout::Planar;
+    Tensor y = make(x.shape(), "firstconv_" + std::to_string(k), out_layout);
+    conv(tag + ".firstconv." + std::to_string(k), x, first_[k], y, true, nullptr, {layout, out_layout});
+    x = y, layout = out_layout;
   }
   for (int l = 0; l < 5; ++l) {
     const Shape s{1, kWidths[l], half_up(x.h()), half_up(x.w())};
@@ -102,7 +102,7 @@ void PoseNet::record(const Tensor& flow, const Tensor& mask, const Tensor& raw, 
         conv(name + ".downsample", x, *blk.downsample, shortcut, false);
       }
       Tensor y = program_.intermediate(s, name + ".conv1");
-      const ChannelLayout y_layout = ConvLoader::handover(blk.conv1, blk.conv2);
+      const ChannelLayout y_layout = convs_.handover(blk.conv1, blk.conv2);
       conv(name + ".conv1", x, blk.conv1, y, true, nullptr, {ChannelLayout::Planar, y_layout});
       // out = ReLU(conv2(y) + shortcut): the add and the ReLU are the convolution's epilogue.
       const bool last = b + 1 == layers_[l].size();

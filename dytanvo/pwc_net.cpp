@@ -103,10 +103,11 @@ void PwcNet::pyramid(const Tensor& image, const Pyramid& out, const std::string&
     const Shape s{1, kChannels[l], height_ >> l, width_ >> l};
     const std::string n = tag + "_" + std::to_string(l);
     Tensor a = program_.intermediate(s, n + "a"), b = program_.intermediate(s, n + "aa");
-    const auto a_layout = ConvLoader::handover(pyramid_weights_[l][0], pyramid_weights_[l][1]);
+    const auto a_layout = convs_.handover(pyramid_weights_[l][0], pyramid_weights_[l][1]);
     conv(n + ".conv_a", x, pyramid_weights_[l][0], a, true, nullptr, {ChannelLayout::Planar, a_layout});
-    conv(n + ".conv_aa", a, pyramid_weights_[l][1], b, true, nullptr, {a_layout, ChannelLayout::Planar});
-    conv(n + ".conv_b", b, pyramid_weights_[l][2], out.level[l], true);
+    const auto b_layout = convs_.handover(pyramid_weights_[l][1], pyramid_weights_[l][2]);
+    conv(n + ".conv_aa", a, pyramid_weights_[l][1], b, true, nullptr, {a_layout, b_layout});
+    conv(n + ".conv_b", b, pyramid_weights_[l][2], out.level[l], true, nullptr, {b_layout, ChannelLayout::Planar});
     x = out.level[l];
   }
   pyramid_macs_ = macs_ - macs_before;  // one pyramid's, however many are recorded
@@ -180,17 +181,18 @@ void PwcNet::decode(const Pyramid& f1, const Pyramid& f2, const Tensor& flow) {
   Tensor predicted = make(s, "flow_2_pred");
   conv("predict_flow2", d, levels_[2].predict, predicted, false);
   // Context network on D2; its last layer adds the predicted flow in its epilogue (spec §7).
-  // From its dilated layers on, the activations go in channel quads (ConvLoader::handover).
+  // Its activations go in channel quads from its dilated layers on, or from the first where the
+  // program takes the wide stores (ConvLoader::handover).
   Tensor x = d;
   for (int k = 0; k < 6; ++k) {
     Tensor y = program_.intermediate({1, context_[k].cout, s.h, s.w}, "dc_conv" + std::to_string(k + 1));
-    const rt::ops::WinogradLayout layout{k > 0 ? ConvLoader::handover(context_[k - 1], context_[k]) : ChannelLayout::Planar,
-                                         ConvLoader::handover(context_[k], context_[k + 1])};
+    const rt::ops::WinogradLayout layout{k > 0 ? convs_.handover(context_[k - 1], context_[k]) : ChannelLayout::Planar,
+                                         convs_.handover(context_[k], context_[k + 1])};
     conv("dc_conv" + std::to_string(k + 1), x, context_[k], y, true, nullptr, layout);
     x = y;
   }
   convs_.end_input_sharing();  // D2, which dc_conv1 read whole, is shared no longer
-  conv("dc_conv7", x, context_[6], flow, false, &predicted);
+  conv("dc_conv7", x, context_[6], flow, false, &predicted, {convs_.handover(context_[5], context_[6]), ChannelLayout::Planar});
   decoder_macs_ = macs_ - macs_before;
 }
 

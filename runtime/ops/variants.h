@@ -14,12 +14,13 @@ namespace dytanvo::rt::ops {
 // lanes with a bounds check per scalar written, so that halving the scalars cut a Winograd input
 // transform's time by 13-32 %; fp32 programs on devices with shaderInt64 only.
 // DYTANVO_WIDE_STORES=0 keeps the plain variants, for comparison.
-inline std::string with_wide_stores(const Program& program, std::string shader) {
+inline bool wide_stores(const Program& program) {
   const DeviceInfo& info = program.context().info();
   const char* env = std::getenv("DYTANVO_WIDE_STORES");
-  const bool wide = info.is_cpu() && info.shader_int64 && program.storage() == Element::F32 &&
-                    !(env && std::string(env) == "0");
-  return wide ? shader + "_w64" : shader;
+  return info.is_cpu() && info.shader_int64 && program.storage() == Element::F32 && !(env && std::string(env) == "0");
+}
+inline std::string with_wide_stores(const Program& program, std::string shader) {
+  return wide_stores(program) ? shader + "_w64" : shader;
 }
 
 }  // namespace dytanvo::rt::ops
