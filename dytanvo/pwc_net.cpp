@@ -184,15 +184,15 @@ void PwcNet::decode(const Pyramid& f1, const Pyramid& f2, const Tensor& flow) {
   // Its activations go in channel quads from its dilated layers on, or from the first where the
   // program takes the wide stores (ConvLoader::handover).
   Tensor x = d;
+  ChannelLayout x_layout = ChannelLayout::Planar;
   for (int k = 0; k < 6; ++k) {
     Tensor y = program_.intermediate({1, context_[k].cout, s.h, s.w}, "dc_conv" + std::to_string(k + 1));
-    const rt::ops::WinogradLayout layout{k > 0 ? convs_.handover(context_[k - 1], context_[k]) : ChannelLayout::Planar,
-                                         convs_.handover(context_[k], context_[k + 1])};
-    conv("dc_conv" + std::to_string(k + 1), x, context_[k], y, true, nullptr, layout);
-    x = y;
+    const ChannelLayout y_layout = convs_.handover(context_[k], context_[k + 1]);
+    conv("dc_conv" + std::to_string(k + 1), x, context_[k], y, true, nullptr, {x_layout, y_layout});
+    x = y, x_layout = y_layout;
   }
   convs_.end_input_sharing();  // D2, which dc_conv1 read whole, is shared no longer
-  conv("dc_conv7", x, context_[6], flow, false, &predicted, {convs_.handover(context_[5], context_[6]), ChannelLayout::Planar});
+  conv("dc_conv7", x, context_[6], flow, false, &predicted, {x_layout, ChannelLayout::Planar});
   decoder_macs_ = macs_ - macs_before;
 }
 
