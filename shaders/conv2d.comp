@@ -67,6 +67,10 @@ layout(constant_id = 12) const bool POINTWISE = false;
 // output channels (the fastest workgroup index), so they read and write the same cache lines in
 // turn.
 layout(constant_id = 13) const uint INTERLEAVE = 1;
+// The activation (0 none, 1 ReLU, 2 LeakyReLU; see activation.glsl), a specialization constant
+// like the epilogue inputs: as a push constant every output value ran all three under lane masks
+// (2484 blends in a Winograd GEMM's epilogue, where it is always none).
+layout(constant_id = 14) const uint ACT = 0;
 const uint kMaxOB = 4;
 
 layout(std430, binding = 0) writeonly buffer Out { store_t y[]; };
@@ -91,8 +95,7 @@ layout(push_constant) uniform Params {
   uint groups;
   uint gstride_x;  // input elements from one group's first channel to the next's
   uint bstride_x, bstride_y, bstride_r;
-  uint act;       // activation: 0 none, 1 ReLU, 2 LeakyReLU
-  float slope;
+  float slope;    // LeakyReLU's (ACT = 2)
 } p;
 
 const uint kMaxPix = 16;  // array bound; the loops run to PIX and are unrolled after specialization
@@ -173,6 +176,10 @@ void main() {
   const int ph = int(p.pad & 0xffffu), pw = int(p.pad >> 16);
   const int dh = int(p.dilation & 0xffffu), dw = int(p.dilation >> 16);
   const int H = int(p.H), W = int(p.W);
+  // Read once here: a push constant read after a store is read again (lavapipe cannot tell the
+  // storage buffers from the push constants), lane by lane in the epilogue's per-output branches.
+  const uint cout_g = p.cout_g;
+  const float slope = p.slope;
 
   // Each block's bias, read before the first branch: every lane reads the same address, which
   // lavapipe then loads once for all lanes (inside a branch or loop it loads lane by lane).
@@ -292,12 +299,12 @@ void main() {
     for (uint h = 0; h < 2u; ++h) {
       const uint pix = first + j * gl_WorkGroupSize.x;
       const uint co = (block0 + b) * 8u + h * 4u;
-      if (pix >= npix || co >= p.cout_g) continue;
+      if (pix >= npix || co >= cout_g) continue;
       vec4 v = h == 0u ? acc_lo[b][j] : acc_hi[b][j];
       if (HAS_BIAS) v += h == 0u ? bias_lo[b] : bias_hi[b];
-      const uint quad = set_texel(g, INTERLEAVE, p.cout_g / 4u, co / 4u, npix, pix);
+      const uint quad = set_texel(g, INTERLEAVE, cout_g / 4u, co / 4u, npix, pix);
       if (HAS_RESIDUAL) v += vec4(res4[r4b + quad]);
-      v = activate(v, p.act, p.slope);
+      v = activate(v, ACT, slope);
 #ifdef DYTANVO_WIDE_STORES
       y128[y4b + quad] = wide2(v);
 #else
@@ -306,19 +313,20 @@ void main() {
     }
     return;
   }
+  const uint yb = p.off_y + n * p.bstride_y, rb = p.off_r + n * p.bstride_r;
   for (uint b = 0; b < OB; ++b)
   for (uint j = 0; j < PIX; ++j) {
     const uint pix = first + j * gl_WorkGroupSize.x;
     for (uint c = 0; c < 8u; ++c) {
       const uint co = (block0 + b) * 8u + c;
-      if (pix >= npix || co >= p.cout_g) continue;
-      const uint oc = g * p.cout_g + co;
+      if (pix >= npix || co >= cout_g) continue;
+      const uint oc = g * cout_g + co;
       float v = c < 4u ? acc_lo[b][j][c] : acc_hi[b][j][c - 4u];
       if (HAS_BIAS) v += c < 4u ? bias_lo[b][c] : bias_hi[b][c - 4u];
       const uint plane_index = oc * npix + pix;
-      if (HAS_RESIDUAL) v += float(res[p.off_r + n * p.bstride_r + plane_index]);
-      v = activate(v, p.act, p.slope);
-      y[p.off_y + n * p.bstride_y + plane_index] = store_t(v);
+      if (HAS_RESIDUAL) v += float(res[rb + plane_index]);
+      v = activate(v, ACT, slope);
+      y[yb + plane_index] = store_t(v);
     }
   }
 }

@@ -97,18 +97,21 @@ void main() {
     }
   }
 
-  const uint out_plane = p.OH * p.OW;
-  const uint Y = py + sh * qy;
+  // The push constants the stores need, read before the first: one read after a store is read
+  // again, lane by lane, on lavapipe (see conv2d.comp).
+  const uint out_plane = p.OH * p.OW, row0 = p.off_y + n * p.bstride_y + (py + sh * qy) * p.OW + px;
+  const uint cout = p.cout, off_b = p.off_b, act = p.act;
+  const float slope = p.slope;
   for (int j = 0; j < TX; ++j) {
     const uint qx = uint(qx0 + j);
     if (qx >= OWp) break;
-    const uint yb = p.off_y + n * p.bstride_y + Y * p.OW + px + sw * qx;
+    const uint yb = row0 + sw * qx;
     for (uint o = 0; o < OB; ++o) {
       const uint oc = block * OB + o;
-      if (oc >= p.cout) break;
+      if (oc >= cout) break;
       float v = acc[j * int(OB) + int(o)];
-      if (HAS_BIAS) v += float(bias[p.off_b + oc]);
-      v = activate(v, p.act, p.slope);
+      if (HAS_BIAS) v += float(bias[off_b + oc]);
+      v = activate(v, act, slope);
       y[yb + oc * out_plane] = store_t(v);
     }
   }

@@ -115,11 +115,12 @@ void main() {
 
   const float cf = float(p.C);
   const uint act = p.flags & 3u;
+  const float slope = p.slope;  // read before the first store (see conv2d.comp's cout_g)
   const uint yb = p.off_y + n * p.bstride_y + uint(dy + D) * uint(K) * plane + uint(row * W);
   if (Y_ROWS) {
     for (int i = 0; i < K; ++i) {
       vec4 v = vec4(acc[i], acc[K + i], acc[2 * K + i], acc[3 * K + i]) / cf;
-      v = activate(v, act, p.slope);
+      v = activate(v, act, slope);
       const uint at = (yb + uint(i) * plane + uint(x0)) / 4u;
 #ifdef DYTANVO_WIDE_STORES
       y128[at] = wide2(v);
@@ -133,7 +134,7 @@ void main() {
     if (x0 + j >= W) break;
     for (int i = 0; i < K; ++i) {
       float v = acc[j * K + i] / cf;
-      v = activate(v, act, p.slope);
+      v = activate(v, act, slope);
       y[yb + uint(i) * plane + uint(x0 + j)] = store_t(v);
     }
   }

@@ -30,6 +30,8 @@ layout(constant_id = 7) const bool HAS_RESIDUAL = false;
 // input transform (X_QUADS).
 layout(constant_id = 8) const bool Y_QUADS = false;
 layout(constant_id = 9) const uint INTERLEAVE = 1;  // with Q_QUADS: 1, 2 or 4, dividing N²
+// The activation (0 none, 1 ReLU, 2 LeakyReLU), a specialization constant (see conv2d.comp's ACT).
+layout(constant_id = 10) const uint ACT = 0;
 const uint N = M + 2u;
 #ifdef DYTANVO_WINOGRAD_F6
 const uint kMaxN = 8, kMaxM = 6;  // see winograd_input.comp
@@ -56,8 +58,7 @@ layout(push_constant) uniform Params {
   uint OH, OW;
   uint tiles_w, tiles;
   uint cout;
-  uint act;  // activation: 0 none, 1 ReLU, 2 LeakyReLU
-  float slope;
+  float slope;  // LeakyReLU's (ACT = 2)
   uint dilation;  // tiles hold outputs `dilation` apart (see winograd_input.comp)
 } p;
 
@@ -101,6 +102,9 @@ void main() {
   // them (inside a branch lavapipe loads it lane by lane).
   float b[4];
   for (uint c = 0; c < C; ++c) b[c] = HAS_BIAS ? float(bias[p.off_b + min(co0 + c, p.cout - 1u)]) : 0.0;
+  // Read before the first store (see conv2d.comp's cout_g).
+  const float slope = p.slope;
+  const uint OH = p.OH, OW = p.OW, off_y = p.off_y, off_r = p.off_r;
   if (t >= p.tiles || co0 >= p.cout) return;
   vec4 cols[kMaxN][kMaxM];  // cols[j] = Aᵀ applied to column j of Q
   for (uint j = 0; j < N; ++j) {
@@ -122,59 +126,59 @@ void main() {
     if (Y_QUADS) {
       for (uint j = 0; j < M; ++j) {
         const uint yy = oy + i * d, xx = ox + j * d;
-        if (yy >= p.OH || xx >= p.OW) continue;
-        const uint texel = (co0 / 4u) * p.OH * p.OW + yy * p.OW + xx;
+        if (yy >= OH || xx >= OW) continue;
+        const uint texel = (co0 / 4u) * OH * OW + yy * OW + xx;
         vec4 v = tile_row[j] + vec4(b[0], b[1], b[2], b[3]);
-        if (HAS_RESIDUAL) v += vec4(res4[p.off_r / 4u + texel]);
-        v = activate(v, p.act, p.slope);
+        if (HAS_RESIDUAL) v += vec4(res4[off_r / 4u + texel]);
+        v = activate(v, ACT, slope);
 #ifdef DYTANVO_WIDE_STORES
-        y128[p.off_y / 4u + texel] = wide2(v);
+        y128[off_y / 4u + texel] = wide2(v);
 #else
-        y4[p.off_y / 4u + texel] = store_t4(v);
+        y4[off_y / 4u + texel] = store_t4(v);
 #endif
       }
       continue;
     }
     for (uint c = 0; c < C; ++c) {
-      const uint plane = (co0 + c) * p.OH * p.OW;
+      const uint plane = (co0 + c) * OH * OW;
       if (ROW_STORES) {
         const uint yy = oy + i;
-        if (yy >= p.OH) break;
-        const uint index = plane + yy * p.OW + ox;  // a multiple of 4 (M = 4) or of 2 (M = 6)
+        if (yy >= OH) break;
+        const uint index = plane + yy * OW + ox;  // a multiple of 4 (M = 4) or of 2 (M = 6)
 #ifdef DYTANVO_WINOGRAD_F6
         if (M == 6u) {  // the row as 3 pairs, each one 2-wide store
           for (uint j = 0; j < M; j += 2u) {
-            if (ox + j >= p.OW) continue;  // OW is even: both of a pair or neither
+            if (ox + j >= OW) continue;  // OW is even: both of a pair or neither
             vec2 v = vec2(tile_row[j][c], tile_row[j + 1u][c]) + b[c];
-            if (HAS_RESIDUAL) v += vec2(res2[(p.off_r + index + j) / 2u]);
-            v = activate(vec4(v, 0.0, 0.0), p.act, p.slope).xy;
+            if (HAS_RESIDUAL) v += vec2(res2[(off_r + index + j) / 2u]);
+            v = activate(vec4(v, 0.0, 0.0), ACT, slope).xy;
 #ifdef DYTANVO_WIDE_STORES
-            y64[(p.off_y + index + j) / 2u] = wide(v.x, v.y);
+            y64[(off_y + index + j) / 2u] = wide(v.x, v.y);
 #else
-            y2[(p.off_y + index + j) / 2u] = store_t2(v);
+            y2[(off_y + index + j) / 2u] = store_t2(v);
 #endif
           }
           continue;
         }
 #endif
         vec4 v = vec4(tile_row[0][c], tile_row[1][c], tile_row[2][c], tile_row[3][c]) + b[c];
-        if (HAS_RESIDUAL) v += vec4(res4[(p.off_r + index) / 4u]);
-        v = activate(v, p.act, p.slope);
+        if (HAS_RESIDUAL) v += vec4(res4[(off_r + index) / 4u]);
+        v = activate(v, ACT, slope);
 #ifdef DYTANVO_WIDE_STORES
-        y128[(p.off_y + index) / 4u] = wide2(v);
+        y128[(off_y + index) / 4u] = wide2(v);
 #else
-        y4[(p.off_y + index) / 4u] = store_t4(v);
+        y4[(off_y + index) / 4u] = store_t4(v);
 #endif
         continue;
       }
       for (uint j = 0; j < M; ++j) {
         const uint yy = oy + i * d, xx = ox + j * d;
-        if (yy >= p.OH || xx >= p.OW) continue;
-        const uint index = plane + yy * p.OW + xx;
+        if (yy >= OH || xx >= OW) continue;
+        const uint index = plane + yy * OW + xx;
         float v = tile_row[j][c] + b[c];
-        if (HAS_RESIDUAL) v += float(res[p.off_r + index]);
-        v = activate(v, p.act, p.slope);
-        y[p.off_y + index] = store_t(v);
+        if (HAS_RESIDUAL) v += float(res[off_r + index]);
+        v = activate(v, ACT, slope);
+        y[off_y + index] = store_t(v);
       }
     }
   }

@@ -252,7 +252,7 @@ void conv2d(Program& program, const std::string& name, const Tensor& x, const Co
                        "with channel-quad input");
   d.constants = {split.pixels, padded ? 1u : 0u, quads ? 1u : 0u, split.ob, out_quads ? 1u : 0u, w.bias ? 1u : 0u,
                  residual ? 1u : 0u, cout_g <= kBlock / 2 ? 1u : 0u, flat_k ? 1u : 0u, pointwise ? 1u : 0u,
-                 uint32_t(interleave)};
+                 uint32_t(interleave), uint32_t(epilogue.act)};
   d.bindings = {{out, true}, {x, false, true, quads ? 4 : 1}, {w.packed, false, true, 4}, {w.bias ? *w.bias : w.packed, false},
                 {residual ? *residual : x, false}};
   d.push = {uint32_t(cin_g), uint32_t(x.h()), uint32_t(x.w()),
@@ -261,7 +261,7 @@ void conv2d(Program& program, const std::string& name, const Tensor& x, const Co
             pack2(g.stride_h, g.stride_w), pack2(g.pad_h, g.pad_w), pack2(g.dil_h, g.dil_w),
             uint32_t(g.groups), uint32_t(uint64_t(group_stride) * x.h() * x.w()),
             uint32_t(x.batch_stride()), uint32_t(out.batch_stride()), uint32_t(residual ? residual->batch_stride() : 0),
-            uint32_t(epilogue.act), f32_bits(epilogue.slope)};
+            f32_bits(epilogue.slope)};
   d.groups = extent.grid(split);
   program.add(std::move(d));
 }

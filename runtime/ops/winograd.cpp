@@ -276,12 +276,12 @@ void record_output_transform(Program& program, const std::string& name, const Te
     throw RuntimeError(name + ": an output in channel quads needs a multiple of 4 output channels (not " +
                        std::to_string(w.cout) + "), and output and residual starting on a quad");
   o.constants = {uint32_t(t.tile), quads ? 1u : 0u, !out_quads && row_stores(out, residual, t) ? 1u : 0u,
-                 w.bias ? 1u : 0u, residual ? 1u : 0u, out_quads ? 1u : 0u, quads ? uint32_t(group) : 1u};
+                 w.bias ? 1u : 0u, residual ? 1u : 0u, out_quads ? 1u : 0u, quads ? uint32_t(group) : 1u,
+                 uint32_t(epilogue.act)};
   o.bindings = {{out, true}, {m, false, true, quads ? 4 : 1}, {w.bias ? *w.bias : m, false},
                 {residual ? *residual : m, false}};
   o.push = {uint32_t(out.h()), uint32_t(out.w()), t.tiles_w, uint32_t(t.tiles), uint32_t(w.cout),
-            uint32_t(epilogue.act), f32_bits(epilogue.slope),
-            uint32_t(t.dilation)};
+            f32_bits(epilogue.slope), uint32_t(t.dilation)};
   o.groups = {groups_for(t.tiles, kLocal), uint32_t(quads ? w.cout / 4 : w.cout), 1};
   program.add(std::move(o));
 }
