@@ -1,7 +1,7 @@
 // The fused epilogue activations, selected by the host's Activation code: 0 none, 1 ReLU,
 // 2 LeakyReLU with `slope`. Selects rather than max(): a NaN stays NaN, as in PyTorch.
-// The hot shaders (conv2d, winograd_output) pass the code as a specialization constant, so the
-// branches fold away; with a push constant lavapipe runs all three under lane masks.
+// Every shader takes the code as a specialization constant (ACT), so the branches fold away;
+// with a push constant lavapipe ran all three under lane masks.
 float activate(float v, uint act, float slope) {
   if (act == 1u) return v < 0.0 ? 0.0 : v;
   if (act == 2u) return v < 0.0 ? v * slope : v;

@@ -18,6 +18,8 @@ layout(constant_id = 3) const uint OB = 8;   // output channels per invocation (
 layout(constant_id = 4) const int TX = 4;    // phase pixels per invocation along x
 layout(constant_id = 5) const int NTX = 2;   // ceil(kw / sw): taps per kernel row in a phase
 layout(constant_id = 6) const bool HAS_BIAS = false;  // see conv2d.comp's HAS_BIAS
+// The activation (0 none, 1 ReLU, 2 LeakyReLU), a specialization constant (see conv2d.comp's ACT).
+layout(constant_id = 7) const uint ACT = 0;
 const int WIN = TX + NTX - 1;
 const uint SLOTS = OB > 4u ? OB : 4u;  // weights per tap and input channel, whole texels
 
@@ -35,8 +37,7 @@ layout(push_constant) uniform Params {
   uint stride;  // sh | sw << 16
   uint pad;     // ph | pw << 16
   uint bstride_x, bstride_y;
-  uint act;     // activation: 0 none, 1 ReLU, 2 LeakyReLU
-  float slope;
+  float slope;  // LeakyReLU's (ACT = 2)
 } p;
 
 void main() {
@@ -100,7 +101,7 @@ void main() {
   // The push constants the stores need, read before the first: one read after a store is read
   // again, lane by lane, on lavapipe (see conv2d.comp).
   const uint out_plane = p.OH * p.OW, row0 = p.off_y + n * p.bstride_y + (py + sh * qy) * p.OW + px;
-  const uint cout = p.cout, off_b = p.off_b, act = p.act;
+  const uint cout = p.cout, off_b = p.off_b;
   const float slope = p.slope;
   for (int j = 0; j < TX; ++j) {
     const uint qx = uint(qx0 + j);
@@ -111,7 +112,7 @@ void main() {
       if (oc >= cout) break;
       float v = acc[j * int(OB) + int(o)];
       if (HAS_BIAS) v += float(bias[off_b + oc]);
-      v = activate(v, act, slope);
+      v = activate(v, ACT, slope);
       y[yb + oc * out_plane] = store_t(v);
     }
   }

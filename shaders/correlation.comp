@@ -23,6 +23,8 @@ layout(constant_id = 6) const bool A_ROWS = false;
 // outputs are one store (on lavapipe one loop over the lanes instead of 4; the _w64 variant
 // writes them as two 64-bit words, see storage.glsl).
 layout(constant_id = 7) const bool Y_ROWS = false;
+// The activation (0 none, 1 ReLU, 2 LeakyReLU), a specialization constant (see conv2d.comp's ACT).
+layout(constant_id = 8) const uint ACT = 0;
 const int K = 2 * D + 1;
 const int WIN = PX + 2 * D;
 
@@ -40,8 +42,7 @@ layout(push_constant) uniform Params {
   uint C, H, W;
   uint tiles;  // ceil(W / PX): pixel tiles per row
   uint bstride_y, bstride_a, bstride_b;
-  uint flags;  // bits 0-1 activation (0 none, 1 relu, 2 leaky)
-  float slope;
+  float slope;  // LeakyReLU's (ACT = 2)
 } p;
 
 // a's PX pixels of the channel plane starting at element `plane_start` (see A_ROWS).
@@ -114,13 +115,12 @@ void main() {
   }
 
   const float cf = float(p.C);
-  const uint act = p.flags & 3u;
   const float slope = p.slope;  // read before the first store (see conv2d.comp's cout_g)
   const uint yb = p.off_y + n * p.bstride_y + uint(dy + D) * uint(K) * plane + uint(row * W);
   if (Y_ROWS) {
     for (int i = 0; i < K; ++i) {
       vec4 v = vec4(acc[i], acc[K + i], acc[2 * K + i], acc[3 * K + i]) / cf;
-      v = activate(v, act, slope);
+      v = activate(v, ACT, slope);
       const uint at = (yb + uint(i) * plane + uint(x0)) / 4u;
 #ifdef DYTANVO_WIDE_STORES
       y128[at] = wide2(v);
@@ -134,7 +134,7 @@ void main() {
     if (x0 + j >= W) break;
     for (int i = 0; i < K; ++i) {
       float v = acc[j * K + i] / cf;
-      v = activate(v, act, slope);
+      v = activate(v, ACT, slope);
       y[yb + uint(i) * plane + uint(x0 + j)] = store_t(v);
     }
   }

@@ -11,6 +11,8 @@
 layout(local_size_x_id = 0, local_size_y_id = 1, local_size_z_id = 2) in;
 layout(constant_id = 3) const uint KS = 8;
 layout(constant_id = 4) const uint OPG = 8;  // outputs per workgroup
+// The activation (0 none, 1 ReLU, 2 LeakyReLU), a specialization constant (see conv2d.comp's ACT).
+layout(constant_id = 5) const uint ACT = 0;
 
 layout(std430, binding = 0) writeonly buffer Out { store_t y[]; };
 // Input and weights come through texel buffers: on CPU drivers a texel fetch is one gather (or
@@ -23,8 +25,7 @@ layout(push_constant) uniform Params {
   uint off_y, off_x, off_w, off_b;
   uint IN, OUT, OUTP;
   uint bstride_x, bstride_y;
-  uint act;  // 0 none, 1 relu, 2 leaky
-  float slope;
+  float slope;  // LeakyReLU's (ACT = 2)
 } p;
 
 shared float partial[OPG * KS];
@@ -62,6 +63,6 @@ void main() {
   }
   if (o >= p.OUT) return;
   float v = s + float(bias[p.off_b + o]);
-  v = activate(v, p.act, p.slope);
+  v = activate(v, ACT, p.slope);
   y[p.off_y + n * p.bstride_y + o] = store_t(v);
 }

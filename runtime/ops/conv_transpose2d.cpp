@@ -81,14 +81,14 @@ void conv_transpose2d(Program& program, const std::string& name, const Tensor& x
   // Phase pixels per invocation: as many as keep TX * block accumulators at 16.
   const int tx = std::min(8, std::max(1, 16 / w.block));
   const int ntx = (g.kw + g.stride_w - 1) / g.stride_w;
-  d.constants = {uint32_t(w.block), uint32_t(tx), uint32_t(ntx), w.bias ? 1u : 0u};
+  d.constants = {uint32_t(w.block), uint32_t(tx), uint32_t(ntx), w.bias ? 1u : 0u, uint32_t(epilogue.act)};
   d.bindings = {{out, true}, {x, false, true}, {w.packed, false, true, 4}, {w.bias ? *w.bias : w.packed, false}};
   d.push = {uint32_t(w.cin), uint32_t(x.h()), uint32_t(x.w()),
             uint32_t(w.cout), uint32_t(want.h), uint32_t(want.w),
             uint32_t(g.kh), uint32_t(g.kw),
             pack2(g.stride_h, g.stride_w), pack2(g.pad_h, g.pad_w),
             uint32_t(x.batch_stride()), uint32_t(out.batch_stride()),
-            uint32_t(epilogue.act), f32_bits(epilogue.slope)};
+            f32_bits(epilogue.slope)};
   // The largest phase (0, 0) has ceil(OH/sh) rows of ceil(OW/sw) pixels, in tiles of tx.
   const uint64_t phase_w = uint64_t((want.w + g.stride_w - 1) / g.stride_w);
   const uint64_t invocations = uint64_t((want.h + g.stride_h - 1) / g.stride_h) * ((phase_w + tx - 1) / tx);

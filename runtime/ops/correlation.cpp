@@ -41,11 +41,12 @@ void correlation(Program& program, const std::string& name, const Tensor& f1, co
   const bool rows = kPixelsPerInvocation == 4 && f1.w() % 4 == 0;
   const bool a_rows = rows && whole_texels(f1), y_rows = rows && whole_texels(out);
   disp.shader = y_rows ? with_wide_stores(program, "correlation") : "correlation";
-  disp.constants = {uint32_t(d), uint32_t(kPixelsPerInvocation), quads ? 1u : 0u, a_rows ? 1u : 0u, y_rows ? 1u : 0u};
+  disp.constants = {uint32_t(d), uint32_t(kPixelsPerInvocation), quads ? 1u : 0u, a_rows ? 1u : 0u, y_rows ? 1u : 0u,
+                    uint32_t(o.epilogue.act)};
   disp.bindings = {{out, true}, {f1, false, true, a_rows ? 4 : 1}, {f2, false, true, quads ? 4 : 1}};
   disp.push = {uint32_t(f1.c()), uint32_t(f1.h()), uint32_t(f1.w()), tiles,
                uint32_t(out.batch_stride()), uint32_t(f1.batch_stride()), uint32_t(f2.batch_stride()),
-               uint32_t(o.epilogue.act), f32_bits(o.epilogue.slope)};
+               f32_bits(o.epilogue.slope)};
   const uint64_t invocations = uint64_t(f1.h()) * tiles;
   disp.groups = {uint32_t((invocations + kLocalSize - 1) / kLocalSize), uint32_t(2 * d + 1), uint32_t(f1.n())};
   program.add(std::move(disp));

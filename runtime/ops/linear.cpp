@@ -67,10 +67,10 @@ void linear(Program& program, const std::string& name, const Tensor& x, const Li
   d.shader = "linear";
   const uint32_t opg = kOutputsPerGroup;
   d.local_size = {opg * ks, 1, 1};
-  d.constants = {ks, opg};
+  d.constants = {ks, opg, uint32_t(epilogue.act)};
   d.bindings = {{out, true}, {x, false, true}, {w.packed, false, true, 4}, {w.bias, false}};
   d.push = {uint32_t(w.in), uint32_t(w.out), uint32_t(outp), uint32_t(x.batch_stride()), uint32_t(out.batch_stride()),
-            uint32_t(epilogue.act), f32_bits(epilogue.slope)};
+            f32_bits(epilogue.slope)};
   d.groups = {uint32_t((w.out + opg - 1) / opg), uint32_t(x.n()), 1};
   program.add(std::move(d));
 }
