@@ -7,6 +7,7 @@
 #include <cstring>
 #include <fstream>
 #include <iostream>
+#include <thread>
 
 #include "runtime/buffer.h"
 #include "runtime/error.h"
@@ -112,6 +113,12 @@ std::filesystem::path default_cache_dir() {
 }
 
 }  // namespace
+
+uint32_t cpu_driver_threads() {
+  const char* v = std::getenv("LP_NUM_THREADS");
+  const int parsed = v && *v ? std::atoi(v) : 0;
+  return parsed > 0 ? uint32_t(parsed) : std::max(1u, std::thread::hardware_concurrency());
+}
 
 Context::Context(const ContextOptions& options) {
   const bool validation = options.validation || env_or("DYTANVO_VALIDATION", "0") == "1";
@@ -245,6 +252,8 @@ void Context::choose_device(const std::string& wanted, bool verbose) {
   info_.subgroup_size = subgroup.subgroupSize;
   info_.subgroup_shuffle = (subgroup.supportedStages & VK_SHADER_STAGE_COMPUTE_BIT) != 0 &&
                            (subgroup.supportedOperations & VK_SUBGROUP_FEATURE_SHUFFLE_BIT) != 0;
+  info_.subgroup_ballot = (subgroup.supportedStages & VK_SHADER_STAGE_COMPUTE_BIT) != 0 &&
+                          (subgroup.supportedOperations & VK_SUBGROUP_FEATURE_BALLOT_BIT) != 0;
   info_.max_workgroup_invocations = p.limits.maxComputeWorkGroupInvocations;
   info_.max_storage_buffer_range = p.limits.maxStorageBufferRange;
   info_.max_texel_buffer_elements = p.limits.maxTexelBufferElements;

@@ -33,6 +33,10 @@ struct ContextOptions {
   uint64_t max_buffer_bytes = 0;
 };
 
+// The threads a CPU driver runs workgroups on: lavapipe's LP_NUM_THREADS (read at each call, as
+// lavapipe reads it when its device is created), else one per core.
+uint32_t cpu_driver_threads();
+
 struct DeviceInfo {
   std::string name;
   std::string driver;
@@ -40,6 +44,7 @@ struct DeviceInfo {
   uint32_t vendor_id = 0, device_id = 0;
   uint32_t subgroup_size = 0;
   bool subgroup_shuffle = false;  // subgroupShuffle in compute shaders
+  bool subgroup_ballot = false;   // subgroupBroadcastFirst & co. in compute shaders
   uint32_t max_workgroup_invocations = 0;
   uint64_t max_storage_buffer_range = 0;
   uint64_t max_texel_buffer_elements = 0;

@@ -148,9 +148,40 @@ int Program::segment_index(const std::string& name) const {
   throw RuntimeError("program '" + name_ + "' has no segment '" + name + "'");
 }
 
+// Claimed workgroups pay where a CPU driver runs a dispatch's workgroups on several threads:
+// lavapipe gives each thread a fixed, contiguous share, so a dispatch lasts as long as the
+// slowest share, and a core shared with another process (a spinning loop pinned to one of the 2
+// cores) made a Winograd GEMM 1.74x slower with 2 threads, barely faster than 1 thread alone.
+// Needs subgroup ballot and workgroups of one subgroup (the claim is made by one lane and
+// broadcast); a thread's share of the workgroups must fit the claim counters' 16 bits.
+// lavapipe (gallivm) ends all of an invocation's loops once it has run 65535 iterations in all,
+// so each persistent workgroup claims at most what fits in 60000 (measured: a persistent
+// workgroup per thread left whole rows of a 112x160 map unwritten); each thread gets enough of
+// them to do the whole grid alone.
+// DYTANVO_BALANCED=0 keeps the plain grid.
+Program::ClaimPlan Program::claim_plan(const Dispatch& d) const {
+  const DeviceInfo& info = ctx_.info();
+  const char* env = std::getenv("DYTANVO_BALANCED");
+  if (!d.balanced || !info.is_cpu() || !info.subgroup_ballot || (env && std::string(env) == "0")) return {};
+  const uint32_t threads = cpu_driver_threads();
+  const uint64_t invocations = uint64_t(d.local_size[0]) * d.local_size[1] * d.local_size[2];
+  const uint64_t workgroups = uint64_t(d.groups[0]) * d.groups[1] * d.groups[2];
+  constexpr uint64_t kLoopIterations = 60000;  // of gallivm's 65535
+  if (threads < 2 || invocations > info.subgroup_size || workgroups / threads + threads >= 0xffff ||
+      uint64_t(d.loop_iterations) + 1 + threads > kLoopIterations)
+    return {};
+  // Each claimed workgroup costs its loops plus one pass of the claiming loop; failed claims one pass each.
+  const uint64_t claims = std::min<uint64_t>((kLoopIterations - threads) / (uint64_t(d.loop_iterations) + 1), workgroups);
+  const uint64_t per_thread = (workgroups + claims - 1) / claims;
+  if (per_thread * threads > 0xffff) return {};
+  return {threads, uint32_t(per_thread * threads), uint32_t(claims)};
+}
+
 void Program::add(Dispatch d) {
   if (finalized()) throw RuntimeError("program '" + name_ + "': dispatch '" + d.name + "' added after finalize()");
-  const uint32_t push_bytes = 4 * static_cast<uint32_t>(d.bindings.size() + d.push.size());
+  const ClaimPlan plan = claim_plan(d);
+  if (d.balanced) d.constants.push_back(plan.threads);  // balanced.glsl's CLAIM_THREADS
+  const uint32_t push_bytes = 4 * static_cast<uint32_t>(d.bindings.size() + d.push.size() + (d.balanced ? 5 : 0));
   if (push_bytes > kMaxPushBytes)
     throw RuntimeError("dispatch '" + d.name + "': " + std::to_string(push_bytes) + " bytes of push constants exceed " +
                        std::to_string(kMaxPushBytes));
@@ -172,9 +203,13 @@ void Program::add(Dispatch d) {
       if (d.bindings[i].written) throw RuntimeError("dispatch '" + d.name + "': a texel-buffer binding cannot be written");
       texel |= 1u << i;
     }
-  KernelDesc kd{d.shader, static_cast<uint32_t>(d.bindings.size()), texel, push_bytes, d.local_size, d.constants,
-                storage_ == Element::F16};
+  // A balanced shader's claim counters are one more storage buffer, after the tensors.
+  const uint32_t descriptors = static_cast<uint32_t>(d.bindings.size()) + (d.balanced ? 1u : 0u);
+  KernelDesc kd{d.shader, descriptors, texel, push_bytes, d.local_size, d.constants, storage_ == Element::F16};
   kernels_.push_back(&ctx_.kernel(kd));
+  claim_plans_.push_back(plan);
+  counter_base_.push_back(counter_words_);
+  counter_words_ += plan.threads;
   dispatches_.push_back(std::move(d));
   dispatch_segment_.push_back(segment_count() - 1);
 }
@@ -282,6 +317,18 @@ void Program::check_segment_crossings() const {
     }
 }
 
+// One buffer for every balanced dispatch's claim counters (bound even where a dispatch runs the
+// plain grid: its shader declares the binding), and each segment's range of them.
+void Program::make_counters() {
+  if (std::none_of(dispatches_.begin(), dispatches_.end(), [](const Dispatch& d) { return d.balanced; })) return;
+  counters_ = std::make_unique<Buffer>(ctx_, 4 * uint64_t(std::max(counter_words_, 4u)), Buffer::Kind::Device,
+                                       name_ + ".claim_counters");
+  for (Segment& s : segments_) {
+    s.first_counter = s.first < dispatches_.size() ? counter_base_[s.first] : counter_words_;
+    s.counters = (s.end < dispatches_.size() ? counter_base_[s.end] : counter_words_) - s.first_counter;
+  }
+}
+
 bool Program::uses_texel_bindings() const {
   for (const Dispatch& d : dispatches_)
     for (const Binding& b : d.bindings)
@@ -295,9 +342,10 @@ void Program::finalize(bool timestamps) {
   check_segment_crossings();
   plan_memory();
   upload_constants();
+  make_counters();
   VkDevice dev = ctx_.device();
   uint32_t descriptors = 0;
-  for (const Dispatch& d : dispatches_) descriptors += static_cast<uint32_t>(d.bindings.size());
+  for (const Dispatch& d : dispatches_) descriptors += static_cast<uint32_t>(d.bindings.size()) + (d.balanced ? 1u : 0u);
   VkDescriptorPoolSize sizes[2] = {{VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, std::max(descriptors, 1u)},
                                    {VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER, std::max(descriptors, 1u)}};
   VkDescriptorPoolCreateInfo pi{VK_STRUCTURE_TYPE_DESCRIPTOR_POOL_CREATE_INFO};
@@ -327,7 +375,7 @@ void Program::record_dispatch(VkCommandBuffer cb, size_t index, HazardTracker& h
   VkDescriptorSet set = VK_NULL_HANDLE;
   vk_check(vkAllocateDescriptorSets(dev, &ai, &set), "vkAllocateDescriptorSets (" + d.name + ")");
 
-  std::vector<VkDescriptorBufferInfo> infos(d.bindings.size());
+  std::vector<VkDescriptorBufferInfo> infos(d.bindings.size() + 1);
   std::vector<VkBufferView> views(d.bindings.size());
   std::vector<VkWriteDescriptorSet> writes(d.bindings.size());
   std::vector<uint32_t> push;
@@ -357,8 +405,20 @@ void Program::record_dispatch(VkCommandBuffer cb, size_t index, HazardTracker& h
     ByteRange range{&buf, t.element_offset() * eb, (t.element_offset() + t.extent()) * eb};
     (d.bindings[i].written ? written : reads).push_back(range);
   }
+  const ClaimPlan& plan = claim_plans_[index];
+  if (d.balanced) {  // the claim counters after the tensors; the grid, the counters' base and the claims after the op's words
+    infos.back() = {counters_->handle(), 0, VK_WHOLE_SIZE};
+    VkWriteDescriptorSet w{VK_STRUCTURE_TYPE_WRITE_DESCRIPTOR_SET};
+    w.dstSet = set;
+    w.dstBinding = static_cast<uint32_t>(d.bindings.size());
+    w.descriptorCount = 1;
+    w.descriptorType = VK_DESCRIPTOR_TYPE_STORAGE_BUFFER;
+    w.pBufferInfo = &infos.back();
+    writes.push_back(w);
+  }
   vkUpdateDescriptorSets(dev, static_cast<uint32_t>(writes.size()), writes.data(), 0, nullptr);
   push.insert(push.end(), d.push.begin(), d.push.end());
+  if (d.balanced) push.insert(push.end(), {d.groups[0], d.groups[1], d.groups[2], counter_base_[index], plan.claims});
 
   if (hazards.next(reads, written)) {
     global_barrier(cb, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, kShaderRW, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT,
@@ -370,7 +430,10 @@ void Program::record_dispatch(VkCommandBuffer cb, size_t index, HazardTracker& h
   if (!push.empty())
     vkCmdPushConstants(cb, k.layout(), VK_SHADER_STAGE_COMPUTE_BIT, 0,
                        static_cast<uint32_t>(push.size() * 4), push.data());
-  if (d.groups[0] && d.groups[1] && d.groups[2]) vkCmdDispatch(cb, d.groups[0], d.groups[1], d.groups[2]);
+  if (d.groups[0] && d.groups[1] && d.groups[2]) {
+    if (plan.threads) vkCmdDispatch(cb, plan.workgroups, 1, 1);  // the persistent workgroups
+    else vkCmdDispatch(cb, d.groups[0], d.groups[1], d.groups[2]);
+  }
   if (query_pool_)
     vkCmdWriteTimestamp(cb, VK_PIPELINE_STAGE_BOTTOM_OF_PIPE_BIT, query_pool_,
                         query_of_dispatch(index));
@@ -396,12 +459,24 @@ void Program::record_segment(Segment& seg) {
     vkCmdWriteTimestamp(cb, VK_PIPELINE_STAGE_TOP_OF_PIPE_BIT, query_pool_, first_query);
   }
   HazardTracker hazards;
+  reset_counters(cb, seg);
   for (size_t i = seg.first; i < seg.end; ++i) record_dispatch(cb, i, hazards);
   // Results become visible to later transfers (downloads) and to the next segment.
   global_barrier(cb, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_ACCESS_SHADER_WRITE_BIT,
                  VK_PIPELINE_STAGE_TRANSFER_BIT | VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT,
                  VK_ACCESS_TRANSFER_READ_BIT | VK_ACCESS_TRANSFER_WRITE_BIT | kShaderRW);
   vk_check(vkEndCommandBuffer(cb), "vkEndCommandBuffer (" + name_ + "/" + seg.name + ")");
+}
+
+// Zeroes the segment's claim counters before its first dispatch: a replay claims every
+// workgroup again. The earlier submissions' claims finish first; the claims after wait for the fill.
+void Program::reset_counters(VkCommandBuffer cb, const Segment& seg) const {
+  if (!seg.counters) return;
+  global_barrier(cb, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, kShaderRW, VK_PIPELINE_STAGE_TRANSFER_BIT,
+                 VK_ACCESS_TRANSFER_WRITE_BIT);
+  vkCmdFillBuffer(cb, counters_->handle(), 4 * uint64_t(seg.first_counter), 4 * uint64_t(seg.counters), 0);
+  global_barrier(cb, VK_PIPELINE_STAGE_TRANSFER_BIT, VK_ACCESS_TRANSFER_WRITE_BIT, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT,
+                 kShaderRW);
 }
 
 void Program::require_finalized(const char* what) const {

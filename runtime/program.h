@@ -53,6 +53,16 @@ struct Dispatch {
   std::vector<Binding> bindings;    // binding i = bindings[i]
   std::vector<uint32_t> push;       // op words after the binding offsets
   std::array<uint32_t, 3> groups{1, 1, 1};
+  // The shader includes shaders/balanced.glsl: on CPU drivers its workgroups can then be claimed
+  // at run time by a few persistent workgroups per driver thread instead of split among the
+  // threads in fixed shares (see Program::claim_plan), so that a thread slowed by other work on
+  // its core is helped by the others. The program appends what that takes (a counter binding
+  // after the others, five push words after the op's, one specialization constant after the op's).
+  bool balanced = false;
+  // With `balanced`: at most how many loop iterations (every loop's, each pass counted) one
+  // workgroup runs. lavapipe ends an invocation's loops after 65535 iterations in all, so a
+  // persistent workgroup claims at most as many workgroups as fit.
+  uint32_t loop_iterations = 0;
 };
 
 // Push-constant helper: floats travel as their bits.
@@ -115,6 +125,8 @@ class Program {
   size_t dispatch_count() const { return dispatches_.size(); }
   size_t barrier_count() const { return barriers_; }
   const std::vector<Dispatch>& dispatches() const { return dispatches_; }
+  // The persistent workgroups that claim dispatch `index`'s workgroups (0: the plain grid).
+  uint32_t claiming_workgroups(size_t index) const { return claim_plans_.at(index).workgroups; }
 
  private:
   struct Recorded;
@@ -126,8 +138,15 @@ class Program {
   void pack_constants();
   void plan_memory();
   void upload_constants();
+  void make_counters();
   void check_segment_crossings() const;
   uint32_t query_of_dispatch(size_t index) const;
+  struct ClaimPlan {
+    uint32_t threads = 0;     // the ranges of the grid, one per driver thread (0: the plain grid)
+    uint32_t workgroups = 0;  // persistent workgroups dispatched, a whole number per thread
+    uint32_t claims = 0;      // workgroups each may claim
+  };
+  ClaimPlan claim_plan(const Dispatch& d) const;
   void record_dispatch(VkCommandBuffer cb, size_t index, class HazardTracker& hazards);
   void require_finalized(const char* what) const;
 
@@ -139,13 +158,21 @@ class Program {
   struct Segment {
     std::string name;
     size_t first = 0, end = 0;  // dispatch range
+    uint32_t first_counter = 0, counters = 0;  // its dispatches' words in counters_, zeroed first
     VkCommandBuffer commands = VK_NULL_HANDLE;
   };
   void record_segment(Segment& segment);
+  void reset_counters(VkCommandBuffer cb, const Segment& segment) const;
   std::vector<Segment> segments_;
   std::vector<Dispatch> dispatches_;
   std::vector<int> dispatch_segment_;
   std::vector<const Kernel*> kernels_;
+  // Per dispatch: how its workgroups are claimed, and the first of its words in counters_ (one
+  // claim counter per thread, see shaders/balanced.glsl).
+  std::vector<ClaimPlan> claim_plans_;
+  std::vector<uint32_t> counter_base_;
+  uint32_t counter_words_ = 0;
+  std::unique_ptr<Buffer> counters_;
   bool finalized_ = false;
   std::unique_ptr<Buffer> arena_;
   std::vector<std::unique_ptr<Buffer>> constants_;  // indexed by TensorSlot::buffer

@@ -1,7 +1,8 @@
 #version 450
 #extension GL_GOOGLE_include_directive : require
-#ifdef DYTANVO_SUBGROUP_SHUFFLE  // the conv2d_shuffle variant
+#ifdef DYTANVO_SUBGROUP_SHUFFLE  // the conv2d_shuffle variant (CPU drivers), which also claims its workgroups
 #extension GL_KHR_shader_subgroup_shuffle : require
+#extension GL_KHR_shader_subgroup_ballot : require
 #endif
 #include "storage.glsl"
 #include "activation.glsl"
@@ -73,6 +74,11 @@ layout(constant_id = 13) const uint INTERLEAVE = 1;
 layout(constant_id = 14) const uint ACT = 0;
 const uint kMaxOB = 4;
 
+#ifdef DYTANVO_SUBGROUP_SHUFFLE  // the workgroups claimed at run time (balanced.glsl)
+#define BALANCED_CONSTANT_ID 15
+#define BALANCED_BINDING 5
+#endif
+
 layout(std430, binding = 0) writeonly buffer Out { store_t y[]; };
 layout(std430, binding = 0) writeonly buffer Out4 { store_t4 y4[]; };  // OUTPUT_QUADS
 #ifdef DYTANVO_WIDE_STORES  // OUTPUT_QUADS with half as many scalars per store (see storage.glsl)
@@ -96,7 +102,13 @@ layout(push_constant) uniform Params {
   uint gstride_x;  // input elements from one group's first channel to the next's
   uint bstride_x, bstride_y, bstride_r;
   float slope;    // LeakyReLU's (ACT = 2)
+#ifdef DYTANVO_SUBGROUP_SHUFFLE
+  uint grid_x, grid_y, grid_z, counter_base, claims;  // balanced.glsl's
+#endif
 } p;
+#ifdef DYTANVO_SUBGROUP_SHUFFLE
+#include "balanced.glsl"  // after `p`, which it reads
+#endif
 
 const uint kMaxPix = 16;  // array bound; the loops run to PIX and are unrolled after specialization
 const uint kUnroll = 8;
@@ -165,12 +177,12 @@ void next_element(inout int ky, inout int kx, inout uint ci) {
   ky += next_row ? 1 : 0;
 }
 
-void main() {
+void run_workgroup(const uvec3 workgroup) {
   // The groups of an interleaved set vary fastest, then the output-channel blocks (see conv2d.cpp).
-  const uint block0 = (gl_WorkGroupID.x / INTERLEAVE) * OB;
+  const uint block0 = (workgroup.x / INTERLEAVE) * OB;
   const uint sets = p.groups / INTERLEAVE;
-  const uint g = (gl_WorkGroupID.z % sets) * INTERLEAVE + gl_WorkGroupID.x % INTERLEAVE;
-  const uint n = gl_WorkGroupID.z / sets;
+  const uint g = (workgroup.z % sets) * INTERLEAVE + workgroup.x % INTERLEAVE;
+  const uint n = workgroup.z / sets;
   const uint npix = p.OH * p.OW;
   const int sh = int(p.stride & 0xffffu), sw = int(p.stride >> 16);
   const int ph = int(p.pad & 0xffffu), pw = int(p.pad >> 16);
@@ -193,7 +205,7 @@ void main() {
 
   int iy0[kMaxPix], ix0[kMaxPix];
   vec4 acc_lo[kMaxOB][kMaxPix], acc_hi[kMaxOB][kMaxPix];
-  const uint first = gl_WorkGroupID.y * gl_WorkGroupSize.x * PIX + gl_LocalInvocationID.x;
+  const uint first = workgroup.y * gl_WorkGroupSize.x * PIX + gl_LocalInvocationID.x;
   for (uint j = 0; j < PIX; ++j) {
     const uint pix = min(first + j * gl_WorkGroupSize.x, npix - 1);
     iy0[j] = POINTWISE ? 0 : int(pix / p.OW) * sh - ph;
@@ -331,3 +343,8 @@ void main() {
   }
 }
 
+#ifdef DYTANVO_SUBGROUP_SHUFFLE
+BALANCED_MAIN(run_workgroup)
+#else
+void main() { run_workgroup(gl_WorkGroupID); }
+#endif

@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <array>
 #include <cstdlib>
-#include <thread>
 
 #include "runtime/context.h"
 #include "runtime/error.h"
@@ -97,11 +96,15 @@ bool shuffle_weights(const Context& ctx, uint32_t local) {
 
 uint32_t pack2(int lo, int hi) { return uint32_t(lo) | (uint32_t(hi) << 16); }
 
-// The threads a CPU driver runs workgroups on: lavapipe's LP_NUM_THREADS, else one per core.
-uint32_t cpu_threads() {
-  const uint32_t cores = std::max(1u, std::thread::hardware_concurrency());
-  return tuning("LP_NUM_THREADS", cores);
+// At most how many loop passes one conv2d.comp workgroup runs (every pass of every loop that
+// is not unrolled, each loop's last, exiting pass included; see Dispatch::loop_iterations): the
+// taps' loops and per tap the channel loops (steps of kUnroll, then the remainder).
+uint32_t loop_passes(int kh, int kw, int cin_g, bool flat_k) {
+  const uint32_t remainder = kUnroll + 1, steps = 1;  // the remainder loops' passes, the step loop's exit pass
+  if (flat_k) return uint32_t(kh * kw * cin_g / kUnroll) + steps + remainder;
+  return uint32_t(kh) * (1 + uint32_t(kw) * (uint32_t(cin_g / kUnroll) + steps + 2 + remainder)) + 1;
 }
+
 
 // Blocks per invocation and pixels per lane of one dispatch.
 struct Split {
@@ -140,7 +143,7 @@ struct DispatchExtent {
 // DYTANVO_CONV_OB or DYTANVO_CONV_PIX force the split.
 Split balance_small_dispatch(const Context& ctx, Split chosen, const DispatchExtent& extent) {
   if (!ctx.info().is_cpu() || std::getenv("DYTANVO_CONV_OB") || std::getenv("DYTANVO_CONV_PIX")) return chosen;
-  const uint64_t threads = cpu_threads();
+  const uint64_t threads = cpu_driver_threads();
   if (extent.workgroups(chosen) >= 2 * threads) return chosen;
   auto busiest = [&](Split s) { return (extent.workgroups(s) + threads - 1) / threads * s.ob * s.pixels; };
   Split best = chosen;
@@ -263,6 +266,8 @@ void conv2d(Program& program, const std::string& name, const Tensor& x, const Co
             uint32_t(x.batch_stride()), uint32_t(out.batch_stride()), uint32_t(residual ? residual->batch_stride() : 0),
             f32_bits(epilogue.slope)};
   d.groups = extent.grid(split);
+  d.balanced = d.shader.starts_with("conv2d_shuffle");  // the variants that include shaders/balanced.glsl
+  d.loop_iterations = loop_passes(g.kh, g.kw, cin_g, flat_k);
   program.add(std::move(d));
 }
 

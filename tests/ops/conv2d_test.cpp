@@ -3,6 +3,7 @@
 #include "runtime/ops/conv2d.h"
 #include "runtime/ops/winograd.h"
 
+#include <cstring>
 #include <functional>
 #include <tuple>
 
@@ -313,6 +314,44 @@ TEST_F(GpuTest, WinogradRejectsUnknownTile) {
   std::vector<float> weight(4 * 3 * 9, 0.0f);
   EXPECT_THROW(rt::ops::winograd_weights(program, "conv", weight, {}, 4, 3, 3, 1, 3), rt::RuntimeError);
   EXPECT_THROW(rt::ops::winograd_weights(program, "conv", weight, {}, 4, 3, 3, 1, 8), rt::RuntimeError);
+}
+
+// Claimed workgroups (Dispatch::balanced, shaders/balanced.glsl) on CPU drivers: a 112x160 layer
+// needs several persistent workgroups per thread (lavapipe's loop limit), every replay claims the
+// whole grid again (sentinels planted before each run must all be overwritten), and the result is
+// bit for bit the plain grid's.
+TEST_F(GpuTest, Conv2dClaimedWorkgroupsCoverTheGridOnEveryRun) {
+  const FixtureCase c = load_case("conv2d", "pwc_conv2_0");
+  const rt::Shape xs = c.shape("x"), ys = c.shape("expected");
+  auto run_twice = [&](bool claimed) {
+    ScopedEnv balanced("DYTANVO_BALANCED", claimed ? "1" : "0");
+    rt::Program program(context(), "conv2d_claims");
+    rt::Tensor x = program.persistent(xs, "x");
+    GuardedOutput out = guarded_output(program, ys, "y");
+    direct_conv(program, c)(program, x, out.view, {activation(c.params["act"]), c.params["slope"]}, nullptr);
+    program.finalize();
+    if (claimed) {
+      if (program.claiming_workgroups(0) == 0) return std::vector<float>{};
+      EXPECT_EQ(program.claiming_workgroups(0) % rt::cpu_driver_threads(), 0u);
+      EXPECT_GT(program.claiming_workgroups(0), rt::cpu_driver_threads()) << "one per thread: the loop limit is not exercised";
+    } else {
+      EXPECT_EQ(program.claiming_workgroups(0), 0u);
+    }
+    program.write(x, c.floats("x"));
+    std::vector<float> last;
+    for (int run = 0; run < 2; ++run) {
+      plant_sentinels(program, out);
+      program.run();
+      last = read_checked(program, out);
+      expect_close(last, c.floats("expected"), kRtol, "claimed run " + std::to_string(run));
+    }
+    return last;
+  };
+  const std::vector<float> claimed = run_twice(true);
+  if (claimed.empty()) GTEST_SKIP() << "the device runs the plain grid (not a CPU driver with subgroup ballot, or 1 thread)";
+  const std::vector<float> plain = run_twice(false);
+  ASSERT_EQ(claimed.size(), plain.size());
+  EXPECT_EQ(std::memcmp(claimed.data(), plain.data(), claimed.size() * sizeof(float)), 0);
 }
 
 TEST_F(GpuTest, Conv2dRejectsWrongShapes) {
