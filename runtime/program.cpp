@@ -165,16 +165,25 @@ Program::ClaimPlan Program::claim_plan(const Dispatch& d) const {
   if (!d.balanced || !info.is_cpu() || !info.subgroup_ballot || (env && std::string(env) == "0")) return {};
   const uint32_t threads = cpu_driver_threads();
   const uint64_t invocations = uint64_t(d.local_size[0]) * d.local_size[1] * d.local_size[2];
-  const uint64_t workgroups = uint64_t(d.groups[0]) * d.groups[1] * d.groups[2];
-  constexpr uint64_t kLoopIterations = 60000;  // of gallivm's 65535
-  if (threads < 2 || invocations > info.subgroup_size || workgroups / threads + threads >= 0xffff ||
-      uint64_t(d.loop_iterations) + 1 + threads > kLoopIterations)
+  const uint32_t subgroup = std::max(info.subgroup_size, 1u);
+  // Claimers per workgroup: its subgroups, or the workgroup itself.
+  const uint64_t per_workgroup = d.claim_subgroups ? d.local_size[0] / subgroup : 1;
+  const bool fits = d.claim_subgroups
+                        ? d.local_size[0] % subgroup == 0 && d.local_size[1] == 1 && d.local_size[2] == 1
+                        : invocations <= subgroup;
+  const uint64_t units = uint64_t(d.groups[0]) * d.groups[1] * d.groups[2] * per_workgroup;
+  // Of gallivm's 65535, shared by a workgroup's subgroups (in case it runs them in one function).
+  const uint64_t loop_budget = 60000 / per_workgroup;
+  if (threads < 2 || !fits || units / threads + threads >= 0xffff || d.loop_iterations + 1 + threads > loop_budget)
     return {};
-  // Each claimed workgroup costs its loops plus one pass of the claiming loop; failed claims one pass each.
-  const uint64_t claims = std::min<uint64_t>((kLoopIterations - threads) / (uint64_t(d.loop_iterations) + 1), workgroups);
-  const uint64_t per_thread = (workgroups + claims - 1) / claims;
-  if (per_thread * threads > 0xffff) return {};
-  return {threads, uint32_t(per_thread * threads), uint32_t(claims)};
+  // Each claimed unit costs its loops plus one pass of the claiming loop; failed claims one pass each.
+  const uint64_t claims = std::min<uint64_t>((loop_budget - threads) / (uint64_t(d.loop_iterations) + 1), units);
+  // Claimers per thread, enough for all the units, in whole workgroups.
+  const uint64_t per_thread = ((units + claims - 1) / claims + per_workgroup - 1) / per_workgroup * per_workgroup;
+  const uint64_t workgroups = per_thread / per_workgroup * threads;
+  // A range's 16-bit counts also take each claimer's one failed claim.
+  if (workgroups > 0xffff || units / threads + 1 + workgroups * per_workgroup >= 0xffff) return {};
+  return {threads, uint32_t(workgroups), uint32_t(claims)};
 }
 
 void Program::add(Dispatch d) {

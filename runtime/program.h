@@ -63,6 +63,10 @@ struct Dispatch {
   // workgroup runs. lavapipe ends an invocation's loops after 65535 iterations in all, so a
   // persistent workgroup claims at most as many workgroups as fit.
   uint32_t loop_iterations = 0;
+  // With `balanced`: each subgroup claims on its own, a subgroup's share of a workgroup at a time
+  // (BALANCED_SUBGROUP_MAIN: workgroups a whole number of subgroups wide in x, no barriers);
+  // else the workgroups are one subgroup and claimed whole.
+  bool claim_subgroups = false;
 };
 
 // Push-constant helper: floats travel as their bits.
@@ -144,7 +148,7 @@ class Program {
   struct ClaimPlan {
     uint32_t threads = 0;     // the ranges of the grid, one per driver thread (0: the plain grid)
     uint32_t workgroups = 0;  // persistent workgroups dispatched, a whole number per thread
-    uint32_t claims = 0;      // workgroups each may claim
+    uint32_t claims = 0;      // units (workgroups or subgroups' shares) each claimer may claim
   };
   ClaimPlan claim_plan(const Dispatch& d) const;
   void record_dispatch(VkCommandBuffer cb, size_t index, class HazardTracker& hazards);

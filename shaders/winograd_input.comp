@@ -1,5 +1,11 @@
 #version 450
 #extension GL_GOOGLE_include_directive : require
+#ifdef DYTANVO_WIDE_STORES  // the _w64 variants (CPU drivers), whose subgroups also claim their work
+#extension GL_KHR_shader_subgroup_ballot : require
+#define BALANCED_CONSTANT_ID 8
+#define BALANCED_BINDING 2
+#define BALANCED_SUBGROUPS
+#endif
 #include "storage.glsl"
 #include "position_sets.glsl"
 // Winograd F(MxM, 3x3) input transform (M = 2 or 4; M = 6 in the _f6 variant, built with
@@ -58,7 +64,13 @@ layout(push_constant) uniform Params {
   uint stride;    // channels of V per transform position (a multiple of 4; more than padded for a shared input)
                   // V's offset (off_v) is that of channel 0 of position 0 times INTERLEAVE
   uint dilation;
+#ifdef DYTANVO_WIDE_STORES
+  uint grid_x, grid_y, grid_z, counter_base, claims;  // balanced.glsl's
+#endif
 } p;
+#ifdef DYTANVO_WIDE_STORES
+#include "balanced.glsl"  // after `p`, which it reads
+#endif
 
 // The tile row at image row y (columns x0, x0 + d, ...) of the 4 channel planes starting at
 // elements plane[c], zero outside the image (see ROW_TEXELS). The row's first element sits at some offset 0-3 in its first texel, per lane;
@@ -130,8 +142,8 @@ vec4[kMaxN] transform(const vec4 d[kMaxN]) {
   return r;
 }
 
-void main() {
-  const uint t = gl_GlobalInvocationID.x, q = gl_GlobalInvocationID.y;  // tile, channel quad
+void run_invocation(const uvec3 invocation) {
+  const uint t = invocation.x, q = invocation.y;  // tile, channel quad
   if (t >= p.tiles) return;  // the grid's y covers the padded quads exactly
   const uint quads = p.stride / 4u;  // channel quads of V per position
   const int d = int(p.dilation);
@@ -182,3 +194,9 @@ void main() {
 #endif
   }
 }
+
+#ifdef DYTANVO_WIDE_STORES
+BALANCED_SUBGROUP_MAIN(run_invocation)
+#else
+void main() { run_invocation(gl_GlobalInvocationID); }
+#endif

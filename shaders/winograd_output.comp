@@ -1,5 +1,11 @@
 #version 450
 #extension GL_GOOGLE_include_directive : require
+#ifdef DYTANVO_WIDE_STORES  // the _w64 variants (CPU drivers), whose subgroups also claim their work
+#extension GL_KHR_shader_subgroup_ballot : require
+#define BALANCED_CONSTANT_ID 11
+#define BALANCED_BINDING 4
+#define BALANCED_SUBGROUPS
+#endif
 #include "storage.glsl"
 #include "activation.glsl"
 #include "position_sets.glsl"
@@ -60,7 +66,13 @@ layout(push_constant) uniform Params {
   uint cout;
   float slope;  // LeakyReLU's (ACT = 2)
   uint dilation;  // tiles hold outputs `dilation` apart (see winograd_input.comp)
+#ifdef DYTANVO_WIDE_STORES
+  uint grid_x, grid_y, grid_z, counter_base, claims;  // balanced.glsl's
+#endif
 } p;
+#ifdef DYTANVO_WIDE_STORES
+#include "balanced.glsl"  // after `p`, which it reads
+#endif
 
 uint tile_origin(uint t, uint d) { return (t / d) * M * d + t % d; }
 
@@ -96,8 +108,8 @@ vec4[kMaxM] transform(const vec4 q[kMaxN]) {
   return r;
 }
 
-void main() {
-  const uint t = gl_GlobalInvocationID.x, co0 = gl_GlobalInvocationID.y * C;
+void run_invocation(const uvec3 invocation) {
+  const uint t = invocation.x, co0 = invocation.y * C;
   // The bias before the first branch: the same address in every lane, loaded once for all of
   // them (inside a branch lavapipe loads it lane by lane).
   float b[4];
@@ -183,3 +195,9 @@ void main() {
     }
   }
 }
+
+#ifdef DYTANVO_WIDE_STORES
+BALANCED_SUBGROUP_MAIN(run_invocation)
+#else
+void main() { run_invocation(gl_GlobalInvocationID); }
+#endif

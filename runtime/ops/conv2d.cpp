@@ -79,18 +79,20 @@ uint32_t output_blocks(const Context& ctx, int cout_g) {
 
 // The conv2d_shuffle variant (see conv2d.comp) on CPU drivers: it needs compute-stage subgroup
 // shuffles and subgroups of 8 lanes or more that a workgroup fills (lanes 0-7 fetch a step's
-// weights for the others). GPUs keep the plain variant until measured.
+// weights for the others), and subgroup ballot (it claims its workgroups, shaders/balanced.glsl).
+// GPUs keep the plain variant until measured.
 // DYTANVO_CONV_SHUFFLE=0|1 overrides.
 bool shuffle_weights(const Context& ctx, uint32_t local) {
   const auto& info = ctx.info();
-  const bool supported = info.subgroup_shuffle && info.subgroup_size >= 8 && local % 8 == 0;
+  const bool supported = info.subgroup_shuffle && info.subgroup_ballot && info.subgroup_size >= 8 && local % 8 == 0;
   const char* v = std::getenv("DYTANVO_CONV_SHUFFLE");
   if (!v || !*v) return supported && info.is_cpu();
   const std::string forced = v;
   if (forced != "0" && forced != "1") throw RuntimeError("DYTANVO_CONV_SHUFFLE must be 0 or 1, not '" + forced + "'");
   if (forced == "1" && !supported)
     throw RuntimeError("DYTANVO_CONV_SHUFFLE=1: device " + info.name + " lacks compute subgroup shuffles in " +
-                       "subgroups of 8 or more lanes filled by the " + std::to_string(local) + "-invocation workgroups");
+                       "subgroups of 8 or more lanes filled by the " + std::to_string(local) +
+                       "-invocation workgroups, or subgroup ballot");
   return forced == "1";
 }
 

@@ -12,12 +12,14 @@ namespace dytanvo::rt::ops {
 // `shader`'s _w64 variant (shaders/storage.glsl: pairs of floats stored as one 64-bit word) where
 // it pays: on CPU drivers, where lavapipe runs each store at per-lane addresses as a loop over the
 // lanes with a bounds check per scalar written, so that halving the scalars cut a Winograd input
-// transform's time by 13-32 %; fp32 programs on devices with shaderInt64 only.
+// transform's time by 13-32 %; fp32 programs on devices with shaderInt64 only, and subgroup
+// ballot (the Winograd transforms' _w64 variants claim their work, shaders/balanced.glsl).
 // DYTANVO_WIDE_STORES=0 keeps the plain variants, for comparison.
 inline bool wide_stores(const Program& program) {
   const DeviceInfo& info = program.context().info();
   const char* env = std::getenv("DYTANVO_WIDE_STORES");
-  return info.is_cpu() && info.shader_int64 && program.storage() == Element::F32 && !(env && std::string(env) == "0");
+  return info.is_cpu() && info.shader_int64 && info.subgroup_ballot && program.storage() == Element::F32 &&
+         !(env && std::string(env) == "0");
 }
 inline std::string with_wide_stores(const Program& program, std::string shader) {
   return wide_stores(program) ? shader + "_w64" : shader;

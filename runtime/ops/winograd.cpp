@@ -205,6 +205,14 @@ uint32_t texels_per_row(const Tensor& src, const Tiling& t) {
   return texels < n && texels <= 5 && src.offset_in_slot() % 4 == 0 ? uint32_t(texels) : 0u;
 }
 
+// The transforms' _w64 variants (CPU drivers) claim their work per subgroup (shaders/balanced.glsl).
+// Their loops have constant bounds, which NIR unrolls; the bound allows for a few that it keeps.
+void claim_where_wide(Dispatch& d) {
+  d.balanced = d.shader.ends_with("_w64");
+  d.claim_subgroups = true;
+  d.loop_iterations = 16;
+}
+
 // V = Bᵀ d B for the channels of `src`, into V's channels from `first_v` on, `stride` channels
 // per position; `padded` channels are written, those past src's as zeros.
 void record_input_transform(Program& program, const std::string& name, const Tensor& src, const Tensor& v,
@@ -231,6 +239,7 @@ void record_input_transform(Program& program, const std::string& name, const Ten
                        std::to_string(at.offset_in_slot()) + "), stride (" + std::to_string(stride) +
                        ") and padded channel count (" + std::to_string(padded) + ") must be multiples of 4");
   in.groups = {groups_for(t.tiles, kLocal), uint32_t(padded / 4), 1};
+  claim_where_wide(in);
   program.add(std::move(in));
 }
 
@@ -283,6 +292,7 @@ void record_output_transform(Program& program, const std::string& name, const Te
   o.push = {uint32_t(out.h()), uint32_t(out.w()), t.tiles_w, uint32_t(t.tiles), uint32_t(w.cout),
             f32_bits(epilogue.slope), uint32_t(t.dilation)};
   o.groups = {groups_for(t.tiles, kLocal), uint32_t(quads ? w.cout / 4 : w.cout), 1};
+  claim_where_wide(o);
   program.add(std::move(o));
 }
 

@@ -5,6 +5,7 @@
 
 #include <cstring>
 #include <functional>
+#include <optional>
 #include <tuple>
 
 #include "runtime/error.h"
@@ -316,42 +317,69 @@ TEST_F(GpuTest, WinogradRejectsUnknownTile) {
   EXPECT_THROW(rt::ops::winograd_weights(program, "conv", weight, {}, 4, 3, 3, 1, 8), rt::RuntimeError);
 }
 
-// Claimed workgroups (Dispatch::balanced, shaders/balanced.glsl) on CPU drivers: a 112x160 layer
-// needs several persistent workgroups per thread (lavapipe's loop limit), every replay claims the
-// whole grid again (sentinels planted before each run must all be overwritten), and the result is
-// bit for bit the plain grid's.
-TEST_F(GpuTest, Conv2dClaimedWorkgroupsCoverTheGridOnEveryRun) {
-  const FixtureCase c = load_case("conv2d", "pwc_conv2_0");
-  const rt::Shape xs = c.shape("x"), ys = c.shape("expected");
-  auto run_twice = [&](bool claimed) {
+// Claimed work (Dispatch::balanced, shaders/balanced.glsl) on CPU drivers: every replay claims
+// the whole grid again (sentinels planted before each run must all be overwritten), and the
+// result is bit for bit the plain grid's. Runs `record` twice with and twice without claims;
+// returns the claimed and the plain output, or nothing where the device runs plain grids only.
+std::optional<std::pair<std::vector<float>, std::vector<float>>> claimed_and_plain(
+    rt::Context& context, const FixtureCase& c, const std::function<RecordConv(rt::Program&)>& record,
+    const std::function<void(const rt::Program&)>& check_plan) {
+  std::vector<float> results[2];
+  for (bool claimed : {true, false}) {
     ScopedEnv balanced("DYTANVO_BALANCED", claimed ? "1" : "0");
-    rt::Program program(context(), "conv2d_claims");
-    rt::Tensor x = program.persistent(xs, "x");
-    GuardedOutput out = guarded_output(program, ys, "y");
-    direct_conv(program, c)(program, x, out.view, {activation(c.params["act"]), c.params["slope"]}, nullptr);
+    rt::Program program(context, "conv2d_claims");
+    rt::Tensor x = program.persistent(c.shape("x"), "x");
+    GuardedOutput out = guarded_output(program, c.shape("expected"), "y");
+    record(program)(program, x, out.view, {activation(c.params["act"]), c.params["slope"]}, nullptr);
     program.finalize();
-    if (claimed) {
-      if (program.claiming_workgroups(0) == 0) return std::vector<float>{};
-      EXPECT_EQ(program.claiming_workgroups(0) % rt::cpu_driver_threads(), 0u);
-      EXPECT_GT(program.claiming_workgroups(0), rt::cpu_driver_threads()) << "one per thread: the loop limit is not exercised";
-    } else {
-      EXPECT_EQ(program.claiming_workgroups(0), 0u);
-    }
+    size_t claiming = 0;
+    for (size_t i = 0; i < program.dispatch_count(); ++i) claiming += program.claiming_workgroups(i) ? 1 : 0;
+    if (claimed && claiming == 0) return std::nullopt;
+    if (claimed) check_plan(program);
+    else EXPECT_EQ(claiming, 0u) << "DYTANVO_BALANCED=0 still claims";
     program.write(x, c.floats("x"));
-    std::vector<float> last;
     for (int run = 0; run < 2; ++run) {
       plant_sentinels(program, out);
       program.run();
-      last = read_checked(program, out);
-      expect_close(last, c.floats("expected"), kRtol, "claimed run " + std::to_string(run));
+      results[claimed ? 0 : 1] = read_checked(program, out);
+      expect_close(results[claimed ? 0 : 1], c.floats("expected"), kRtol,
+                   std::string(claimed ? "claimed" : "plain") + " run " + std::to_string(run));
     }
-    return last;
-  };
-  const std::vector<float> claimed = run_twice(true);
-  if (claimed.empty()) GTEST_SKIP() << "the device runs the plain grid (not a CPU driver with subgroup ballot, or 1 thread)";
-  const std::vector<float> plain = run_twice(false);
-  ASSERT_EQ(claimed.size(), plain.size());
-  EXPECT_EQ(std::memcmp(claimed.data(), plain.data(), claimed.size() * sizeof(float)), 0);
+  }
+  return std::make_pair(results[0], results[1]);
+}
+
+void expect_same_bits(const std::vector<float>& a, const std::vector<float>& b) {
+  ASSERT_EQ(a.size(), b.size());
+  EXPECT_EQ(std::memcmp(a.data(), b.data(), a.size() * sizeof(float)), 0) << "claimed and plain grids differ";
+}
+
+// The direct kernel on a 112x160 layer, which needs several persistent workgroups per thread
+// (lavapipe's loop limit: one per thread left whole rows unwritten).
+TEST_F(GpuTest, Conv2dClaimedWorkgroupsCoverTheGridOnEveryRun) {
+  const FixtureCase c = load_case("conv2d", "pwc_conv2_0");
+  const auto results = claimed_and_plain(context(), c, [&](rt::Program& p) { return direct_conv(p, c); },
+                                         [](const rt::Program& program) {
+                                           const uint32_t threads = rt::cpu_driver_threads();
+                                           EXPECT_EQ(program.claiming_workgroups(0) % threads, 0u);
+                                           EXPECT_GT(program.claiming_workgroups(0), threads)
+                                               << "one per thread: the loop limit is not exercised";
+                                         });
+  if (!results) GTEST_SKIP() << "the device runs plain grids only (not a CPU driver with subgroup ballot, or 1 thread)";
+  expect_same_bits(results->first, results->second);
+}
+
+// F(6x6,3x3): the transforms' subgroups claim on their own (and the GEMM its workgroups).
+TEST_F(GpuTest, WinogradClaimedSubgroupsCoverTheGridOnEveryRun) {
+  const FixtureCase c = load_case("conv2d", "pwc_conv2_0");
+  const auto results = claimed_and_plain(context(), c, [&](rt::Program& p) { return winograd_conv(p, c, 6); },
+                                         [](const rt::Program& program) {
+                                           for (size_t i = 0; i < program.dispatch_count(); ++i)
+                                             EXPECT_GT(program.claiming_workgroups(i), 0u)
+                                                 << program.dispatches()[i].name << " runs the plain grid";
+                                         });
+  if (!results) GTEST_SKIP() << "the device runs plain grids only (not a CPU driver with subgroup ballot, or 1 thread)";
+  expect_same_bits(results->first, results->second);
 }
 
 TEST_F(GpuTest, Conv2dRejectsWrongShapes) {
