@@ -320,10 +320,11 @@ TEST_F(GpuTest, WinogradRejectsUnknownTile) {
 // Claimed work (Dispatch::balanced, shaders/balanced.glsl) on CPU drivers: every replay claims
 // the whole grid again (sentinels planted before each run must all be overwritten), and the
 // result is bit for bit the plain grid's. Runs `record` twice with and twice without claims;
-// returns the claimed and the plain output, or nothing where the device runs plain grids only.
+// returns the claimed and the plain output, or nothing where `claims` says the claimed program
+// does not claim what the test is about (plain grids only on this device or configuration).
 std::optional<std::pair<std::vector<float>, std::vector<float>>> claimed_and_plain(
     rt::Context& context, const FixtureCase& c, const std::function<RecordConv(rt::Program&)>& record,
-    const std::function<void(const rt::Program&)>& check_plan) {
+    const std::function<bool(const rt::Program&)>& claims) {
   std::vector<float> results[2];
   for (bool claimed : {true, false}) {
     ScopedEnv balanced("DYTANVO_BALANCED", claimed ? "1" : "0");
@@ -334,9 +335,8 @@ std::optional<std::pair<std::vector<float>, std::vector<float>>> claimed_and_pla
     program.finalize();
     size_t claiming = 0;
     for (size_t i = 0; i < program.dispatch_count(); ++i) claiming += program.claiming_workgroups(i) ? 1 : 0;
-    if (claimed && claiming == 0) return std::nullopt;
-    if (claimed) check_plan(program);
-    else EXPECT_EQ(claiming, 0u) << "DYTANVO_BALANCED=0 still claims";
+    if (claimed && !claims(program)) return std::nullopt;
+    if (!claimed) EXPECT_EQ(claiming, 0u) << "DYTANVO_BALANCED=0 still claims";
     program.write(x, c.floats("x"));
     for (int run = 0; run < 2; ++run) {
       plant_sentinels(program, out);
@@ -361,24 +361,33 @@ TEST_F(GpuTest, Conv2dClaimedWorkgroupsCoverTheGridOnEveryRun) {
   const auto results = claimed_and_plain(context(), c, [&](rt::Program& p) { return direct_conv(p, c); },
                                          [](const rt::Program& program) {
                                            const uint32_t threads = rt::cpu_driver_threads();
+                                           if (program.claiming_workgroups(0) == 0) return false;
                                            EXPECT_EQ(program.claiming_workgroups(0) % threads, 0u);
                                            EXPECT_GT(program.claiming_workgroups(0), threads)
                                                << "one per thread: the loop limit is not exercised";
+                                           return true;
                                          });
   if (!results) GTEST_SKIP() << "the device runs plain grids only (not a CPU driver with subgroup ballot, or 1 thread)";
   expect_same_bits(results->first, results->second);
 }
 
-// F(6x6,3x3): the transforms' subgroups claim on their own (and the GEMM its workgroups).
+// F(6x6,3x3): the transforms' subgroups claim on their own (and the GEMM its workgroups, where it
+// runs the shuffle variant).
 TEST_F(GpuTest, WinogradClaimedSubgroupsCoverTheGridOnEveryRun) {
   const FixtureCase c = load_case("conv2d", "pwc_conv2_0");
   const auto results = claimed_and_plain(context(), c, [&](rt::Program& p) { return winograd_conv(p, c, 6); },
                                          [](const rt::Program& program) {
-                                           for (size_t i = 0; i < program.dispatch_count(); ++i)
-                                             EXPECT_GT(program.claiming_workgroups(i), 0u)
-                                                 << program.dispatches()[i].name << " runs the plain grid";
+                                           bool input = false, output = false;
+                                           for (size_t i = 0; i < program.dispatch_count(); ++i) {
+                                             const rt::Dispatch& d = program.dispatches()[i];
+                                             const bool claims = d.claim_subgroups && program.claiming_workgroups(i) > 0;
+                                             input |= claims && d.shader.starts_with("winograd_input");
+                                             output |= claims && d.shader.starts_with("winograd_output");
+                                           }
+                                           return input && output;
                                          });
-  if (!results) GTEST_SKIP() << "the device runs plain grids only (not a CPU driver with subgroup ballot, or 1 thread)";
+  if (!results) GTEST_SKIP() << "the transforms run plain grids here (not a CPU driver with subgroup ballot and 64-bit "
+                                "stores, 1 thread, or positions in odd sets)";
   expect_same_bits(results->first, results->second);
 }
 
