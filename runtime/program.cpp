@@ -152,8 +152,9 @@ int Program::segment_index(const std::string& name) const {
 // lavapipe gives each thread a fixed, contiguous share, so a dispatch lasts as long as the
 // slowest share, and a core shared with another process (a spinning loop pinned to one of the 2
 // cores) made a Winograd GEMM 1.74x slower with 2 threads, barely faster than 1 thread alone.
-// Needs subgroup ballot and workgroups of one subgroup (the claim is made by one lane and
-// broadcast); a thread's share of the workgroups must fit the claim counters' 16 bits.
+// Needs subgroup ballot (the claim is made by one lane and broadcast) and workgroups of one
+// subgroup, or with claim_subgroups a whole number of them in x; a thread's share of the units
+// must fit the claim counters' 16 bits.
 // lavapipe (gallivm) ends all of an invocation's loops once it has run 65535 iterations in all,
 // so each persistent workgroup claims at most what fits in 60000 (measured: a persistent
 // workgroup per thread left whole rows of a 112x160 map unwritten); each thread gets enough of
@@ -188,7 +189,8 @@ Program::ClaimPlan Program::claim_plan(const Dispatch& d) const {
 
 void Program::add(Dispatch d) {
   if (finalized()) throw RuntimeError("program '" + name_ + "': dispatch '" + d.name + "' added after finalize()");
-  const ClaimPlan plan = claim_plan(d);
+  ClaimPlan plan = claim_plan(d);
+  plan.first_counter = counter_words_;
   if (d.balanced) d.constants.push_back(plan.threads);  // balanced.glsl's CLAIM_THREADS
   const uint32_t push_bytes = 4 * static_cast<uint32_t>(d.bindings.size() + d.push.size() + (d.balanced ? 5 : 0));
   if (push_bytes > kMaxPushBytes)
@@ -217,7 +219,6 @@ void Program::add(Dispatch d) {
   KernelDesc kd{d.shader, descriptors, texel, push_bytes, d.local_size, d.constants, storage_ == Element::F16};
   kernels_.push_back(&ctx_.kernel(kd));
   claim_plans_.push_back(plan);
-  counter_base_.push_back(counter_words_);
   counter_words_ += plan.threads;
   dispatches_.push_back(std::move(d));
   dispatch_segment_.push_back(segment_count() - 1);
@@ -326,18 +327,6 @@ void Program::check_segment_crossings() const {
     }
 }
 
-// One buffer for every balanced dispatch's claim counters (bound even where a dispatch runs the
-// plain grid: its shader declares the binding), and each segment's range of them.
-void Program::make_counters() {
-  if (std::none_of(dispatches_.begin(), dispatches_.end(), [](const Dispatch& d) { return d.balanced; })) return;
-  counters_ = std::make_unique<Buffer>(ctx_, 4 * uint64_t(std::max(counter_words_, 4u)), Buffer::Kind::Device,
-                                       name_ + ".claim_counters");
-  for (Segment& s : segments_) {
-    s.first_counter = s.first < dispatches_.size() ? counter_base_[s.first] : counter_words_;
-    s.counters = (s.end < dispatches_.size() ? counter_base_[s.end] : counter_words_) - s.first_counter;
-  }
-}
-
 bool Program::uses_texel_bindings() const {
   for (const Dispatch& d : dispatches_)
     for (const Binding& b : d.bindings)
@@ -351,7 +340,11 @@ void Program::finalize(bool timestamps) {
   check_segment_crossings();
   plan_memory();
   upload_constants();
-  make_counters();
+  // One buffer for every balanced dispatch's claim counters, bound even where a dispatch runs the
+  // plain grid (its shader declares the binding).
+  if (std::any_of(dispatches_.begin(), dispatches_.end(), [](const Dispatch& d) { return d.balanced; }))
+    counters_ = std::make_unique<Buffer>(ctx_, 4 * uint64_t(std::max(counter_words_, 1u)), Buffer::Kind::Device,
+                                         name_ + ".claim_counters");
   VkDevice dev = ctx_.device();
   uint32_t descriptors = 0;
   for (const Dispatch& d : dispatches_) descriptors += static_cast<uint32_t>(d.bindings.size()) + (d.balanced ? 1u : 0u);
@@ -427,7 +420,7 @@ void Program::record_dispatch(VkCommandBuffer cb, size_t index, HazardTracker& h
   }
   vkUpdateDescriptorSets(dev, static_cast<uint32_t>(writes.size()), writes.data(), 0, nullptr);
   push.insert(push.end(), d.push.begin(), d.push.end());
-  if (d.balanced) push.insert(push.end(), {d.groups[0], d.groups[1], d.groups[2], counter_base_[index], plan.claims});
+  if (d.balanced) push.insert(push.end(), {d.groups[0], d.groups[1], d.groups[2], plan.first_counter, plan.claims});
 
   if (hazards.next(reads, written)) {
     global_barrier(cb, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, kShaderRW, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT,
@@ -480,10 +473,13 @@ void Program::record_segment(Segment& seg) {
 // Zeroes the segment's claim counters before its first dispatch: a replay claims every
 // workgroup again. The earlier submissions' claims finish first; the claims after wait for the fill.
 void Program::reset_counters(VkCommandBuffer cb, const Segment& seg) const {
-  if (!seg.counters) return;
+  if (seg.first == seg.end) return;
+  const ClaimPlan& last = claim_plans_[seg.end - 1];
+  const uint32_t first = claim_plans_[seg.first].first_counter, words = last.first_counter + last.threads - first;
+  if (!words) return;
   global_barrier(cb, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, kShaderRW, VK_PIPELINE_STAGE_TRANSFER_BIT,
                  VK_ACCESS_TRANSFER_WRITE_BIT);
-  vkCmdFillBuffer(cb, counters_->handle(), 4 * uint64_t(seg.first_counter), 4 * uint64_t(seg.counters), 0);
+  vkCmdFillBuffer(cb, counters_->handle(), 4 * uint64_t(first), 4 * uint64_t(words), 0);
   global_barrier(cb, VK_PIPELINE_STAGE_TRANSFER_BIT, VK_ACCESS_TRANSFER_WRITE_BIT, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT,
                  kShaderRW);
 }

@@ -64,7 +64,7 @@ struct Dispatch {
   // persistent workgroup claims at most as many workgroups as fit.
   uint32_t loop_iterations = 0;
   // With `balanced`: each subgroup claims on its own, a subgroup's share of a workgroup at a time
-  // (BALANCED_SUBGROUP_MAIN: workgroups a whole number of subgroups wide in x, no barriers);
+  // (BALANCED_SUBGROUPS: workgroups a whole number of subgroups wide in x, no barriers);
   // else the workgroups are one subgroup and claimed whole.
   bool claim_subgroups = false;
 };
@@ -142,13 +142,13 @@ class Program {
   void pack_constants();
   void plan_memory();
   void upload_constants();
-  void make_counters();
   void check_segment_crossings() const;
   uint32_t query_of_dispatch(size_t index) const;
   struct ClaimPlan {
     uint32_t threads = 0;     // the ranges of the grid, one per driver thread (0: the plain grid)
     uint32_t workgroups = 0;  // persistent workgroups dispatched, a whole number per thread
     uint32_t claims = 0;      // units (workgroups or subgroups' shares) each claimer may claim
+    uint32_t first_counter = 0;  // its counters' first word in counters_ (one per thread)
   };
   ClaimPlan claim_plan(const Dispatch& d) const;
   void record_dispatch(VkCommandBuffer cb, size_t index, class HazardTracker& hazards);
@@ -162,7 +162,6 @@ class Program {
   struct Segment {
     std::string name;
     size_t first = 0, end = 0;  // dispatch range
-    uint32_t first_counter = 0, counters = 0;  // its dispatches' words in counters_, zeroed first
     VkCommandBuffer commands = VK_NULL_HANDLE;
   };
   void record_segment(Segment& segment);
@@ -171,10 +170,8 @@ class Program {
   std::vector<Dispatch> dispatches_;
   std::vector<int> dispatch_segment_;
   std::vector<const Kernel*> kernels_;
-  // Per dispatch: how its workgroups are claimed, and the first of its words in counters_ (one
-  // claim counter per thread, see shaders/balanced.glsl).
+  // Per dispatch: how its workgroups are claimed (shaders/balanced.glsl).
   std::vector<ClaimPlan> claim_plans_;
-  std::vector<uint32_t> counter_base_;
   uint32_t counter_words_ = 0;
   std::unique_ptr<Buffer> counters_;
   bool finalized_ = false;

@@ -3,8 +3,8 @@
 // another on that thread, and each claims the grid's units of work one at a time (at most
 // p.claims of them: lavapipe stops an invocation's loops after 65535 iterations in all), so a
 // thread slowed by other work on its core does fewer of them. A unit is one of the grid's
-// workgroups (BALANCED_MAIN, workgroups of one subgroup) or one subgroup's share of one
-// (BALANCED_SUBGROUP_MAIN, wider workgroups in x without barriers, each subgroup claiming alone).
+// workgroups (workgroups of one subgroup) or, with BALANCED_SUBGROUPS, one subgroup's share of
+// one (wider workgroups in x without barriers, each subgroup claiming alone).
 // The units are cut into one contiguous range per thread. A thread's claimers first take its own
 // range from the front; when that is done they take over the other ranges from their back, so
 // every thread walks through consecutive units (those that share inputs run back to back).
@@ -16,7 +16,7 @@
 // ends its push-constant block `p` with the words the program appends,
 // `uint grid_x, grid_y, grid_z, counter_base, claims;` (the grid in workgroups, the first of its
 // counters, the claims per claimer); and has BALANCED_MAIN(f) define main() around its function
-// f(uvec3 workgroup), or BALANCED_SUBGROUP_MAIN(f) around f(uvec3 global_invocation_id).
+// f(uvec3 workgroup), or with BALANCED_SUBGROUPS f(uvec3 global_invocation_id).
 // Needs GL_KHR_shader_subgroup_ballot enabled before any declaration (the claim is one lane's,
 // broadcast to the others).
 
@@ -63,35 +63,25 @@ uvec3 unit_invocation(uint unit) {
 uint claimer_index() { return CLAIM_SUBGROUPS ? gl_WorkGroupID.x * gl_NumSubgroups + gl_SubgroupID : gl_WorkGroupID.x; }
 uint claimers() { return CLAIM_SUBGROUPS ? gl_NumWorkGroups.x * gl_NumSubgroups : gl_NumWorkGroups.x; }
 
-// Claims its thread's range from the front, then each other range in turn from the back, until
-// all are used up (a used-up range stays so) or it has claimed p.claims units.
-#define BALANCED_LOOP(run_unit)                                                   \
-  uint range = claimer_index() * CLAIM_THREADS / claimers();                     \
-  uint unit, claimed = 0u;                                                       \
-  for (uint visited = 0u; visited < CLAIM_THREADS && claimed < p.claims;) {      \
-    if (claim(range, visited == 0u, unit)) {                                     \
-      run_unit;                                                                  \
-      ++claimed;                                                                 \
-    } else {                                                                     \
-      range = (range + 1u) % CLAIM_THREADS;                                      \
-      ++visited;                                                                 \
-    }                                                                            \
-  }
-
-#define BALANCED_MAIN(run_workgroup)                                              \
+// main() around the shader's function f, which takes the workgroup id (BALANCED_MAIN) or, with
+// BALANCED_SUBGROUPS, the global invocation id: the plain grid's, or the claimed units' in turn.
+// A claimer takes its thread's range from the front, then each other range in turn from the
+// back, until all are used up (a used-up range stays so) or it has claimed p.claims units.
+#define BALANCED_MAIN(f)                                                          \
   void main() {                                                                  \
     if (CLAIM_THREADS == 0u) {                                                   \
-      run_workgroup(gl_WorkGroupID);                                             \
+      f(CLAIM_SUBGROUPS ? gl_GlobalInvocationID : gl_WorkGroupID);               \
       return;                                                                    \
     }                                                                            \
-    BALANCED_LOOP(run_workgroup(grid_position(unit)))                            \
-  }
-
-#define BALANCED_SUBGROUP_MAIN(run_invocation)                                    \
-  void main() {                                                                  \
-    if (CLAIM_THREADS == 0u) {                                                   \
-      run_invocation(gl_GlobalInvocationID);                                     \
-      return;                                                                    \
+    uint range = claimer_index() * CLAIM_THREADS / claimers();                   \
+    uint unit, claimed = 0u;                                                     \
+    for (uint visited = 0u; visited < CLAIM_THREADS && claimed < p.claims;) {    \
+      if (claim(range, visited == 0u, unit)) {                                   \
+        f(CLAIM_SUBGROUPS ? unit_invocation(unit) : grid_position(unit));        \
+        ++claimed;                                                               \
+      } else {                                                                   \
+        range = (range + 1u) % CLAIM_THREADS;                                    \
+        ++visited;                                                               \
+      }                                                                          \
     }                                                                            \
-    BALANCED_LOOP(run_invocation(unit_invocation(unit)))                         \
   }

@@ -197,7 +197,7 @@ void run_invocation(const uvec3 invocation) {
 }
 
 #ifdef DYTANVO_WIDE_STORES
-BALANCED_SUBGROUP_MAIN(run_invocation)
+BALANCED_MAIN(run_invocation)
 #else
 void main() { run_invocation(gl_GlobalInvocationID); }
 #endif

@@ -107,7 +107,6 @@ uint32_t loop_passes(int kh, int kw, int cin_g, bool flat_k) {
   return uint32_t(kh) * (1 + uint32_t(kw) * (uint32_t(cin_g / kUnroll) + steps + 2 + remainder)) + 1;
 }
 
-
 // Blocks per invocation and pixels per lane of one dispatch.
 struct Split {
   uint32_t ob, pixels;

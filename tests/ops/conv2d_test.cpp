@@ -336,7 +336,9 @@ std::optional<std::pair<std::vector<float>, std::vector<float>>> claimed_and_pla
     size_t claiming = 0;
     for (size_t i = 0; i < program.dispatch_count(); ++i) claiming += program.claiming_workgroups(i) ? 1 : 0;
     if (claimed && !claims(program)) return std::nullopt;
-    if (!claimed) EXPECT_EQ(claiming, 0u) << "DYTANVO_BALANCED=0 still claims";
+    if (!claimed) {
+      EXPECT_EQ(claiming, 0u) << "DYTANVO_BALANCED=0 still claims";
+    }
     program.write(x, c.floats("x"));
     for (int run = 0; run < 2; ++run) {
       plant_sentinels(program, out);
