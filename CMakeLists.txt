@@ -24,7 +24,7 @@ if(DYTANVO_WEIGHTS_ONLY)
   # Weight files, manifests, weights_tool and their tests only: no Vulkan, no shaders.
   add_compile_options(-Wall -Wextra -Wno-missing-field-initializers)
   add_subdirectory(runtime/weights)
-  include(dytanvo/manifests.cmake)
+  add_subdirectory(dytanvo/manifests)
   add_subdirectory(weights_tool)
   if(DYTANVO_BUILD_TESTS)
     enable_testing()

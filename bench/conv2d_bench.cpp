@@ -142,25 +142,8 @@ Result time_conv(rt::Context& ctx, const ConvShape& s, int iterations, int winog
   return {l.macs, bench::stats(ms)};
 }
 
-// Sets an environment variable given as NAME=VALUE for its lifetime, then restores it.
-class ScopedEnv {
- public:
-  explicit ScopedEnv(const std::string& assignment) : name_(assignment.substr(0, assignment.find('='))) {
-    if (const char* before = std::getenv(name_.c_str())) saved_ = before;
-    setenv(name_.c_str(), assignment.substr(name_.size() + 1).c_str(), 1);
-  }
-  ~ScopedEnv() { saved_ ? setenv(name_.c_str(), saved_->c_str(), 1) : unsetenv(name_.c_str()); }
-  ScopedEnv(const ScopedEnv&) = delete;
-  ScopedEnv& operator=(const ScopedEnv&) = delete;
-
- private:
-  std::string name_;
-  std::optional<std::string> saved_;
-};
-
-// One way to run a layer: the direct kernel (tile 0) or a Winograd tile, recorded with an
-// environment variable set where `env` is NAME=VALUE (the DYTANVO_CONV_* tuning variables are
-// read when a layer is recorded).
+// One way to run a layer: the direct kernel (tile 0) or a Winograd tile, recorded with a tuning
+// variable set where `env` is NAME=VALUE (rt::Tuning::apply; the program keeps what it recorded).
 struct Variant {
   int tile = 0;
   std::string env;
@@ -171,7 +154,8 @@ struct Variant {
   }
   LayerProgram record(rt::Context& ctx, const ConvShape& s) const {
     if (env.empty()) return record_conv(ctx, s, tile);
-    ScopedEnv set(env);
+    const size_t eq = env.find('=');
+    rt::ScopedTuning set(ctx, env.substr(0, eq), eq == std::string::npos ? "" : env.substr(eq + 1));
     return record_conv(ctx, s, tile);
   }
 };

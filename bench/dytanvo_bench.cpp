@@ -21,8 +21,8 @@
 #include <unistd.h>
 
 #include "bench_util.h"
-#include "dytanvo/frames.h"
-#include "dytanvo/manifests.h"
+#include "dytanvo/input/frames.h"
+#include "dytanvo/manifests/manifests.h"
 #include "dytanvo/odometry.h"
 #include "runtime/ops/winograd.h"
 #include "runtime/weights/safetensors.h"

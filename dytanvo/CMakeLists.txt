@@ -1,18 +1,15 @@
-include(${CMAKE_CURRENT_SOURCE_DIR}/manifests.cmake)
-include(${CMAKE_CURRENT_SOURCE_DIR}/evaluation.cmake)
-include(${CMAKE_CURRENT_SOURCE_DIR}/input.cmake)
-find_package(CLI11 QUIET)
+# DytanVO on top of the runtime, one library per folder, each knowing only those below it:
+# manifests, nn (the network builder), nets, input, output, eval; here the odometry loop; app.
+add_subdirectory(manifests)
+add_subdirectory(nn)
+add_subdirectory(nets)
+add_subdirectory(input)
+add_subdirectory(output)
+add_subdirectory(eval)
 
-# The DytanVO networks and algorithm, on top of the runtime.
-add_library(dytanvo_core STATIC
-  layers.cpp
-  pwc_net.cpp
-  pose_net.cpp
-  odometry.cpp
-)
+# Odometry: the frame-pair algorithm across the networks.
+add_library(dytanvo_core STATIC odometry.cpp)
 target_include_directories(dytanvo_core PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(dytanvo_core PUBLIC dytanvo_runtime dytanvo_weights dytanvo_manifests)
+target_link_libraries(dytanvo_core PUBLIC dytanvo_nets)
 
-# The `dytanvo` command.
-add_executable(dytanvo app/main.cpp app/run_command.cpp)
-target_link_libraries(dytanvo dytanvo_core dytanvo_input dytanvo_eval)
+add_subdirectory(app)

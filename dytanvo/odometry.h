@@ -13,8 +13,8 @@
 #include <string>
 #include <vector>
 
-#include "dytanvo/pose_net.h"
-#include "dytanvo/pwc_net.h"
+#include "dytanvo/nets/pose_net.h"
+#include "dytanvo/nets/pwc_net.h"
 #include "runtime/context.h"
 #include "runtime/program.h"
 

@@ -9,6 +9,7 @@ add_library(dytanvo_runtime STATIC
   buffer.cpp
   host_memory.cpp
   tensor.cpp
+  tuning.cpp
   arena.cpp
   hazard.cpp
   program.cpp

@@ -42,10 +42,8 @@ bool has_device_extension(VkPhysicalDevice device, const char* name) {
 }
 
 // Whether device buffers (kDeviceBufferUsage) can be bound to imported host allocations: CPU
-// drivers only (see DeviceInfo::host_pointer_import), unless DYTANVO_HUGE_PAGES=0.
+// drivers only (see DeviceInfo::host_pointer_import).
 bool supports_host_pointer_import(VkPhysicalDevice device, VkPhysicalDeviceType type, uint32_t api_version) {
-  const char* env = std::getenv("DYTANVO_HUGE_PAGES");
-  if (env && std::string(env) == "0") return false;
   if (type != VK_PHYSICAL_DEVICE_TYPE_CPU || api_version < VK_API_VERSION_1_1 ||
       !has_device_extension(device, VK_EXT_EXTERNAL_MEMORY_HOST_EXTENSION_NAME))
     return false;
@@ -110,6 +108,19 @@ std::filesystem::path default_cache_dir() {
   std::string home = env_or("HOME", "");
   if (!home.empty()) return std::filesystem::path(home) / ".cache" / "dytanvo";
   return {};
+}
+
+// Each line of `text` behind two spaces.
+std::string indented(const std::string& text) {
+  std::string out;
+  size_t begin = 0;
+  while (begin < text.size()) {
+    const size_t end = text.find('\n', begin);
+    const size_t stop = end == std::string::npos ? text.size() : end + 1;
+    out += "  " + text.substr(begin, stop - begin);
+    begin = stop;
+  }
+  return out;
 }
 
 }  // namespace
@@ -262,11 +273,14 @@ void Context::choose_device(const std::string& wanted, bool verbose) {
   VkPhysicalDeviceFeatures features{};
   vkGetPhysicalDeviceFeatures(physical_, &features);
   info_.shader_int64 = features.shaderInt64 == VK_TRUE;
-  info_.host_pointer_import = supports_host_pointer_import(physical_, p.deviceType, p.apiVersion);
+  tuning_ = Tuning::from_environment(info_);
+  info_.host_pointer_import =
+      tuning_.huge_pages && supports_host_pointer_import(physical_, p.deviceType, p.apiVersion);
   vkGetPhysicalDeviceMemoryProperties(physical_, &memory_);
   if (verbose)
     std::fprintf(stderr, "dytanvo: device %d of %u: %s (%s, %s), subgroup %u\n", chosen, n, info_.name.c_str(),
                  info_.type.c_str(), info_.driver.c_str(), info_.subgroup_size);
+  if (verbose) std::fprintf(stderr, "dytanvo: tuning (README, \"Tuning\"):\n%s", indented(tuning_.describe()).c_str());
 }
 
 void Context::create_device() {

@@ -10,7 +10,10 @@
 #include <map>
 #include <memory>
 #include <string>
+#include <utility>
 #include <vector>
+
+#include "runtime/tuning.h"
 
 namespace dytanvo::rt {
 
@@ -34,7 +37,8 @@ struct ContextOptions {
 };
 
 // The threads a CPU driver runs workgroups on: lavapipe's LP_NUM_THREADS (read at each call, as
-// lavapipe reads it when its device is created), else one per core.
+// lavapipe reads it when its device is created), else one per core. Programs use the count their
+// context's Tuning took when the device was chosen.
 uint32_t cpu_driver_threads();
 
 struct DeviceInfo {
@@ -76,6 +80,11 @@ class Context {
   VkCommandPool command_pool() const { return command_pool_; }
   VkPipelineCache pipeline_cache() const { return pipeline_cache_; }
   const DeviceInfo& info() const { return info_; }
+  // The device's tuning, resolved when it was chosen (see tuning.h).
+  const Tuning& tuning() const { return tuning_; }
+  // Replaces it for programs recorded from now on: tests and benchmarks comparing variants in one
+  // process (host memory already chosen stays as it is).
+  void set_tuning(Tuning tuning) { tuning_ = std::move(tuning); }
   uint32_t memory_type(uint32_t type_bits, VkMemoryPropertyFlags wanted, VkMemoryPropertyFlags fallback) const;
   // The memory types a host allocation at `pointer` can be imported as (host_pointer_import only).
   uint32_t host_pointer_memory_types(void* pointer) const;
@@ -118,12 +127,31 @@ class Context {
   uint32_t queue_family_ = 0;
   VkCommandPool command_pool_ = VK_NULL_HANDLE;
   VkPipelineCache pipeline_cache_ = VK_NULL_HANDLE;
+  Tuning tuning_;
   std::filesystem::path cache_file_;
   VkPhysicalDeviceMemoryProperties memory_{};
   PFN_vkGetMemoryHostPointerPropertiesEXT get_host_pointer_properties_ = nullptr;
   DeviceInfo info_;
   std::atomic<uint64_t> validation_messages_{0};
   std::map<std::string, std::unique_ptr<Kernel>> kernels_;
+};
+
+// One tuning variable set on a context for this object's lifetime (Tuning::apply), then the
+// context's tuning as it was: tests and benchmarks that compare variants in one process.
+class ScopedTuning {
+ public:
+  ScopedTuning(Context& ctx, const std::string& name, const std::string& value) : ctx_(ctx), saved_(ctx.tuning()) {
+    Tuning changed = saved_;
+    changed.apply(ctx.info(), name, value);
+    ctx.set_tuning(std::move(changed));
+  }
+  ~ScopedTuning() { ctx_.set_tuning(saved_); }
+  ScopedTuning(const ScopedTuning&) = delete;
+  ScopedTuning& operator=(const ScopedTuning&) = delete;
+
+ private:
+  Context& ctx_;
+  Tuning saved_;
 };
 
 }  // namespace dytanvo::rt

@@ -159,12 +159,11 @@ int Program::segment_index(const std::string& name) const {
 // so each persistent workgroup claims at most what fits in 60000 (measured: a persistent
 // workgroup per thread left whole rows of a 112x160 map unwritten); each thread gets enough of
 // them to do the whole grid alone.
-// DYTANVO_BALANCED=0 keeps the plain grid.
+// Tuning::claimed_work off (DYTANVO_BALANCED=0) keeps the plain grid.
 Program::ClaimPlan Program::claim_plan(const Dispatch& d) const {
   const DeviceInfo& info = ctx_.info();
-  const char* env = std::getenv("DYTANVO_BALANCED");
-  if (!d.balanced || !info.is_cpu() || !info.subgroup_ballot || (env && std::string(env) == "0")) return {};
-  const uint32_t threads = cpu_driver_threads();
+  if (!d.balanced || !info.is_cpu() || !info.subgroup_ballot || !ctx_.tuning().claimed_work) return {};
+  const uint32_t threads = ctx_.tuning().driver_threads;
   const uint64_t invocations = uint64_t(d.local_size[0]) * d.local_size[1] * d.local_size[2];
   const uint32_t subgroup = std::max(info.subgroup_size, 1u);
   // Claimers per workgroup: its subgroups, or the workgroup itself.

@@ -30,4 +30,9 @@ Tensor Tensor::reshaped(Shape shape) const {
   return Tensor(slot_, offset_, shape, uint64_t(shape.c) * shape.plane());
 }
 
+void expect_shape(const std::string& what, const char* role, const Tensor& t, const Shape& want) {
+  if (t.shape() != want)
+    throw RuntimeError(what + ": " + role + " '" + t.name() + "' has shape " + t.shape().str() + ", expected " + want.str());
+}
+
 }  // namespace dytanvo::rt

@@ -79,4 +79,7 @@ class Tensor {
   uint64_t batch_stride_ = 0;
 };
 
+// Throws RuntimeError "<what>: <role> '<name>' has shape [..], expected [..]" unless `t` has `want`.
+void expect_shape(const std::string& what, const char* role, const Tensor& t, const Shape& want);
+
 }  // namespace dytanvo::rt

@@ -5,7 +5,7 @@
 #include <memory>
 #include <ostream>
 
-#include "dytanvo/manifests.h"
+#include "dytanvo/manifests/manifests.h"
 #include "runtime/weights/checkpoint.h"
 #include "runtime/weights/format.h"
 #include "runtime/weights/mapped_file.h"

@@ -2,7 +2,7 @@
 #include <CLI/CLI.hpp>
 #include <iostream>
 
-#include "dytanvo/manifests.h"
+#include "dytanvo/manifests/manifests.h"
 #include "runtime/weights/dtype.h"
 #include "weights_tool/commands.h"
 

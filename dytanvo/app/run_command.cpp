@@ -12,16 +12,16 @@
 #include <opencv2/core.hpp>
 
 #include "dytanvo/app/run_options.h"
-#include "dytanvo/camera.h"
-#include "dytanvo/cow_mask.h"
-#include "dytanvo/evaluation.h"
-#include "dytanvo/flow_io.h"
-#include "dytanvo/frames.h"
-#include "dytanvo/geometry.h"
-#include "dytanvo/mask_io.h"
+#include "dytanvo/input/camera.h"
+#include "dytanvo/input/cow_mask.h"
+#include "dytanvo/eval/evaluation.h"
+#include "dytanvo/output/flow_io.h"
+#include "dytanvo/input/frames.h"
+#include "dytanvo/eval/geometry.h"
+#include "dytanvo/output/mask_io.h"
 #include "dytanvo/odometry.h"
-#include "dytanvo/plot.h"
-#include "dytanvo/trajectory_io.h"
+#include "dytanvo/eval/plot.h"
+#include "dytanvo/eval/trajectory_io.h"
 
 namespace dytanvo::app {
 namespace {

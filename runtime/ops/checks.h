@@ -14,10 +14,7 @@
 
 namespace dytanvo::rt::ops {
 
-inline void expect_shape(const std::string& op, const char* role, const Tensor& t, const Shape& want) {
-  if (t.shape() != want)
-    throw RuntimeError(op + ": " + role + " '" + t.name() + "' has shape " + t.shape().str() + ", expected " + want.str());
-}
+using rt::expect_shape;
 
 inline void expect_channels(const std::string& op, const char* role, const Tensor& t, int c) {
   if (t.c() != c)

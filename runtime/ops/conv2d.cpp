@@ -15,14 +15,9 @@ namespace {
 constexpr int kBlock = 8;  // output channels per invocation (two vec4s)
 constexpr int kUnroll = 8;  // input channels per step (conv2d.comp's kUnroll)
 
-// Work shape per device: on CPU drivers (lavapipe) a workgroup is one SIMD batch of 8 lanes
-// running on one thread, so small groups balance best and more pixels per lane amortise the
-// per-lane loads; GPUs want wide groups. DYTANVO_CONV_LOCAL / DYTANVO_CONV_PIX override, for tuning.
-uint32_t tuning(const char* env, uint32_t fallback) {
-  const char* v = std::getenv(env);
-  const int parsed = v && *v ? std::atoi(v) : 0;
-  return parsed > 0 ? uint32_t(parsed) : fallback;
-}
+// Work shape per device (Tuning): on CPU drivers (lavapipe) a workgroup is one SIMD batch of 8
+// lanes running on one thread, so small groups balance best and more pixels per lane amortise the
+// per-lane loads; GPUs want wide groups.
 struct WorkShape {
   uint32_t local, pixels;
 };
@@ -33,11 +28,9 @@ uint64_t covered(uint64_t output_pixels, uint32_t local, uint32_t pixels) {
   return (output_pixels + per_group - 1) / per_group * per_group;
 }
 
-// Lanes past the last pixel idle through the last workgroup. Where 12 pixels per lane would idle
-// more than 5 % of the lanes, one more or one fewer (whichever idles fewer) takes their place:
-// F(6x6,3x3) at 112x160 has 513 tiles, which 12 pixels per lane cover with 576 lanes' pixels and
-// 13 with 520; level 2's GEMMs took 0.89x the time (three alternating --profile runs, the
-// smallest of each; the F(4x4) GEMMs, 1120 tiles, kept 12 and their time).
+// Lanes past the last pixel idle through the last workgroup. Where the preferred pixels per lane
+// would idle more than 5 % of the lanes, one more or one fewer (whichever idles fewer) takes their
+// place (docs/kernels.md, "Work shape").
 uint32_t pixels_per_lane(uint64_t output_pixels, uint32_t local, uint32_t preferred) {
   auto idle = [&](uint32_t p) { return covered(output_pixels, local, p) - output_pixels; };
   if (idle(preferred) * 20 <= covered(output_pixels, local, preferred)) return preferred;
@@ -51,30 +44,23 @@ uint32_t pixels_per_lane(uint64_t output_pixels, uint32_t local, uint32_t prefer
 // lanes are not left idle; on CPU drivers larger ones as pixels_per_lane says, unless
 // DYTANVO_CONV_PIX sets the count.
 WorkShape work_shape(const Context& ctx, uint64_t output_pixels) {
-  const bool cpu = ctx.info().is_cpu();
-  const uint32_t forced_pixels = tuning("DYTANVO_CONV_PIX", 0);
-  WorkShape s{tuning("DYTANVO_CONV_LOCAL", cpu ? 8 : 64), std::min<uint32_t>(forced_pixels ? forced_pixels : cpu ? 12 : 2, 16)};
+  const Tuning& t = ctx.tuning();
+  WorkShape s{t.conv_local, std::min<uint32_t>(t.forced_conv_pixels ? t.forced_conv_pixels : t.conv_pixels, 16)};
   const uint64_t needed = (output_pixels + s.local - 1) / s.local;
   if (needed <= s.pixels)
     s.pixels = uint32_t(std::max<uint64_t>(needed, 1));
-  else if (cpu && !forced_pixels)
+  else if (t.conv_cpu_work_shapes && !t.forced_conv_pixels)
     s.pixels = pixels_per_lane(output_pixels, s.local, s.pixels);
   return s;
 }
 
-// Blocks of 8 output channels per invocation (1, 2 or 4): each input load feeds 8 per block.
-// Measured on lavapipe, paired runs of all 55 PWC-Net convolutions (direct): 2 blocks took
-// 0.73-0.81x the time of 1, and 4 blocks 0.79-0.87x the time of 2 (8 were 1.2-1.5x slower than
-// 4); the Winograd GEMMs gain likewise. The 16-output layers lost with 2 blocks (1.3-1.6x)
-// while every block fetched its own weights; with the weights shuffled (conv2d_shuffle) 2 blocks
-// take 0.82-0.85x the time of 1 there (the matcher 0.98-0.99x). So 4 blocks from 32 outputs per
-// group, 2 from 9, else 1. GPUs keep 1 until measured.
-// DYTANVO_CONV_OB=1..4 overrides, for tuning.
+// Blocks of 8 output channels per invocation (1, 2 or 4): each input load feeds 8 per block. On
+// CPU drivers 4 blocks from 32 outputs per group, 2 from 9, else 1 (measured: docs/kernels.md,
+// "Work shape"); GPUs keep 1 until measured. Tuning::forced_conv_blocks overrides.
 uint32_t output_blocks(const Context& ctx, int cout_g) {
-  const uint32_t chosen = !ctx.info().is_cpu() ? 1 : cout_g >= 4 * kBlock ? 4 : cout_g > kBlock ? 2 : 1;
-  const uint32_t forced = tuning("DYTANVO_CONV_OB", chosen);
-  if (forced > 4) throw RuntimeError("DYTANVO_CONV_OB must be 1 to 4, not " + std::to_string(forced));
-  return forced;
+  const Tuning& t = ctx.tuning();
+  if (t.forced_conv_blocks) return t.forced_conv_blocks;
+  return !t.conv_cpu_work_shapes ? 1 : cout_g >= 4 * kBlock ? 4 : cout_g > kBlock ? 2 : 1;
 }
 
 // The conv2d_shuffle variant (see conv2d.comp) on CPU drivers: it needs compute-stage subgroup
@@ -85,15 +71,13 @@ uint32_t output_blocks(const Context& ctx, int cout_g) {
 bool shuffle_weights(const Context& ctx, uint32_t local) {
   const auto& info = ctx.info();
   const bool supported = info.subgroup_shuffle && info.subgroup_ballot && info.subgroup_size >= 8 && local % 8 == 0;
-  const char* v = std::getenv("DYTANVO_CONV_SHUFFLE");
-  if (!v || !*v) return supported && info.is_cpu();
-  const std::string forced = v;
-  if (forced != "0" && forced != "1") throw RuntimeError("DYTANVO_CONV_SHUFFLE must be 0 or 1, not '" + forced + "'");
-  if (forced == "1" && !supported)
+  const std::optional<bool> forced = ctx.tuning().conv_shuffle;
+  if (!forced) return supported && info.is_cpu();
+  if (*forced && !supported)
     throw RuntimeError("DYTANVO_CONV_SHUFFLE=1: device " + info.name + " lacks compute subgroup shuffles in " +
                        "subgroups of 8 or more lanes filled by the " + std::to_string(local) +
                        "-invocation workgroups, or subgroup ballot");
-  return forced == "1";
+  return *forced;
 }
 
 uint32_t pack2(int lo, int hi) { return uint32_t(lo) | (uint32_t(hi) << 16); }
@@ -138,13 +122,12 @@ struct DispatchExtent {
 // one workgroup: one thread of two idle; conv6_2 three, 2 + 1). There fewer blocks per
 // invocation (halved) or fewer pixels per lane (down to half) take their place where the busiest
 // thread then has less work (its workgroups x blocks x pixels), the larger workgroups on a tie.
-// The sums stay the same, so the results are bit-identical. conv6_4 (2 blocks of 2 instead of
-// one of 4) took 0.9-1.0 -> 0.6 ms per pair (three alternating --profile runs each); the other
-// small ones (conv6_2, conv5_4, predict_flow6, upfeat6) moved within the noise. Left alone where
+// The sums stay the same, so the results are bit-identical. Left alone where
 // DYTANVO_CONV_OB or DYTANVO_CONV_PIX force the split.
 Split balance_small_dispatch(const Context& ctx, Split chosen, const DispatchExtent& extent) {
-  if (!ctx.info().is_cpu() || std::getenv("DYTANVO_CONV_OB") || std::getenv("DYTANVO_CONV_PIX")) return chosen;
-  const uint64_t threads = cpu_driver_threads();
+  const Tuning& t = ctx.tuning();
+  if (!t.conv_cpu_work_shapes || t.forced_conv_blocks || t.forced_conv_pixels) return chosen;
+  const uint64_t threads = t.driver_threads;
   if (extent.workgroups(chosen) >= 2 * threads) return chosen;
   auto busiest = [&](Split s) { return (extent.workgroups(s) + threads - 1) / threads * s.ob * s.pixels; };
   Split best = chosen;
@@ -157,6 +140,10 @@ Split balance_small_dispatch(const Context& ctx, Split chosen, const DispatchExt
 }
 
 }  // namespace
+
+bool wide_stores(const Program& program) {
+  return program.context().tuning().wide_stores && program.storage() == Element::F32;
+}
 
 uint64_t conv2d_lane_pixels(const Context& ctx, uint64_t output_pixels) {
   const WorkShape s = work_shape(ctx, output_pixels);

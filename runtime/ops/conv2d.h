@@ -32,6 +32,10 @@ struct Conv2dWeights {
   Conv2dGeometry geometry;
 };
 
+// Whether `program`'s shaders store channel quads as pairs of 64-bit words (the _w64 variants,
+// rt::Tuning::wide_stores; fp32 programs only).
+bool wide_stores(const Program& program);
+
 Conv2dWeights conv2d_weights(Program& program, const std::string& name, std::span<const float> weight,
                              std::span<const float> bias, int cout, int cin, Conv2dGeometry geometry);
 

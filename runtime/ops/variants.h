@@ -1,10 +1,10 @@
 // Shader variants that more than one op picks from the device and the program's precision.
 #pragma once
 
-#include <cstdlib>
 #include <string>
 
 #include "runtime/context.h"
+#include "runtime/ops/conv2d.h"
 #include "runtime/program.h"
 
 namespace dytanvo::rt::ops {
@@ -14,13 +14,8 @@ namespace dytanvo::rt::ops {
 // lanes with a bounds check per scalar written, so that halving the scalars cut a Winograd input
 // transform's time by 13-32 %; fp32 programs on devices with shaderInt64 only, and subgroup
 // ballot (the Winograd transforms' _w64 variants claim their work, shaders/balanced.glsl).
-// DYTANVO_WIDE_STORES=0 keeps the plain variants, for comparison.
-inline bool wide_stores(const Program& program) {
-  const DeviceInfo& info = program.context().info();
-  const char* env = std::getenv("DYTANVO_WIDE_STORES");
-  return info.is_cpu() && info.shader_int64 && info.subgroup_ballot && program.storage() == Element::F32 &&
-         !(env && std::string(env) == "0");
-}
+// Tuning::wide_stores (DYTANVO_WIDE_STORES=0 keeps the plain variants, for comparison);
+// wide_stores() itself is public (conv2d.h): the planner's handovers depend on it.
 inline std::string with_wide_stores(const Program& program, std::string shader) {
   return wide_stores(program) ? shader + "_w64" : shader;
 }

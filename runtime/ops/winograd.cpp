@@ -146,19 +146,9 @@ WinogradWeights winograd_weights(Program& program, const std::string& name, std:
   return w;
 }
 
-// Measured on lavapipe: with sets of 4 the input transforms of level 2's dense layers took
-// 0.47-0.98x the time (dytanvo-conv-bench --versus-env, F(4x4), two runs) and the matcher
-// 0.85-0.99x (runs in pairs, each on its own core with one thread, 8 rounds); sets of 2 gained
-// less on the transforms (0.63-0.74x), sets of 6 or 12 (and 8 with F(6x6)) slowed the GEMMs
-// 1.03-1.4x, and so did interleaving by blocks of 8 tiles or of a GEMM workgroup's 96 (each
-// workgroup's reads then skip through memory instead of streaming).
-int winograd_position_group(const Context& context) {
-  const char* env = std::getenv("DYTANVO_WINOGRAD_INTERLEAVE");
-  if (!env || !*env) return context.info().is_cpu() ? 4 : 1;
-  const std::string v(env);
-  if (v == "1" || v == "2" || v == "4") return std::stoi(v);
-  throw RuntimeError("DYTANVO_WINOGRAD_INTERLEAVE must be 1, 2 or 4, not '" + v + "'");
-}
+// Tuning::winograd_position_group: sets of 4 on CPU drivers (why: docs/kernels.md, "Transform
+// positions interleaved in sets of 4").
+int winograd_position_group(const Context& context) { return context.tuning().winograd_position_group; }
 
 WinogradScratch make_winograd_scratch(Program& program, const WinogradScratchSize& size) {
   return make_winograd_scratch(program, size, winograd_position_group(program.context()));
@@ -197,10 +187,10 @@ Tensor transformed_view(const Tensor& v, int group, int first_v, int stride, int
 
 // The RGBA texels that cover a tile row of a planar input from any offset in the first
 // (winograd_input.comp's ROW_TEXELS), or 0 where the row's N one-element gathers are no more
-// fetches (dilation 4 and more) or the input does not start on a texel. DYTANVO_NO_ROW_FETCH
+// fetches (dilation 4 and more) or the input does not start on a texel. Tuning::row_fetch off
 // keeps the gathers, for comparison.
-uint32_t texels_per_row(const Tensor& src, const Tiling& t) {
-  if (std::getenv("DYTANVO_NO_ROW_FETCH")) return 0;
+uint32_t texels_per_row(const Context& ctx, const Tensor& src, const Tiling& t) {
+  if (!ctx.tuning().row_fetch) return 0;
   const int n = t.tile + 2, texels = ((n - 1) * t.dilation + 7) / 4;
   return texels < n && texels <= 5 && src.offset_in_slot() % 4 == 0 ? uint32_t(texels) : 0u;
 }
@@ -229,7 +219,7 @@ void record_input_transform(Program& program, const std::string& name, const Ten
   const std::string shader = transform_shader("winograd_input", t.tile);
   in.shader = group % 2 == 0 && at.offset_in_slot() % 8 == 0 ? with_wide_stores(program, shader) : shader;
   in.local_size = {kLocal, 1, 1};
-  const uint32_t row_texels = quads ? 0u : texels_per_row(src, t);
+  const uint32_t row_texels = quads ? 0u : texels_per_row(program.context(), src, t);
   in.constants = {uint32_t(t.tile), quads ? 1u : 0u, uint32_t(group), row_texels, uint32_t(t.dilation)};
   in.bindings = {{at, true}, {src, false, true, quads || row_texels ? 4 : 1}};
   in.push = {uint32_t(src.h()), uint32_t(src.w()), t.tiles_w, uint32_t(t.tiles), uint32_t(src.c()),

@@ -12,7 +12,7 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
-#include "dytanvo/geometry.h"
+#include "dytanvo/eval/geometry.h"
 
 namespace dytanvo::testing {
 

@@ -5,8 +5,8 @@
 
 #include <gtest/gtest.h>
 
-#include "dytanvo/evaluation.h"
-#include "dytanvo/trajectory_io.h"
+#include "dytanvo/eval/evaluation.h"
+#include "dytanvo/eval/trajectory_io.h"
 #include "eval_test_util.h"
 
 namespace dytanvo {

@@ -5,7 +5,7 @@
 #include <Eigen/LU>
 #include <gtest/gtest.h>
 
-#include "dytanvo/geometry.h"
+#include "dytanvo/eval/geometry.h"
 #include "eval_test_util.h"
 
 namespace dytanvo {

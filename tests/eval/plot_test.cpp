@@ -4,8 +4,8 @@
 #include <opencv2/imgproc.hpp>
 #include <gtest/gtest.h>
 
-#include "dytanvo/plot.h"
-#include "dytanvo/trajectory_io.h"
+#include "dytanvo/eval/plot.h"
+#include "dytanvo/eval/trajectory_io.h"
 #include "eval_test_util.h"
 
 namespace dytanvo {

@@ -5,7 +5,7 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
-#include "dytanvo/trajectory_io.h"
+#include "dytanvo/eval/trajectory_io.h"
 #include "eval_test_util.h"
 
 namespace dytanvo {

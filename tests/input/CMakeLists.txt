@@ -20,7 +20,7 @@ add_executable(input_tests
   frames_test.cpp
   mask_test.cpp
 )
-target_link_libraries(input_tests PRIVATE dytanvo_input dytanvo_weights nlohmann_json::nlohmann_json GTest::gtest_main)
+target_link_libraries(input_tests PRIVATE dytanvo_input dytanvo_output dytanvo_weights nlohmann_json::nlohmann_json GTest::gtest_main)
 target_compile_definitions(input_tests PRIVATE INPUT_FIXTURE_DIR="${INPUT_FIXTURE_DIR}")
 add_dependencies(input_tests input_fixtures)
 gtest_discover_tests(input_tests DISCOVERY_TIMEOUT 60)

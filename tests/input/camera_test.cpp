@@ -3,9 +3,9 @@
 
 #include <gtest/gtest.h>
 
-#include "dytanvo/camera.h"
-#include "dytanvo/frames.h"
-#include "dytanvo/input_error.h"
+#include "dytanvo/input/camera.h"
+#include "dytanvo/input/frames.h"
+#include "dytanvo/input/input_error.h"
 #include "input_fixtures.h"
 
 namespace dytanvo {

@@ -4,7 +4,7 @@
 
 #include <gtest/gtest.h>
 
-#include "dytanvo/cow_mask.h"
+#include "dytanvo/input/cow_mask.h"
 #include "input_fixtures.h"
 
 namespace dytanvo {

@@ -6,8 +6,8 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
-#include "dytanvo/flow_io.h"
-#include "dytanvo/input_error.h"
+#include "dytanvo/output/flow_io.h"
+#include "dytanvo/input/input_error.h"
 #include "input_fixtures.h"
 
 namespace dytanvo {

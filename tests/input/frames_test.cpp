@@ -6,9 +6,9 @@
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
 
-#include "dytanvo/camera.h"
-#include "dytanvo/frames.h"
-#include "dytanvo/input_error.h"
+#include "dytanvo/input/camera.h"
+#include "dytanvo/input/frames.h"
+#include "dytanvo/input/input_error.h"
 #include "input_fixtures.h"
 
 namespace dytanvo {

@@ -2,9 +2,9 @@
 #include <gtest/gtest.h>
 #include <opencv2/imgcodecs.hpp>
 
-#include "dytanvo/input_error.h"
-#include "dytanvo/mask_io.h"
-#include "dytanvo/mask_postprocess.h"
+#include "dytanvo/input/input_error.h"
+#include "dytanvo/output/mask_io.h"
+#include "dytanvo/input/mask_postprocess.h"
 #include "input_fixtures.h"
 
 namespace dytanvo {

@@ -14,8 +14,8 @@
 #include <fstream>
 #include <tuple>
 
-#include "dytanvo/pose_net.h"
-#include "dytanvo/pwc_net.h"
+#include "dytanvo/nets/pose_net.h"
+#include "dytanvo/nets/pwc_net.h"
 #include "support/test_support.h"
 
 namespace dytanvo::test {

@@ -19,12 +19,6 @@ constexpr double kRtol = 1e-5;
 
 class Conv2dTest : public GpuTest, public ::testing::WithParamInterface<std::string> {};
 
-rt::ops::Activation activation(const std::string& name) {
-  if (name == "relu") return rt::ops::Activation::ReLU;
-  if (name == "leaky") return rt::ops::Activation::LeakyReLU;
-  return rt::ops::Activation::None;
-}
-
 rt::ops::Conv2dGeometry geometry_of(const nlohmann::json& p) {
   return {p["kernel"][0], p["kernel"][1], p["stride"][0], p["stride"][1], p["pad"][0],
           p["pad"][1],    p["dilation"][0], p["dilation"][1], p["groups"]};
@@ -43,7 +37,7 @@ void check_conv_case(const FixtureCase& c, rt::Program& program, const RecordCon
   rt::Tensor residual;
   if (c.has("residual")) residual = program.persistent(ys, "residual");
   GuardedOutput out = guarded_output(program, ys, "y", p["slice_before"], p["slice_after"]);
-  record(program, x, out.view, {activation(p["act"]), p["slope"]}, residual.valid() ? &residual : nullptr);
+  record(program, x, out.view, {fixture_activation(p["act"]), p["slope"]}, residual.valid() ? &residual : nullptr);
   program.finalize();
   program.write(x, c.floats("x"));
   if (residual.valid()) program.write(residual, c.floats("residual"));
@@ -132,7 +126,7 @@ void check_aligned_output(const std::string& name, int tile) {
   rt::Tensor y = program.persistent(ys, "y");
   rt::Tensor residual;
   if (c.has("residual")) residual = program.persistent(ys, "residual");
-  record(program, x, y, {activation(c.params["act"]), c.params["slope"]}, residual.valid() ? &residual : nullptr);
+  record(program, x, y, {fixture_activation(c.params["act"]), c.params["slope"]}, residual.valid() ? &residual : nullptr);
   program.finalize();
   program.write(x, c.floats("x"));
   if (residual.valid()) program.write(residual, c.floats("residual"));
@@ -160,7 +154,7 @@ TEST_F(GpuTest, WinogradRowFetchReachesBothEndsOfABuffer) {
       auto scratch = rt::ops::make_winograd_scratch(program, rt::ops::winograd_scratch_size(w, xs.h, xs.w));
       rt::Tensor x = program.dedicated(xs, "x");
       rt::Tensor y = program.persistent(ys, "y");
-      rt::ops::conv2d_winograd(program, "conv", x, w, y, scratch, {activation(c.params["act"]), c.params["slope"]});
+      rt::ops::conv2d_winograd(program, "conv", x, w, y, scratch, {fixture_activation(c.params["act"]), c.params["slope"]});
       program.finalize();
       program.write(x, c.floats("x"));
       program.run();
@@ -183,7 +177,7 @@ bool check_quads(const std::string& name, int tile) {
   rt::Tensor y = program.persistent(ys, "y");
   rt::Tensor residual;
   if (c.has("residual")) residual = program.persistent(ys, "residual");
-  record(program, x, y, {activation(c.params["act"]), c.params["slope"]}, residual.valid() ? &residual : nullptr);
+  record(program, x, y, {fixture_activation(c.params["act"]), c.params["slope"]}, residual.valid() ? &residual : nullptr);
   program.finalize();
   program.write(x, planar_to_quads(c.floats("x"), xs));
   if (residual.valid()) program.write(residual, planar_to_quads(c.floats("residual"), ys));
@@ -201,7 +195,7 @@ TEST_P(WinogradTest, QuadInputAndOutputMatchPyTorch) {
 // (runtime/ops/variants.h): every store path of the transforms and the GEMM once more, on the
 // small fixtures.
 TEST_F(GpuTest, WinogradPlainStoreVariantsMatchPyTorch) {
-  ScopedEnv plain("DYTANVO_WIDE_STORES", "0");
+  rt::ScopedTuning plain(context(), "DYTANVO_WIDE_STORES", "0");
   int quad_cases = 0;
   for (const std::string& name : winograd_cases()) {
     if (name.rfind("pwc_", 0) == 0) continue;
@@ -256,7 +250,7 @@ TEST_P(Conv2dQuadOutputTest, MatchesPyTorch) {
   if (c.has("residual")) residual = program.persistent(ys, "residual");
   rt::ops::Conv2dLayout layout;
   layout.output = rt::ops::ChannelLayout::ChannelQuads;
-  rt::ops::conv2d(program, "conv", x, w, y, {activation(p["act"]), p["slope"]}, residual.valid() ? &residual : nullptr,
+  rt::ops::conv2d(program, "conv", x, w, y, {fixture_activation(p["act"]), p["slope"]}, residual.valid() ? &residual : nullptr,
                   layout);
   program.finalize();
   program.write(x, c.floats("x"));
@@ -327,11 +321,11 @@ std::optional<std::pair<std::vector<float>, std::vector<float>>> claimed_and_pla
     const std::function<bool(const rt::Program&)>& claims) {
   std::vector<float> results[2];
   for (bool claimed : {true, false}) {
-    ScopedEnv balanced("DYTANVO_BALANCED", claimed ? "1" : "0");
+    rt::ScopedTuning balanced(context, "DYTANVO_BALANCED", claimed ? "1" : "0");
     rt::Program program(context, "conv2d_claims");
     rt::Tensor x = program.persistent(c.shape("x"), "x");
     GuardedOutput out = guarded_output(program, c.shape("expected"), "y");
-    record(program)(program, x, out.view, {activation(c.params["act"]), c.params["slope"]}, nullptr);
+    record(program)(program, x, out.view, {fixture_activation(c.params["act"]), c.params["slope"]}, nullptr);
     program.finalize();
     size_t claiming = 0;
     for (size_t i = 0; i < program.dispatch_count(); ++i) claiming += program.claiming_workgroups(i) ? 1 : 0;
@@ -509,11 +503,12 @@ TEST_F(GpuTest, WinogradInterleaveFromTheEnvironment) {
   const auto w = rt::ops::winograd_weights(program, "conv", std::vector<float>(4 * 4 * 9, 0.0f), {}, 4, 4, 4, 1, 4);
   const auto size = rt::ops::winograd_scratch_size(w, 8, 8);
   {
-    ScopedEnv set("DYTANVO_WINOGRAD_INTERLEAVE", "2");
+    rt::ScopedTuning set(context(), "DYTANVO_WINOGRAD_INTERLEAVE", "2");
     EXPECT_EQ(rt::ops::make_winograd_scratch(program, size).position_group, 2);
   }
-  ScopedEnv bad("DYTANVO_WINOGRAD_INTERLEAVE", "3");
-  EXPECT_THROW(rt::ops::make_winograd_scratch(program, size), rt::RuntimeError);
+  EXPECT_THROW(rt::ScopedTuning(context(), "DYTANVO_WINOGRAD_INTERLEAVE", "3"), rt::RuntimeError);
+  EXPECT_EQ(rt::ops::make_winograd_scratch(program, size).position_group, rt::ops::winograd_position_group(context()));
+  EXPECT_THROW(rt::ops::make_winograd_scratch(program, size, 3), rt::RuntimeError);
 }
 
 // A shared Winograd input serves only channel suffixes it can hold, transforms only aligned

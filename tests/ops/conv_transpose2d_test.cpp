@@ -17,12 +17,6 @@ constexpr double kRtol = 1e-5;
 
 class ConvTranspose2dTest : public GpuTest, public ::testing::WithParamInterface<std::string> {};
 
-rt::ops::Activation activation(const std::string& name) {
-  if (name == "relu") return rt::ops::Activation::ReLU;
-  if (name == "leaky") return rt::ops::Activation::LeakyReLU;
-  return rt::ops::Activation::None;
-}
-
 TEST_P(ConvTranspose2dTest, MatchesPyTorch) {
   const FixtureCase c = load_case("conv_transpose2d", GetParam());
   const auto& p = c.params;
@@ -39,7 +33,7 @@ TEST_P(ConvTranspose2dTest, MatchesPyTorch) {
   rt::Tensor x_parent = program.persistent({xs.n, xs.c + xb + xa, xs.h, xs.w}, "x");
   rt::Tensor x = x_parent.channels(xb, xs.c);
   GuardedOutput out = guarded_output(program, ys, "y", p["slice_before"], p["slice_after"]);
-  rt::ops::conv_transpose2d(program, "deconv", x, w, out.view, {activation(p["act"]), p["slope"]});
+  rt::ops::conv_transpose2d(program, "deconv", x, w, out.view, {fixture_activation(p["act"]), p["slope"]});
   program.finalize(timed);
   program.write(x, c.floats("x"));
   plant_sentinels(program, out);

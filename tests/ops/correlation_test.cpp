@@ -18,12 +18,6 @@ constexpr double kRtol = 1e-5;
 
 class CorrelationTest : public GpuTest, public ::testing::WithParamInterface<std::string> {};
 
-rt::ops::Activation activation(const std::string& name) {
-  if (name == "relu") return rt::ops::Activation::ReLU;
-  if (name == "leaky") return rt::ops::Activation::LeakyReLU;
-  return rt::ops::Activation::None;
-}
-
 // The fixture from channel views of larger tensors into a guarded output (a view starting off a
 // texel), or with `whole_output` into a whole tensor (whose rows of 4 pixels the shader then
 // stores at once where the width allows); the PWC-Net shapes timed.
@@ -41,7 +35,7 @@ void check_correlation(const std::string& name, const std::string& what, bool wh
   rt::Tensor whole = program.persistent(ys, "whole_cost");
   rt::ops::CorrelationOptions options;
   options.max_displacement = p["d"];
-  options.epilogue = {activation(p["act"]), p["slope"]};
+  options.epilogue = {fixture_activation(p["act"]), p["slope"]};
   rt::ops::correlation(program, "corr", f1, f2, whole_output ? whole : out.view, options);
   program.finalize(timed);
   program.write(f1, c.floats("f1"));
@@ -57,7 +51,7 @@ TEST_P(CorrelationTest, MatchesPyTorch) { check_correlation(GetParam(), ""); }
 // The plain store variant, which GPUs run, where the CPU driver here picks the _w64 one
 // (runtime/ops/variants.h).
 TEST_P(CorrelationTest, MatchesPyTorchWithPlainStores) {
-  ScopedEnv plain("DYTANVO_WIDE_STORES", "0");
+  rt::ScopedTuning plain(context(), "DYTANVO_WIDE_STORES", "0");
   check_correlation(GetParam(), " (plain stores)");
   check_correlation(GetParam(), " (plain stores, whole output)", true);
 }
@@ -76,7 +70,7 @@ TEST_P(CorrelationTest, MatchesPyTorchWithF2InQuads) {
   GuardedOutput out = guarded_output(program, ys, "cost", p["slice_before"], p["slice_after"]);
   rt::ops::CorrelationOptions options;
   options.max_displacement = p["d"];
-  options.epilogue = {activation(p["act"]), p["slope"]};
+  options.epilogue = {fixture_activation(p["act"]), p["slope"]};
   options.f2_layout = rt::ops::ChannelLayout::ChannelQuads;
   rt::ops::correlation(program, "corr", f1, f2, out.view, options);
   program.finalize();

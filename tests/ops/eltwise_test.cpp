@@ -101,7 +101,7 @@ INSTANTIATE_TEST_SUITE_P(Fixtures, EltwiseTest, ::testing::ValuesIn(case_names("
 // tensor, whose other channels stay as they were; with the wide and the plain stores.
 TEST_F(GpuTest, EltwiseCopiesWholeTexels) {
   for (const char* wide : {"1", "0"}) {
-    ScopedEnv stores("DYTANVO_WIDE_STORES", wide);
+    rt::ScopedTuning stores(context(), "DYTANVO_WIDE_STORES", wide);
     rt::Program program(context(), "eltwise_copy_texels");
     rt::Tensor x = program.persistent({2, 3, 4, 8}, "x");
     rt::Tensor parent = program.persistent({2, 5, 4, 8}, "parent");

@@ -14,12 +14,6 @@ constexpr double kRtol = 1e-5;
 
 class LinearTest : public GpuTest, public ::testing::WithParamInterface<std::string> {};
 
-rt::ops::Activation activation(const std::string& name) {
-  if (name == "relu") return rt::ops::Activation::ReLU;
-  if (name == "leaky") return rt::ops::Activation::LeakyReLU;
-  return rt::ops::Activation::None;
-}
-
 TEST_P(LinearTest, MatchesPyTorch) {
   const FixtureCase c = load_case("linear", GetParam());
   const auto& p = c.params;
@@ -35,7 +29,7 @@ TEST_P(LinearTest, MatchesPyTorch) {
     rt::Tensor parent = program.persistent({xs.n, in_before + xs.c + in_after, xs.h, xs.w}, "x.parent");
     rt::Tensor x = parent.channels(in_before, xs.c);
     GuardedOutput out = guarded_output(program, ys, "y", p["out_before"], p["out_after"]);
-    rt::ops::linear(program, "fc", x, w, out.view, {activation(p["act"]), p["slope"]}, k_split);
+    rt::ops::linear(program, "fc", x, w, out.view, {fixture_activation(p["act"]), p["slope"]}, k_split);
     program.finalize();
     program.write(parent, std::vector<float>(size_t(parent.shape().numel()), 1e30f));
     program.write(x, c.floats("x"));

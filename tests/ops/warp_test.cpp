@@ -93,7 +93,7 @@ TEST_P(WarpTest, WritesChannelQuads) {
 // (runtime/ops/variants.h).
 TEST_P(WarpTest, WritesChannelQuadsWithPlainStores) {
   if (load_case("warp", GetParam()).shape("x").c % 4 != 0) GTEST_SKIP() << "channels do not fill quads";
-  ScopedEnv plain("DYTANVO_WIDE_STORES", "0");
+  rt::ScopedTuning plain(context(), "DYTANVO_WIDE_STORES", "0");
   check_quads(GetParam(), " (quads, plain stores)");
 }
 

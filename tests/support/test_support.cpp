@@ -10,12 +10,11 @@
 
 namespace dytanvo::test {
 
-ScopedEnv::ScopedEnv(std::string name, const std::string& value) : name_(std::move(name)) {
-  if (const char* before = std::getenv(name_.c_str())) saved_ = before;
-  setenv(name_.c_str(), value.c_str(), 1);
+rt::ops::Activation fixture_activation(const std::string& name) {
+  if (name == "relu") return rt::ops::Activation::ReLU;
+  if (name == "leaky") return rt::ops::Activation::LeakyReLU;
+  return rt::ops::Activation::None;
 }
-
-ScopedEnv::~ScopedEnv() { saved_ ? setenv(name_.c_str(), saved_->c_str(), 1) : unsetenv(name_.c_str()); }
 
 rt::Context& context() {
   static std::unique_ptr<rt::Context> ctx = [] {

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "runtime/context.h"
+#include "runtime/ops/activation.h"
 #include "runtime/program.h"
 #include "runtime/weights/safetensors.h"
 
@@ -28,19 +29,8 @@ class GpuTest : public ::testing::Test {
   uint64_t messages_before_ = 0;
 };
 
-// Sets an environment variable for its lifetime, then restores it (the DYTANVO_ tuning
-// variables are read when a program is recorded).
-class ScopedEnv {
- public:
-  ScopedEnv(std::string name, const std::string& value);
-  ~ScopedEnv();
-  ScopedEnv(const ScopedEnv&) = delete;
-  ScopedEnv& operator=(const ScopedEnv&) = delete;
-
- private:
-  std::string name_;
-  std::optional<std::string> saved_;
-};
+// A fixture's "act" parameter: "relu", "leaky" or anything else for none.
+rt::ops::Activation fixture_activation(const std::string& name);
 
 struct FixtureCase {
   std::string name;

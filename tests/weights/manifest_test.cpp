@@ -1,5 +1,5 @@
 // The network manifests against the specification's headline counts and example keys.
-#include "dytanvo/manifests.h"
+#include "dytanvo/manifests/manifests.h"
 
 #include <gtest/gtest.h>
 

@@ -12,7 +12,7 @@
 #include <cstdio>
 #include <cstring>
 
-#include "dytanvo/manifests.h"
+#include "dytanvo/manifests/manifests.h"
 #include "runtime/weights/safetensors.h"
 #include "tests/weights/test_util.h"
 

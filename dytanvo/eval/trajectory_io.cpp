@@ -1,0 +1,255 @@
+#include "dytanvo/eval/trajectory_io.h"
+
+#include <charconv>
+#include <cstdio>
+#include <fstream>
+#include <sstream>
+
+namespace dytanvo {
+namespace {
+
+// "file:line: what" (a stream: GCC 12 warns falsely about chained std::string concatenation).
+std::string describe(const std::filesystem::path& file, std::size_t line, const std::string& what) {
+  std::ostringstream message;
+  message << file.string();
+  if (line > 0) message << ':' << line;
+  message << ": " << what;
+  return message.str();
+}
+
+// One whitespace-separated number; a leading '+' is accepted like Python's float().
+std::optional<double> parseNumber(std::string_view token) {
+  if (!token.empty() && token.front() == '+') token.remove_prefix(1);
+  double value = 0;
+  const auto [end, error] = std::from_chars(token.data(), token.data() + token.size(), value);
+  if (error != std::errc() || end != token.data() + token.size()) return std::nullopt;
+  return value;
+}
+
+std::vector<std::string_view> splitWhitespace(std::string_view text) {
+  std::vector<std::string_view> tokens;
+  const char* blanks = " \t\r\f\v";
+  std::size_t pos = text.find_first_not_of(blanks);
+  while (pos != std::string_view::npos) {
+    const std::size_t end = text.find_first_of(blanks, pos);
+    tokens.push_back(text.substr(pos, end == std::string_view::npos ? end : end - pos));
+    pos = end == std::string_view::npos ? end : text.find_first_not_of(blanks, end);
+  }
+  return tokens;
+}
+
+std::string_view stripComment(std::string_view line) { return line.substr(0, line.find('#')); }
+
+std::ofstream openForWriting(const std::filesystem::path& file) {
+  std::ofstream out(file, std::ios::binary);
+  if (!out) throw TrajectoryFileError(file, 0, "cannot open for writing");
+  return out;
+}
+
+// NumPy savetxt's default format; Python formats the float64 value of every entry.
+void appendScientific(std::string& line, double value) {
+  char buffer[40];
+  std::snprintf(buffer, sizeof buffer, "%.18e", value);
+  if (!line.empty()) line += ' ';
+  line += buffer;
+}
+
+// Shortest text that reads back to the same double (timestamps stay readable: "0", "12.5").
+void appendShortest(std::string& line, double value) {
+  char buffer[40];
+  const auto result = std::to_chars(buffer, buffer + sizeof buffer, value);
+  if (!line.empty()) line += ' ';
+  line.append(buffer, result.ptr);
+}
+
+void writeLines(const std::filesystem::path& file, const std::vector<std::string>& lines) {
+  std::ofstream out = openForWriting(file);
+  for (const std::string& line : lines) out << line << '\n';
+  if (!out) throw TrajectoryFileError(file, 0, "write failed");
+}
+
+std::string poseLine(const PoseQuat& pose) {
+  std::string line;
+  for (int i = 0; i < 3; ++i) appendScientific(line, pose.position[i]);
+  for (int i = 0; i < 4; ++i) appendScientific(line, pose.quat[i]);
+  return line;
+}
+
+PoseQuat poseFromColumns(const std::vector<double>& row, std::size_t first) {
+  PoseQuat pose;
+  pose.position = Eigen::Vector3d(row[first], row[first + 1], row[first + 2]);
+  pose.quat = Eigen::Vector4d(row[first + 3], row[first + 4], row[first + 5], row[first + 6]);
+  return pose;
+}
+
+Eigen::Matrix4d matrixFromRow(const std::vector<double>& row) {
+  Eigen::Matrix4d T = Eigen::Matrix4d::Identity();
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 4; ++c) T(r, c) = row[4 * r + c];
+  return T;
+}
+
+// Quaternions of zero norm cannot be normalised later; report them where they are.
+void checkQuaternions(const std::filesystem::path& file, const NumericTable& table, std::size_t first_quat_column) {
+  for (std::size_t r = 0; r < table.rows.size(); ++r) {
+    double norm2 = 0;
+    for (std::size_t c = first_quat_column; c < first_quat_column + 4; ++c) norm2 += table.rows[r][c] * table.rows[r][c];
+    if (!(norm2 > 0)) throw TrajectoryFileError(file, table.line_numbers[r], "quaternion (qx qy qz qw) has zero norm");
+  }
+}
+
+// Timestamped formats (airdos, tum): column 0 is the time, columns 1..7 the pose.
+GroundTruth readTimestampedPoses(const std::filesystem::path& file, std::string_view what) {
+  const NumericTable table = read_numeric_table(file, 8, what);
+  checkQuaternions(file, table, 4);
+  GroundTruth gt;
+  for (const std::vector<double>& row : table.rows) {
+    gt.timestamps.push_back(row[0]);
+    gt.poses.push_back(poseFromColumns(row, 1));
+  }
+  return gt;
+}
+
+}  // namespace
+
+TrajectoryFileError::TrajectoryFileError(const std::filesystem::path& file, std::size_t line, const std::string& what)
+    : std::runtime_error(describe(file, line, what)), file_(file), line_(line) {}
+
+NumericTable read_numeric_table(const std::filesystem::path& file, std::optional<std::size_t> expected_columns,
+                              std::string_view expected_what) {
+  std::ifstream in(file, std::ios::binary);
+  if (!in) throw TrajectoryFileError(file, 0, "cannot open file (expected " + std::string(expected_what) + ")");
+  NumericTable table;
+  std::string line;
+  for (std::size_t line_number = 1; std::getline(in, line); ++line_number) {
+    const std::vector<std::string_view> tokens = splitWhitespace(stripComment(line));
+    if (tokens.empty()) continue;
+    if (!expected_columns) expected_columns = tokens.size();
+    if (tokens.size() != *expected_columns)
+      throw TrajectoryFileError(file, line_number,
+                                "found " + std::to_string(tokens.size()) + " columns, expected " +
+                                    std::to_string(*expected_columns) + " (" + std::string(expected_what) + ")");
+    std::vector<double> row;
+    for (std::size_t c = 0; c < tokens.size(); ++c) {
+      const std::optional<double> value = parseNumber(tokens[c]);
+      if (!value)
+        throw TrajectoryFileError(file, line_number,
+                                  "column " + std::to_string(c + 1) + " '" + std::string(tokens[c]) +
+                                      "' is not a number (expected " + std::string(expected_what) + ")");
+      row.push_back(*value);
+    }
+    table.rows.push_back(std::move(row));
+    table.line_numbers.push_back(line_number);
+  }
+  if (table.rows.empty()) throw TrajectoryFileError(file, 0, "no data lines (expected " + std::string(expected_what) + ")");
+  return table;
+}
+
+GtFormat parse_gt_format(std::string_view name) {
+  if (name == "tartanair") return GtFormat::TartanAir;
+  if (name == "kitti") return GtFormat::Kitti;
+  if (name == "airdos") return GtFormat::AirDos;
+  if (name == "tum") return GtFormat::Tum;
+  throw std::invalid_argument("unknown ground-truth format '" + std::string(name) +
+                              "' (expected tartanair, kitti, airdos or tum)");
+}
+
+std::string_view gt_format_name(GtFormat format) {
+  switch (format) {
+    case GtFormat::TartanAir: return "tartanair";
+    case GtFormat::Kitti: return "kitti";
+    case GtFormat::AirDos: return "airdos";
+    case GtFormat::Tum: return "tum";
+  }
+  return "?";
+}
+
+std::vector<PoseQuat> read_tartan_air_poses(const std::filesystem::path& file) {
+  const NumericTable table = read_numeric_table(file, 7, "tx ty tz qx qy qz qw");
+  checkQuaternions(file, table, 3);
+  std::vector<PoseQuat> poses;
+  for (const std::vector<double>& row : table.rows) poses.push_back(poseFromColumns(row, 0));
+  return poses;
+}
+
+std::vector<Eigen::Matrix4d> read_kitti_poses(const std::filesystem::path& file) {
+  const NumericTable table = read_numeric_table(file, 12, "a row-major 3x4 pose matrix, 12 values");
+  std::vector<Eigen::Matrix4d> poses;
+  for (const std::vector<double>& row : table.rows) poses.push_back(matrixFromRow(row));
+  return poses;
+}
+
+std::vector<Motion> read_motions(const std::filesystem::path& file) {
+  const NumericTable table = read_numeric_table(file, 6, "tx ty tz rx ry rz");
+  std::vector<Motion> motions;
+  for (const std::vector<double>& row : table.rows) {
+    Motion m;
+    for (int i = 0; i < 6; ++i) m[i] = static_cast<float>(row[i]);
+    motions.push_back(m);
+  }
+  return motions;
+}
+
+GroundTruth read_ground_truth(const std::filesystem::path& file, GtFormat format) {
+  switch (format) {
+    case GtFormat::TartanAir: return {read_tartan_air_poses(file), {}};
+    case GtFormat::AirDos: return readTimestampedPoses(file, "timestamp tx ty tz qx qy qz qw");
+    case GtFormat::Tum: return readTimestampedPoses(file, "t tx ty tz qx qy qz qw (TUM)");
+    case GtFormat::Kitti: {
+      GroundTruth gt;
+      for (const Eigen::Matrix4d& camera_pose : read_kitti_poses(file)) gt.poses.push_back(transform_to_pose(camera_to_ned(camera_pose)));
+      return gt;
+    }
+  }
+  throw std::invalid_argument("unknown ground-truth format");
+}
+
+void write_tartan_air_poses(const std::filesystem::path& file, const std::vector<PoseQuat>& poses) {
+  std::vector<std::string> lines;
+  for (const PoseQuat& pose : poses) lines.push_back(poseLine(pose));
+  writeLines(file, lines);
+}
+
+void write_tum_poses(const std::filesystem::path& file, const std::vector<PoseQuat>& poses,
+                   const std::vector<double>& timestamps) {
+  if (!timestamps.empty() && timestamps.size() != poses.size())
+    throw std::invalid_argument("write_tum_poses: " + std::to_string(timestamps.size()) + " timestamps for " +
+                                std::to_string(poses.size()) + " poses");
+  std::vector<std::string> lines;
+  for (std::size_t i = 0; i < poses.size(); ++i) {
+    std::string line;
+    appendShortest(line, timestamps.empty() ? static_cast<double>(i) : timestamps[i]);
+    lines.push_back(line + ' ' + poseLine(poses[i]));
+  }
+  writeLines(file, lines);
+}
+
+void write_kitti_poses(const std::filesystem::path& file, const std::vector<Eigen::Matrix4d>& poses) {
+  std::vector<std::string> lines;
+  for (const Eigen::Matrix4d& T : poses) {
+    std::string line;
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 4; ++c) appendScientific(line, T(r, c));
+    lines.push_back(line);
+  }
+  writeLines(file, lines);
+}
+
+void write_motions(const std::filesystem::path& file, const std::vector<Motion>& motions) {
+  std::vector<std::string> lines;
+  for (const Motion& m : motions) {
+    std::string line;
+    for (int i = 0; i < 6; ++i) appendScientific(line, m[i]);
+    lines.push_back(line);
+  }
+  writeLines(file, lines);
+}
+
+std::string result_name(std::string_view dataset, std::string_view vo_model_name, std::string_view test_dir) {
+  const std::string_view model_stem = vo_model_name.substr(0, vo_model_name.find('.'));
+  const std::size_t slash = test_dir.rfind('/');
+  const std::string_view last_component = slash == std::string_view::npos ? test_dir : test_dir.substr(slash + 1);
+  return std::string(dataset) + "_" + std::string(model_stem) + "_" + std::string(last_component);
+}
+
+}  // namespace dytanvo

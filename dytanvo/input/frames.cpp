@@ -1,0 +1,333 @@
+#include "dytanvo/input/frames.h"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdint>
+#include <filesystem>
+#include <fstream>
+
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <opencv2/videoio.hpp>
+
+#include "dytanvo/input/camera.h"
+#include "dytanvo/input/input_error.h"
+
+namespace fs = std::filesystem;
+
+namespace dytanvo {
+namespace {
+
+std::string size_text(cv::Size s) { return std::to_string(s.width) + "x" + std::to_string(s.height) + " (WxH)"; }
+
+std::string join(const std::vector<int>& values) {
+  std::string out;
+  for (int v : values) {
+    if (!out.empty()) out += '|';
+    out += std::to_string(v);
+  }
+  return out;
+}
+
+bool contains(const std::vector<int>& values, int v) {
+  return std::find(values.begin(), values.end(), v) != values.end();
+}
+
+std::optional<int> parse_positive_int(std::string_view s) {
+  if (s.empty() || s.size() > 6 || s[0] == '0') return std::nullopt;  // no signs, no leading zeros
+  int v = 0;
+  for (char c : s) {
+    if (c < '0' || c > '9') return std::nullopt;
+    v = v * 10 + (c - '0');
+  }
+  return v;
+}
+
+// Python's round() on a double: halves go to even (the default FP rounding mode).
+int round_half_even(double v) { return static_cast<int>(std::nearbyint(v)); }
+
+cv::Mat resized(const cv::Mat& src, cv::Size to) {
+  if (src.size() == to) return src;
+  cv::Mat out;
+  cv::resize(src, out, to, 0, 0, cv::INTER_LINEAR);
+  return out;
+}
+
+}  // namespace
+
+// ---------------------------------------------------------------- network size
+
+const std::vector<int>& valid_network_heights() {
+  static const std::vector<int> v = {320, 384, 448, 512};
+  return v;
+}
+const std::vector<int>& valid_network_widths() {
+  static const std::vector<int> v = {576, 640, 704, 768};
+  return v;
+}
+
+NetworkSize parse_size_option(std::string_view text) {
+  const std::string usage = "--size expects HxW with H in " + join(valid_network_heights()) +
+                            " and W in " + join(valid_network_widths()) + ", got '" +
+                            std::string(text) + "'";
+  const size_t x = text.find('x');
+  if (x == std::string_view::npos) throw InputError(usage);
+  const auto h = parse_positive_int(text.substr(0, x));
+  const auto w = parse_positive_int(text.substr(x + 1));
+  if (!h || !w) throw InputError(usage);
+  if (!contains(valid_network_heights(), *h) || !contains(valid_network_widths(), *w))
+    throw InputError(usage);
+  return {*h, *w};
+}
+
+// ---------------------------------------------------------------- geometry
+
+FrameGeometry plan_geometry(cv::Size raw, NetworkSize target, bool kitti) {
+  if (raw.width <= 0 || raw.height <= 0) throw InputError("frame has an empty size");
+  FrameGeometry g;
+  g.raw = raw;
+  cv::Size current = raw;
+  const cv::Size kitti_size(kKittiResizeWidth, target.height);
+  if (kitti && current != kitti_size) g.kitti_resize = current = kitti_size;
+
+  // CropCenter: enlarge only the axes shorter than the target, each to round(len * scale)
+  // (which is the target length), then take the centre.
+  const cv::Size wanted(target.width, target.height);
+  if (current == wanted) {
+    g.crop = cv::Rect({0, 0}, wanted);
+    return g;
+  }
+  const double scale_h = std::max(1.0, double(target.height) / current.height);
+  const double scale_w = std::max(1.0, double(target.width) / current.width);
+  if (scale_h > 1 || scale_w > 1) {
+    g.crop_resize = current = cv::Size(round_half_even(current.width * scale_w),
+                                       round_half_even(current.height * scale_h));
+  }
+  // int((w - tw) / 2): truncation of a non-negative half.
+  g.crop = cv::Rect((current.width - target.width) / 2, (current.height - target.height) / 2,
+                    target.width, target.height);
+  return g;
+}
+
+cv::Mat apply_geometry(const cv::Mat& src, const FrameGeometry& geometry) {
+  if (src.size() != geometry.raw)
+    throw InputError("apply_geometry: data of size " + size_text(src.size()) +
+                     " given a plan for " + size_text(geometry.raw));
+  cv::Mat m = src;
+  if (geometry.kitti_resize) m = resized(m, *geometry.kitti_resize);
+  if (geometry.crop_resize) m = resized(m, *geometry.crop_resize);
+  return m(geometry.crop).clone();
+}
+
+// ---------------------------------------------------------------- network input
+
+void bgr_to_network_planes(const cv::Mat& bgr, float* dst) {
+  CV_Assert(bgr.type() == CV_8UC3);
+  const size_t plane = size_t(bgr.rows) * bgr.cols;
+  for (int r = 0; r < bgr.rows; ++r) {
+    const auto* row = bgr.ptr<cv::Vec3b>(r);
+    for (int c = 0; c < bgr.cols; ++c) {
+      const size_t at = size_t(r) * bgr.cols + c;
+      // float32 division, not a multiplication by 1/255: that is what ToTensor rounds.
+      for (int ch = 0; ch < 3; ++ch) dst[ch * plane + at] = static_cast<float>(row[c][ch]) / 255.0f;
+    }
+  }
+}
+
+void hwc_to_chw(const cv::Mat& src, float* dst) {
+  CV_Assert(src.depth() == CV_32F);
+  const int n = src.channels();
+  const size_t plane = size_t(src.rows) * src.cols;
+  for (int r = 0; r < src.rows; ++r) {
+    const float* row = src.ptr<float>(r);
+    for (int c = 0; c < src.cols; ++c)
+      for (int ch = 0; ch < n; ++ch) dst[ch * plane + size_t(r) * src.cols + c] = row[c * n + ch];
+  }
+}
+
+// ---------------------------------------------------------------- frame list
+
+bool is_frame_file_name(std::string_view name) {
+  auto ends_with = [&](std::string_view suffix) {
+    return name.size() >= suffix.size() && name.substr(name.size() - suffix.size()) == suffix;
+  };
+  return ends_with(".png") || ends_with(".jpg") || ends_with(".jpeg");
+}
+
+std::vector<std::string> list_frame_files(const std::string& dir) {
+  std::error_code ec;
+  if (!fs::exists(dir, ec)) throw InputError("frame folder '" + dir + "' does not exist");
+  if (!fs::is_directory(dir, ec)) throw InputError("'" + dir + "' is not a folder");
+  std::vector<std::string> files;
+  for (const auto& entry : fs::directory_iterator(dir, ec)) {
+    const std::string name = entry.path().filename().string();
+    if (is_frame_file_name(name) && entry.is_regular_file(ec)) files.push_back(dir + "/" + name);
+  }
+  if (ec) throw InputError("cannot list frame folder '" + dir + "': " + ec.message());
+  // std::string compares bytes as unsigned char: the order of Python's str sort for UTF-8.
+  std::sort(files.begin(), files.end());
+  if (files.empty()) throw InputError("no .png/.jpg/.jpeg frames in '" + dir + "'");
+  return files;
+}
+
+// ---------------------------------------------------------------- loading
+
+namespace {
+
+enum class Sniffed { Colour8, Grayscale, Deep, Unknown };
+
+std::vector<uint8_t> read_head(const std::string& path, size_t max_bytes) {
+  std::ifstream f(path, std::ios::binary);
+  std::vector<uint8_t> bytes(max_bytes);
+  f.read(reinterpret_cast<char*>(bytes.data()), std::streamsize(max_bytes));
+  bytes.resize(size_t(f.gcount()));
+  return bytes;
+}
+
+// PNG IHDR: bit depth at byte 24, colour type at 25 (0 grey, 4 grey+alpha).
+Sniffed sniff_png(const std::vector<uint8_t>& b) {
+  if (b.size() < 26) return Sniffed::Unknown;
+  if (b[24] == 16) return Sniffed::Deep;
+  if (b[25] == 0 || b[25] == 4) return Sniffed::Grayscale;
+  return Sniffed::Colour8;
+}
+
+// JPEG: walk the marker segments to the first SOFn and read its precision and component count.
+Sniffed sniff_jpeg(const std::string& path) {
+  const auto b = read_head(path, 1 << 20);
+  size_t at = 2;
+  while (at + 4 <= b.size()) {
+    if (b[at] != 0xFF) return Sniffed::Unknown;
+    const uint8_t marker = b[at + 1];
+    if (marker == 0xFF) { ++at; continue; }  // fill byte
+    const size_t length = size_t(b[at + 2]) << 8 | b[at + 3];
+    const bool is_sof = marker >= 0xC0 && marker <= 0xCF && marker != 0xC4 && marker != 0xC8 && marker != 0xCC;
+    if (is_sof) {
+      if (at + 10 > b.size()) return Sniffed::Unknown;
+      if (b[at + 4] > 8) return Sniffed::Deep;
+      return b[at + 9] == 1 ? Sniffed::Grayscale : Sniffed::Colour8;
+    }
+    at += 2 + length;
+  }
+  return Sniffed::Unknown;
+}
+
+Sniffed sniff_image(const std::string& path) {
+  const auto head = read_head(path, 32);
+  static const std::array<uint8_t, 8> png = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1A, '\n'};
+  if (head.size() >= 8 && std::equal(png.begin(), png.end(), head.begin())) return sniff_png(head);
+  if (head.size() >= 3 && head[0] == 0xFF && head[1] == 0xD8 && head[2] == 0xFF) return sniff_jpeg(path);
+  return Sniffed::Unknown;
+}
+
+}  // namespace
+
+cv::Mat load_frame(const std::string& path) {
+  std::error_code ec;
+  if (!fs::is_regular_file(path, ec)) throw InputError("frame '" + path + "' does not exist");
+  // imread's default flags would silently turn these into 8-bit BGR; refuse them instead.
+  switch (sniff_image(path)) {
+    case Sniffed::Grayscale: throw InputError("frame '" + path + "' is grayscale; colour (BGR) frames are required");
+    case Sniffed::Deep: throw InputError("frame '" + path + "' has more than 8 bits per channel; 8-bit frames are required");
+    default: break;
+  }
+  cv::Mat img = cv::imread(path);  // default flags, as the reference: 8-bit, 3 channels, BGR
+  if (img.empty()) throw InputError("cannot read frame '" + path + "' (not a readable image)");
+  if (img.type() != CV_8UC3) throw InputError("frame '" + path + "' did not decode to 8-bit BGR");
+  return img;
+}
+
+// ---------------------------------------------------------------- sources and pairs
+
+struct FrameSource::State {
+  std::string path;
+  std::vector<std::string> files;  // folder mode
+  cv::VideoCapture video;          // video mode
+  bool is_video = false;
+  std::size_t next_index = 0;
+  std::optional<cv::Size> first_size;
+};
+
+FrameSource::FrameSource(std::unique_ptr<State> state) : state_(std::move(state)) {}
+FrameSource::FrameSource(FrameSource&&) noexcept = default;
+FrameSource& FrameSource::operator=(FrameSource&&) noexcept = default;
+FrameSource::~FrameSource() = default;
+
+FrameSource FrameSource::open(const std::string& path) {
+  auto s = std::make_unique<State>();
+  s->path = path;
+  std::error_code ec;
+  if (!fs::exists(path, ec)) throw InputError("frames path '" + path + "' does not exist");
+  if (fs::is_directory(path, ec)) {
+    s->files = list_frame_files(path);
+  } else {
+    s->is_video = true;
+    if (!s->video.open(path)) throw InputError("cannot open video '" + path + "'");
+  }
+  return FrameSource(std::move(s));
+}
+
+const std::string& FrameSource::path() const { return state_->path; }
+
+std::optional<std::size_t> FrameSource::frame_count() const {
+  if (state_->is_video) return std::nullopt;  // container frame counts are not reliable
+  return state_->files.size();
+}
+
+bool FrameSource::next(Frame& out) {
+  State& s = *state_;
+  cv::Mat img;
+  std::string name;
+  if (s.is_video) {
+    if (!s.video.read(img) || img.empty()) return false;
+    name = s.path + "#" + std::to_string(s.next_index);
+    if (img.type() != CV_8UC3) throw InputError("video frame " + name + " is not 8-bit BGR");
+  } else {
+    if (s.next_index >= s.files.size()) return false;
+    name = s.files[s.next_index];
+    img = load_frame(name);
+  }
+  if (!s.first_size) s.first_size = img.size();
+  if (img.size() != *s.first_size)
+    throw InputError("frame '" + name + "' is " + size_text(img.size()) + " but the first frame is " +
+                     size_text(*s.first_size) + "; all frames must have the same size");
+  out.index = s.next_index++;
+  out.name = std::move(name);
+  out.bgr = std::move(img);
+  return true;
+}
+
+bool FramePairs::next(FramePair& out) {
+  if (!previous_) {
+    Frame first;
+    if (!source_.next(first)) throw InputError("'" + source_.path() + "' has no frames");
+    previous_ = std::move(first);
+  }
+  Frame second;
+  if (!source_.next(second)) {
+    if (pairs_ == 0) throw InputError("'" + source_.path() + "' has a single frame; at least two are needed");
+    return false;
+  }
+  out.index = pairs_++;
+  out.first = std::move(*previous_);
+  previous_ = second;  // cv::Mat copies share pixels: no second decode, no deep copy
+  out.second = std::move(second);
+  return true;
+}
+
+NetworkInputs prepare_pair(const FramePair& pair, const Intrinsics& k, NetworkSize size, bool kitti) {
+  const FrameGeometry g = plan_geometry(pair.first.bgr.size(), size, kitti);
+  const size_t image_floats = size_t(3) * size.height * size.width;
+  NetworkInputs in;
+  in.img1.resize(image_floats);
+  in.img2.resize(image_floats);
+  bgr_to_network_planes(apply_geometry(pair.first.bgr, g), in.img1.data());
+  bgr_to_network_planes(apply_geometry(pair.second.bgr, g), in.img2.data());
+  const cv::Mat layer = network_intrinsics_layer(k, g);
+  in.intrinsic.resize(size_t(2) * layer.rows * layer.cols);
+  hwc_to_chw(layer, in.intrinsic.data());
+  return in;
+}
+
+}  // namespace dytanvo

@@ -1,0 +1,36 @@
+// BatchNorm (eval) folded into the convolution before it, once at load time: the network then
+// runs one convolution with a bias where the reference runs two ops. Changes rounding only.
+#pragma once
+
+#include <span>
+#include <string>
+#include <vector>
+
+#include "runtime/weights/weight_store.h"
+
+namespace dytanvo {
+
+// A convolution's weights on the host, as the planner takes them: [cout, cin / groups, kh, kw]
+// row-major and one bias per output channel (empty: none).
+struct HostConv {
+  std::string key;
+  int cout = 0, cin_per_group = 0, kh = 0, kw = 0;
+  std::vector<float> weight, bias;
+};
+
+// BatchNorm2d's running statistics and affine parameters, per output channel.
+struct BatchNormParams {
+  std::span<const float> weight, bias, running_mean, running_var;
+  float eps = 1e-5f;
+};
+
+// `<key>.weight` (rank 4) and `<key>.bias` if present.
+HostConv read_conv(const weights::WeightStore& store, const std::string& key);
+// `<key>.weight`, `.bias`, `.running_mean`, `.running_var`, each of `channels` values.
+BatchNormParams read_batchnorm(const weights::WeightStore& store, const std::string& key, int channels,
+                               float eps = 1e-5f);
+// conv then BN(eval) as one convolution: w' = w s, b' = (b - mean) s + beta with
+// s = gamma / sqrt(var + eps), computed in double and rounded once.
+HostConv fold_batchnorm(const HostConv& conv, const BatchNormParams& bn);
+
+}  // namespace dytanvo
