@@ -9,8 +9,8 @@
 # Shaders listed in F6_VARIANTS get `a_f6` and `a_f6_fp16`, compiled with DYTANVO_WINOGRAD_F6:
 # the Winograd transforms for F(6x6,3x3), whose 8x8 tiles would otherwise enlarge the arrays and
 # code of the smaller tiles' variants.
-# Shaders listed in WIDE_VARIANTS get a `_w64` twin of each fp32 variant (`a_w64`, `a_f6_w64`,
-# `a_shuffle_w64`), compiled with DYTANVO_WIDE_STORES: they store pairs of floats as 64-bit integers, so their
+# Shaders listed in WIDE_VARIANTS get a `_wide` twin of each fp32 variant (`a_wide`, `a_f6_wide`,
+# `a_shuffle_wide`), compiled with DYTANVO_WIDE_STORES: they store pairs of floats as 64-bit integers, so their
 # SPIR-V declares the Int64 capability, which only devices with shaderInt64 may load.
 function(dytanvo_add_shaders)
   cmake_parse_arguments(ARG "" "TARGET" "SOURCES;INCLUDES;SHUFFLE_VARIANTS;F6_VARIANTS;WIDE_VARIANTS" ${ARGN})
@@ -35,7 +35,7 @@ function(dytanvo_add_shaders)
       set(wide_variants)
       foreach(v IN LISTS variants)  # the plain variant is the empty string: not a list of its own
         if(NOT v MATCHES "_fp16$")
-          list(APPEND wide_variants "${v}_w64")
+          list(APPEND wide_variants "${v}_wide")
         endif()
       endforeach()
       list(APPEND variants ${wide_variants})
@@ -52,7 +52,7 @@ function(dytanvo_add_shaders)
       if(variant MATCHES "^_f6")
         list(APPEND defines -DDYTANVO_WINOGRAD_F6)
       endif()
-      if(variant MATCHES "_w64$")
+      if(variant MATCHES "_wide$")
         list(APPEND defines -DDYTANVO_WIDE_STORES)
       endif()
       set(spv ${gen_dir}/${name}.spv)

@@ -10,6 +10,9 @@ add_library(dytanvo_runtime STATIC
   host_memory.cpp
   tensor.cpp
   tuning.cpp
+  host_transfer.cpp
+  timestamp_queries.cpp
+  work_claims.cpp
   arena.cpp
   hazard.cpp
   program.cpp

@@ -56,7 +56,7 @@ struct DeviceInfo {
   bool timestamps = false;
   // fp16 storage programs: 16-bit storage-buffer access plus R16F and RGBA16F uniform texel buffers.
   bool fp16_storage = false;
-  // 64-bit integers in shaders (shaderInt64), enabled where supported: the _w64 shader variants
+  // 64-bit integers in shaders (shaderInt64), enabled where supported: the _wide shader variants
   // store pairs of floats as one 64-bit value (see shaders/CMakeLists.txt).
   bool shader_int64 = false;
   // Device buffers of kHostImportMinBytes and more live in host memory the runtime maps with

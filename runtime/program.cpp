@@ -10,6 +10,8 @@
 #include "runtime/context.h"
 #include "runtime/error.h"
 #include "runtime/hazard.h"
+#include "runtime/host_transfer.h"
+#include "runtime/timestamp_queries.h"
 
 namespace dytanvo::rt {
 namespace {
@@ -26,37 +28,6 @@ void global_barrier(VkCommandBuffer cb, VkPipelineStageFlags src, VkAccessFlags 
 }
 
 constexpr VkAccessFlags kShaderRW = VK_ACCESS_SHADER_READ_BIT | VK_ACCESS_SHADER_WRITE_BIT;
-
-// One copy region per batch item, so strided views transfer correctly.
-std::vector<VkBufferCopy> view_regions(const Tensor& t, bool to_device) {
-  std::vector<VkBufferCopy> regions;
-  const uint64_t eb = element_bytes(t.element());
-  const uint64_t item = uint64_t(t.c()) * t.shape().plane() * eb;
-  for (int b = 0; b < t.n(); ++b) {
-    const uint64_t device = (t.element_offset() + uint64_t(b) * t.batch_stride()) * eb;
-    const uint64_t host = uint64_t(b) * item;
-    regions.push_back(to_device ? VkBufferCopy{host, device, item} : VkBufferCopy{device, host, item});
-  }
-  return regions;
-}
-
-// Host floats to a staging area holding `element`s, and back.
-void encode(std::span<const float> from, Element element, void* to) {
-  if (element == Element::F32) {
-    std::memcpy(to, from.data(), from.size() * 4);
-    return;
-  }
-  auto* half = static_cast<Eigen::half*>(to);
-  for (size_t i = 0; i < from.size(); ++i) half[i] = Eigen::half(from[i]);  // round to nearest even
-}
-void decode(const void* from, Element element, std::span<float> to) {
-  if (element == Element::F32) {
-    std::memcpy(to.data(), from, to.size() * 4);
-    return;
-  }
-  const auto* half = static_cast<const Eigen::half*>(from);
-  for (size_t i = 0; i < to.size(); ++i) to[i] = float(half[i]);
-}
 
 }  // namespace
 
@@ -78,8 +49,6 @@ Program::~Program() {
   VkDevice dev = ctx_.device();
   for (Segment& s : segments_)
     if (s.commands) vkFreeCommandBuffers(dev, ctx_.command_pool(), 1, &s.commands);
-  if (descriptor_pool_) vkDestroyDescriptorPool(dev, descriptor_pool_, nullptr);
-  if (query_pool_) vkDestroyQueryPool(dev, query_pool_, nullptr);
 }
 
 TensorSlot* Program::new_slot(Storage storage, uint64_t elements, std::string name) {
@@ -98,6 +67,28 @@ Tensor Program::make_tensor(Storage storage, Shape shape, std::string name) {
     throw RuntimeError("tensor '" + name + "': negative dimension in " + shape.str());
   TensorSlot* s = new_slot(storage, uint64_t(shape.numel()), std::move(name));
   return Tensor(s, 0, shape, uint64_t(shape.c) * shape.plane());
+}
+
+Tensor Program::make_tensor(Storage storage, const Dims& dims, std::string name) {
+  if (dims.rank() < 1) throw RuntimeError("tensor '" + name + "': no dimensions");
+  TensorSlot* s = new_slot(storage, uint64_t(dims.numel()), std::move(name));
+  return Tensor(s, 0, dims, dense_strides(dims));
+}
+
+Tensor Program::intermediate_nd(const Dims& dims, std::string name) {
+  return make_tensor(Storage::Arena, dims, std::move(name));
+}
+Tensor Program::persistent_nd(const Dims& dims, std::string name) {
+  return make_tensor(Storage::Persistent, dims, std::move(name));
+}
+Tensor Program::dedicated_nd(const Dims& dims, std::string name) {
+  return make_tensor(Storage::Dedicated, dims, std::move(name));
+}
+
+Tensor Program::constant_nd(const Dims& dims, std::string name, std::vector<float> data) {
+  const int64_t n = dims.numel();
+  Tensor flat = constant(Shape{1, 1, 1, int(n)}, std::move(name), std::move(data));
+  return flat.reshaped_nd(dims);
 }
 
 Tensor Program::intermediate(Shape shape, std::string name) { return make_tensor(Storage::Arena, shape, std::move(name)); }
@@ -148,50 +139,12 @@ int Program::segment_index(const std::string& name) const {
   throw RuntimeError("program '" + name_ + "' has no segment '" + name + "'");
 }
 
-// Claimed workgroups pay where a CPU driver runs a dispatch's workgroups on several threads:
-// lavapipe gives each thread a fixed, contiguous share, so a dispatch lasts as long as the
-// slowest share, and a core shared with another process (a spinning loop pinned to one of the 2
-// cores) made a Winograd GEMM 1.74x slower with 2 threads, barely faster than 1 thread alone.
-// Needs subgroup ballot (the claim is made by one lane and broadcast) and workgroups of one
-// subgroup, or with claim_subgroups a whole number of them in x; a thread's share of the units
-// must fit the claim counters' 16 bits.
-// lavapipe (gallivm) ends all of an invocation's loops once it has run 65535 iterations in all,
-// so each persistent workgroup claims at most what fits in 60000 (measured: a persistent
-// workgroup per thread left whole rows of a 112x160 map unwritten); each thread gets enough of
-// them to do the whole grid alone.
-// Tuning::claimed_work off (DYTANVO_BALANCED=0) keeps the plain grid.
-Program::ClaimPlan Program::claim_plan(const Dispatch& d) const {
-  const DeviceInfo& info = ctx_.info();
-  if (!d.balanced || !info.is_cpu() || !info.subgroup_ballot || !ctx_.tuning().claimed_work) return {};
-  const uint32_t threads = ctx_.tuning().driver_threads;
-  const uint64_t invocations = uint64_t(d.local_size[0]) * d.local_size[1] * d.local_size[2];
-  const uint32_t subgroup = std::max(info.subgroup_size, 1u);
-  // Claimers per workgroup: its subgroups, or the workgroup itself.
-  const uint64_t per_workgroup = d.claim_subgroups ? d.local_size[0] / subgroup : 1;
-  const bool fits = d.claim_subgroups
-                        ? d.local_size[0] % subgroup == 0 && d.local_size[1] == 1 && d.local_size[2] == 1
-                        : invocations <= subgroup;
-  const uint64_t units = uint64_t(d.groups[0]) * d.groups[1] * d.groups[2] * per_workgroup;
-  // Of gallivm's 65535, shared by a workgroup's subgroups (in case it runs them in one function).
-  const uint64_t loop_budget = 60000 / per_workgroup;
-  if (threads < 2 || !fits || units / threads + threads >= 0xffff || d.loop_iterations + 1 + threads > loop_budget)
-    return {};
-  // Each claimed unit costs its loops plus one pass of the claiming loop; failed claims one pass each.
-  const uint64_t claims = std::min<uint64_t>((loop_budget - threads) / (uint64_t(d.loop_iterations) + 1), units);
-  // Claimers per thread, enough for all the units, in whole workgroups.
-  const uint64_t per_thread = ((units + claims - 1) / claims + per_workgroup - 1) / per_workgroup * per_workgroup;
-  const uint64_t workgroups = per_thread / per_workgroup * threads;
-  // A range's 16-bit counts also take each claimer's one failed claim.
-  if (workgroups > 0xffff || units / threads + 1 + workgroups * per_workgroup >= 0xffff) return {};
-  return {threads, uint32_t(workgroups), uint32_t(claims)};
-}
-
 void Program::add(Dispatch d) {
   if (finalized()) throw RuntimeError("program '" + name_ + "': dispatch '" + d.name + "' added after finalize()");
-  ClaimPlan plan = claim_plan(d);
+  ClaimPlan plan = plan_claims(ctx_.info(), ctx_.tuning(), d);
   plan.first_counter = counter_words_;
-  if (d.balanced) d.constants.push_back(plan.threads);  // balanced.glsl's CLAIM_THREADS
-  const uint32_t push_bytes = 4 * static_cast<uint32_t>(d.bindings.size() + d.push.size() + (d.balanced ? 5 : 0));
+  if (d.claimable) d.constants.push_back(plan.threads);  // claimed_work.glsl's CLAIM_THREADS
+  const uint32_t push_bytes = 4 * static_cast<uint32_t>(d.bindings.size() + d.push.size() + (d.claimable ? 5 : 0));
   if (push_bytes > kMaxPushBytes)
     throw RuntimeError("dispatch '" + d.name + "': " + std::to_string(push_bytes) + " bytes of push constants exceed " +
                        std::to_string(kMaxPushBytes));
@@ -213,8 +166,8 @@ void Program::add(Dispatch d) {
       if (d.bindings[i].written) throw RuntimeError("dispatch '" + d.name + "': a texel-buffer binding cannot be written");
       texel |= 1u << i;
     }
-  // A balanced shader's claim counters are one more storage buffer, after the tensors.
-  const uint32_t descriptors = static_cast<uint32_t>(d.bindings.size()) + (d.balanced ? 1u : 0u);
+  // A claiming shader's claim counters are one more storage buffer, after the tensors.
+  const uint32_t descriptors = static_cast<uint32_t>(d.bindings.size()) + (d.claimable ? 1u : 0u);
   KernelDesc kd{d.shader, descriptors, texel, push_bytes, d.local_size, d.constants, storage_ == Element::F16};
   kernels_.push_back(&ctx_.kernel(kd));
   claim_plans_.push_back(plan);
@@ -339,27 +292,16 @@ void Program::finalize(bool timestamps) {
   check_segment_crossings();
   plan_memory();
   upload_constants();
-  // One buffer for every balanced dispatch's claim counters, bound even where a dispatch runs the
+  // One buffer for every claiming dispatch's claim counters, bound even where a dispatch runs the
   // plain grid (its shader declares the binding).
-  if (std::any_of(dispatches_.begin(), dispatches_.end(), [](const Dispatch& d) { return d.balanced; }))
+  if (std::any_of(dispatches_.begin(), dispatches_.end(), [](const Dispatch& d) { return d.claimable; }))
     counters_ = std::make_unique<Buffer>(ctx_, 4 * uint64_t(std::max(counter_words_, 1u)), Buffer::Kind::Device,
                                          name_ + ".claim_counters");
-  VkDevice dev = ctx_.device();
   uint32_t descriptors = 0;
-  for (const Dispatch& d : dispatches_) descriptors += static_cast<uint32_t>(d.bindings.size()) + (d.balanced ? 1u : 0u);
-  VkDescriptorPoolSize sizes[2] = {{VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, std::max(descriptors, 1u)},
-                                   {VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER, std::max(descriptors, 1u)}};
-  VkDescriptorPoolCreateInfo pi{VK_STRUCTURE_TYPE_DESCRIPTOR_POOL_CREATE_INFO};
-  pi.maxSets = std::max<uint32_t>(static_cast<uint32_t>(dispatches_.size()), 1);
-  pi.poolSizeCount = 2;
-  pi.pPoolSizes = sizes;
-  vk_check(vkCreateDescriptorPool(dev, &pi, nullptr, &descriptor_pool_), "vkCreateDescriptorPool");
-  if (timestamps && ctx_.info().timestamps) {
-    VkQueryPoolCreateInfo qi{VK_STRUCTURE_TYPE_QUERY_POOL_CREATE_INFO};
-    qi.queryType = VK_QUERY_TYPE_TIMESTAMP;
-    qi.queryCount = static_cast<uint32_t>(dispatches_.size() + segments_.size());
-    vk_check(vkCreateQueryPool(dev, &qi, nullptr, &query_pool_), "vkCreateQueryPool");
-  }
+  for (const Dispatch& d : dispatches_) descriptors += static_cast<uint32_t>(d.bindings.size()) + (d.claimable ? 1u : 0u);
+  descriptor_pool_ = std::make_unique<DescriptorPool>(ctx_, static_cast<uint32_t>(dispatches_.size()), descriptors);
+  if (timestamps && ctx_.info().timestamps)
+    queries_ = std::make_unique<TimestampQueries>(ctx_, static_cast<uint32_t>(dispatches_.size() + segments_.size()));
   for (Segment& s : segments_) record_segment(s);
   finalized_ = true;
 }
@@ -368,13 +310,7 @@ void Program::record_dispatch(VkCommandBuffer cb, size_t index, HazardTracker& h
   const Dispatch& d = dispatches_[index];
   const Kernel& k = *kernels_[index];
   VkDevice dev = ctx_.device();
-  VkDescriptorSetAllocateInfo ai{VK_STRUCTURE_TYPE_DESCRIPTOR_SET_ALLOCATE_INFO};
-  ai.descriptorPool = descriptor_pool_;
-  ai.descriptorSetCount = 1;
-  VkDescriptorSetLayout layout = k.set_layout();
-  ai.pSetLayouts = &layout;
-  VkDescriptorSet set = VK_NULL_HANDLE;
-  vk_check(vkAllocateDescriptorSets(dev, &ai, &set), "vkAllocateDescriptorSets (" + d.name + ")");
+  const VkDescriptorSet set = descriptor_pool_->allocate(k.set_layout(), d.name.c_str());
 
   std::vector<VkDescriptorBufferInfo> infos(d.bindings.size() + 1);
   std::vector<VkBufferView> views(d.bindings.size());
@@ -407,7 +343,7 @@ void Program::record_dispatch(VkCommandBuffer cb, size_t index, HazardTracker& h
     (d.bindings[i].written ? written : reads).push_back(range);
   }
   const ClaimPlan& plan = claim_plans_[index];
-  if (d.balanced) {  // the claim counters after the tensors; the grid, the counters' base and the claims after the op's words
+  if (d.claimable) {  // the claim counters after the tensors; the grid, the counters' base and the claims after the op's words
     infos.back() = {counters_->handle(), 0, VK_WHOLE_SIZE};
     VkWriteDescriptorSet w{VK_STRUCTURE_TYPE_WRITE_DESCRIPTOR_SET};
     w.dstSet = set;
@@ -419,7 +355,7 @@ void Program::record_dispatch(VkCommandBuffer cb, size_t index, HazardTracker& h
   }
   vkUpdateDescriptorSets(dev, static_cast<uint32_t>(writes.size()), writes.data(), 0, nullptr);
   push.insert(push.end(), d.push.begin(), d.push.end());
-  if (d.balanced) push.insert(push.end(), {d.groups[0], d.groups[1], d.groups[2], plan.first_counter, plan.claims});
+  if (d.claimable) push.insert(push.end(), {d.groups[0], d.groups[1], d.groups[2], plan.first_counter, plan.claims});
 
   if (hazards.next(reads, written)) {
     global_barrier(cb, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, kShaderRW, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT,
@@ -435,9 +371,7 @@ void Program::record_dispatch(VkCommandBuffer cb, size_t index, HazardTracker& h
     if (plan.threads) vkCmdDispatch(cb, plan.workgroups, 1, 1);  // the persistent workgroups
     else vkCmdDispatch(cb, d.groups[0], d.groups[1], d.groups[2]);
   }
-  if (query_pool_)
-    vkCmdWriteTimestamp(cb, VK_PIPELINE_STAGE_BOTTOM_OF_PIPE_BIT, query_pool_,
-                        query_of_dispatch(index));
+  if (queries_) queries_->write(cb, VK_PIPELINE_STAGE_BOTTOM_OF_PIPE_BIT, query_of_dispatch(index));
 }
 
 void Program::record_segment(Segment& seg) {
@@ -455,9 +389,9 @@ void Program::record_segment(Segment& seg) {
                  VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, kShaderRW);
   // Query slots: segment k's start stamp is at first + k, then one per dispatch.
   const uint32_t first_query = static_cast<uint32_t>(seg.first + (&seg - segments_.data()));
-  if (query_pool_) {
-    vkCmdResetQueryPool(cb, query_pool_, first_query, static_cast<uint32_t>(seg.end - seg.first + 1));
-    vkCmdWriteTimestamp(cb, VK_PIPELINE_STAGE_TOP_OF_PIPE_BIT, query_pool_, first_query);
+  if (queries_) {
+    queries_->reset(cb, first_query, static_cast<uint32_t>(seg.end - seg.first + 1));
+    queries_->write(cb, VK_PIPELINE_STAGE_TOP_OF_PIPE_BIT, first_query);
   }
   HazardTracker hazards;
   reset_counters(cb, seg);
@@ -509,8 +443,8 @@ void Program::run(const std::vector<int>& segments) {
 void Program::write(const Tensor& t, std::span<const float> data) {
   require_finalized("write()");
   if (t.slot()->storage == Storage::Constant) throw RuntimeError("cannot write constant tensor '" + t.name() + "'");
-  if (data.size() != uint64_t(t.shape().numel()))
-    throw RuntimeError("write to '" + t.name() + "' " + t.shape().str() + ": expected " + std::to_string(t.shape().numel()) +
+  if (data.size() != uint64_t(t.dims().numel()))
+    throw RuntimeError("write to '" + t.name() + "' " + t.dims().str() + ": expected " + std::to_string(t.dims().numel()) +
                        " values, got " + std::to_string(data.size()));
   if (data.empty()) return;
   Buffer staging(ctx_, data.size() * element_bytes(t.element()), Buffer::Kind::Staging, t.name() + ".upload");
@@ -525,7 +459,7 @@ void Program::write(const Tensor& t, std::span<const float> data) {
 
 std::vector<float> Program::read(const Tensor& t) const {
   require_finalized("read()");
-  std::vector<float> out(t.shape().numel());
+  std::vector<float> out(t.dims().numel());
   if (out.empty()) return out;
   Buffer staging(ctx_, out.size() * element_bytes(t.element()), Buffer::Kind::Staging, t.name() + ".download");
   auto regions = view_regions(t, false);
@@ -560,7 +494,7 @@ void Program::fill_slot(const Tensor& t, float value) {
 
 std::vector<DispatchTiming> Program::timings(int segment) const {
   std::vector<DispatchTiming> out;
-  if (!query_pool_) return out;
+  if (!queries_) return out;
   if (segment >= segment_count()) throw RuntimeError("program '" + name_ + "': no segment " + std::to_string(segment));
   // Only the asked segment's stamps: a segment that never ran has none to wait for.
   const uint32_t count = static_cast<uint32_t>(dispatches_.size() + segments_.size());
@@ -570,11 +504,8 @@ std::vector<DispatchTiming> Program::timings(int segment) const {
     last = static_cast<uint32_t>(segments_[segment].end + segment + 1);
   }
   std::vector<uint64_t> stamps(count);
-  if (last > first)
-    vk_check(vkGetQueryPoolResults(ctx_.device(), query_pool_, first, last - first, (last - first) * 8,
-                                   stamps.data() + first, 8, VK_QUERY_RESULT_64_BIT | VK_QUERY_RESULT_WAIT_BIT),
-             "vkGetQueryPoolResults");
-  const double ns = ctx_.info().timestamp_period_ns;
+  queries_->read(first, last, stamps);
+  const double ns = queries_->period_ns();
   for (size_t i = 0; i < dispatches_.size(); ++i) {
     if (segment >= 0 && dispatch_segment_[i] != segment) continue;
     const size_t q = query_of_dispatch(i);  // the previous stamp (q - 1) ends the prior dispatch or starts the segment

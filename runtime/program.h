@@ -27,56 +27,17 @@
 #include <vector>
 
 #include "runtime/buffer.h"
+#include "runtime/dispatch.h"
 #include "runtime/error.h"
 #include "runtime/kernel.h"
 #include "runtime/tensor.h"
+#include "runtime/work_claims.h"
 
 namespace dytanvo::rt {
 
 class Context;
-
-struct Binding {
-  Tensor tensor;
-  bool written = false;
-  bool texel = false;  // read through a uniform texel buffer (see KernelDesc::texel_bindings)
-  int texel_components = 1;  // 4: an RGBA view, one texel per 4 elements (offset in texels must be whole)
-  // Declared `float` in both shader variants (not store_t), so the tensor must be fp32 even in
-  // an fp16 program (resize's index table).
-  bool always_f32 = false;
-};
-
-struct Dispatch {
-  std::string name;
-  std::string shader;
-  std::array<uint32_t, 3> local_size{64, 1, 1};
-  std::vector<uint32_t> constants;  // specialization constants 3, 4, ...
-  std::vector<Binding> bindings;    // binding i = bindings[i]
-  std::vector<uint32_t> push;       // op words after the binding offsets
-  std::array<uint32_t, 3> groups{1, 1, 1};
-  // The shader includes shaders/balanced.glsl: on CPU drivers its workgroups can then be claimed
-  // at run time by a few persistent workgroups per driver thread instead of split among the
-  // threads in fixed shares (see Program::claim_plan), so that a thread slowed by other work on
-  // its core is helped by the others. The program appends what that takes (a counter binding
-  // after the others, five push words after the op's, one specialization constant after the op's).
-  bool balanced = false;
-  // With `balanced`: at most how many loop iterations (every loop's, each pass counted) one
-  // workgroup runs. lavapipe ends an invocation's loops after 65535 iterations in all, so a
-  // persistent workgroup claims at most as many workgroups as fit.
-  uint32_t loop_iterations = 0;
-  // With `balanced`: each subgroup claims on its own, a subgroup's share of a workgroup at a time
-  // (BALANCED_SUBGROUPS: workgroups a whole number of subgroups wide in x, no barriers);
-  // else the workgroups are one subgroup and claimed whole.
-  bool claim_subgroups = false;
-};
-
-// Push-constant helper: floats travel as their bits.
-uint32_t f32_bits(float v);
-
-struct DispatchTiming {
-  std::string name;
-  double ms = 0;
-  std::string shader;  // the kernel variant it ran (Dispatch::shader)
-};
+class DescriptorPool;
+class TimestampQueries;
 
 class Program {
  public:
@@ -94,10 +55,15 @@ class Program {
   Tensor persistent(Shape shape, std::string name);
   // A buffer of its own, alive for the whole program (big scratch shared by many dispatches).
   Tensor dedicated(Shape shape, std::string name);
+  // The same three of any rank (1-6), dense row-major (named apart: a braced list would fit both).
+  Tensor intermediate_nd(const Dims& dims, std::string name);
+  Tensor persistent_nd(const Dims& dims, std::string name);
+  Tensor dedicated_nd(const Dims& dims, std::string name);
   // Read-only data uploaded once at finalize(); `data` may be longer than the shape (padding).
   // Stored in the program's precision, or as `element` when given.
   Tensor constant(Shape shape, std::string name, std::vector<float> data);
   Tensor constant(Shape shape, std::string name, std::vector<float> data, Element element);
+  Tensor constant_nd(const Dims& dims, std::string name, std::vector<float> data);
 
   // Later dispatches go to a new segment; returns its index. Segment 0 ("main") always exists.
   int begin_segment(std::string name);
@@ -136,6 +102,7 @@ class Program {
   struct Recorded;
   TensorSlot* new_slot(Storage storage, uint64_t elements, std::string name);
   Tensor make_tensor(Storage storage, Shape shape, std::string name);
+  Tensor make_tensor(Storage storage, const Dims& dims, std::string name);
   void touch(const Tensor& t, uint32_t step);
   Buffer& buffer_of(const Tensor& t) const;
   bool uses_texel_bindings() const;
@@ -144,13 +111,6 @@ class Program {
   void upload_constants();
   void check_segment_crossings() const;
   uint32_t query_of_dispatch(size_t index) const;
-  struct ClaimPlan {
-    uint32_t threads = 0;     // the ranges of the grid, one per driver thread (0: the plain grid)
-    uint32_t workgroups = 0;  // persistent workgroups dispatched, a whole number per thread
-    uint32_t claims = 0;      // units (workgroups or subgroups' shares) each claimer may claim
-    uint32_t first_counter = 0;  // its counters' first word in counters_ (one per thread)
-  };
-  ClaimPlan claim_plan(const Dispatch& d) const;
   void record_dispatch(VkCommandBuffer cb, size_t index, class HazardTracker& hazards);
   void require_finalized(const char* what) const;
 
@@ -170,7 +130,7 @@ class Program {
   std::vector<Dispatch> dispatches_;
   std::vector<int> dispatch_segment_;
   std::vector<const Kernel*> kernels_;
-  // Per dispatch: how its workgroups are claimed (shaders/balanced.glsl).
+  // Per dispatch: how its workgroups are claimed (shaders/claimed_work.glsl).
   std::vector<ClaimPlan> claim_plans_;
   uint32_t counter_words_ = 0;
   std::unique_ptr<Buffer> counters_;
@@ -179,8 +139,8 @@ class Program {
   std::vector<std::unique_ptr<Buffer>> constants_;  // indexed by TensorSlot::buffer
   std::vector<std::unique_ptr<Buffer>> dedicated_;  // indexed by TensorSlot::buffer
   uint64_t arena_bytes_ = 0, constant_bytes_ = 0;
-  VkDescriptorPool descriptor_pool_ = VK_NULL_HANDLE;
-  VkQueryPool query_pool_ = VK_NULL_HANDLE;
+  std::unique_ptr<DescriptorPool> descriptor_pool_;
+  std::unique_ptr<TimestampQueries> queries_;
   size_t barriers_ = 0;
 };
 

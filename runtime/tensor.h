@@ -1,12 +1,42 @@
-// NCHW tensors of fp32 or fp16 elements (arithmetic is fp32 either way). A Tensor is a view: a storage slot (arena, constant or persistent),
-// an element offset into it, a shape and a batch stride. A channel slice is a view too, so a
-// concatenation is producers writing into slices of one tensor.
+// Tensors of rank 1 to 6 of fp32 or fp16 elements (arithmetic is fp32 either way). A Tensor is a
+// view: a storage slot (arena, constant, persistent or dedicated), an element offset into it, its
+// extents and strides, and the order of its channels (ChannelLayout). A slice is a view too, so a
+// concatenation is producers writing into slices of one tensor. Most ops take rank-4 NCHW views
+// (shape(), channels()); those that take other ranks (cost volumes, 3-D weights) use dims().
 #pragma once
 
+#include <array>
 #include <cstdint>
+#include <initializer_list>
 #include <string>
+#include <vector>
+
+#include "runtime/ops/layout.h"
 
 namespace dytanvo::rt {
+
+using ops::ChannelLayout;
+
+constexpr int kMaxRank = 6;
+
+// The extents of a tensor of rank 1 to kMaxRank, outermost first.
+class Dims {
+ public:
+  Dims() = default;
+  // Throws RuntimeError for a rank outside 1..kMaxRank or a negative extent.
+  Dims(std::initializer_list<int64_t> extents);
+  explicit Dims(const std::vector<int64_t>& extents);
+  int rank() const { return rank_; }
+  int64_t operator[](int axis) const { return extent_[axis]; }
+  int64_t& operator[](int axis) { return extent_[axis]; }
+  int64_t numel() const;
+  bool operator==(const Dims& o) const;
+  std::string str() const;  // "[2,3,9,9,4,5]"
+
+ private:
+  int rank_ = 0;
+  std::array<int64_t, kMaxRank> extent_{};
+};
 
 struct Shape {
   int n = 1, c = 1, h = 1, w = 1;
@@ -42,42 +72,68 @@ struct TensorSlot {
 
 class Tensor {
  public:
-  Tensor() = default;
-  Tensor(TensorSlot* slot, uint64_t offset, Shape shape, uint64_t batch_stride)
-      : slot_(slot), offset_(offset), shape_(shape), batch_stride_(batch_stride) {}
+  using Strides = std::array<uint64_t, kMaxRank>;
 
-  const Shape& shape() const { return shape_; }
-  int n() const { return shape_.n; }
-  int c() const { return shape_.c; }
-  int h() const { return shape_.h; }
-  int w() const { return shape_.w; }
-  uint64_t batch_stride() const { return batch_stride_; }
+  Tensor() = default;
+  // A rank-4 NCHW view whose channels, rows and columns are dense, batch items `batch_stride` apart.
+  Tensor(TensorSlot* slot, uint64_t offset, Shape shape, uint64_t batch_stride);
+  // Any view: `strides[i]` elements between neighbours along axis i.
+  Tensor(TensorSlot* slot, uint64_t offset, const Dims& dims, const Strides& strides);
+
+  int rank() const { return dims_.rank(); }
+  const Dims& dims() const { return dims_; }
+  uint64_t stride(int axis) const { return strides_[axis]; }
+  // True for rank-4 views with dense channels, rows and columns: what shape() and the NCHW
+  // accessors describe.
+  bool is_nchw() const { return nchw_; }
+  // The NCHW shape; throws RuntimeError naming the tensor unless is_nchw().
+  const Shape& shape() const;
+  int n() const { return shape().n; }
+  int c() const { return shape().c; }
+  int h() const { return shape().h; }
+  int w() const { return shape().w; }
+  uint64_t batch_stride() const {
+    (void)shape();  // NCHW views only
+    return strides_[0];
+  }
   TensorSlot* slot() const { return slot_; }
   Element element() const { return slot_->element; }
   const std::string& name() const;
   bool valid() const { return slot_ != nullptr; }
-  // True when the elements are one dense block (every tensor with n == 1 is).
-  bool contiguous() const { return shape_.n == 1 || batch_stride_ == uint64_t(shape_.c) * shape_.plane(); }
+  // True when the elements are one dense block in row-major order.
+  bool contiguous() const;
+  // How channel-quad producers and consumers order the elements (Planar: as the strides say).
+  ChannelLayout layout() const { return layout_; }
+  Tensor with_layout(ChannelLayout layout) const;
 
   // Element offset in its buffer; valid after Program::finalize.
   uint64_t element_offset() const { return slot_->offset + offset_; }
   uint64_t offset_in_slot() const { return offset_; }
   // Elements from the first to one past the last that the view covers.
-  uint64_t extent() const {
-    return shape_.numel() == 0 ? 0 : uint64_t(shape_.n - 1) * batch_stride_ + uint64_t(shape_.c) * shape_.plane();
-  }
+  uint64_t extent() const;
 
-  // Channels [c0, c0 + count) of every batch item.
+  // Channels [c0, c0 + count) of every batch item (NCHW views).
   Tensor channels(int c0, int count) const;
+  // Indices [begin, begin + count) along `axis`, any rank.
+  Tensor slice(int axis, int64_t begin, int64_t count) const;
   // The same elements read with another shape (contiguous views only).
   Tensor reshaped(Shape shape) const;
+  Tensor reshaped_nd(const Dims& dims) const;  // (named apart: a braced list would fit both)
 
  private:
   TensorSlot* slot_ = nullptr;
   uint64_t offset_ = 0;
-  Shape shape_;
-  uint64_t batch_stride_ = 0;
+  Dims dims_;
+  Strides strides_{};
+  Shape shape_;        // dims_ as NCHW where nchw_
+  bool nchw_ = false;
+  ChannelLayout layout_ = ChannelLayout::Planar;
 };
+
+// Row-major strides of `dims` (the last axis dense).
+Tensor::Strides dense_strides(const Dims& dims);
+// Throws RuntimeError "<what>: <role> '<name>' is rank R [..], expected rank `rank`".
+void expect_rank(const std::string& what, const char* role, const Tensor& t, int rank);
 
 // Throws RuntimeError "<what>: <role> '<name>' has shape [..], expected [..]" unless `t` has `want`.
 void expect_shape(const std::string& what, const char* role, const Tensor& t, const Shape& want);

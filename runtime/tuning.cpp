@@ -58,7 +58,7 @@ int parse_choice(const std::string& name, const std::string& value, std::initial
 
 const std::vector<std::string>& tuning_variables() {
   static const std::vector<std::string> names = {
-      "DYTANVO_HUGE_PAGES", "DYTANVO_BALANCED",  "DYTANVO_WIDE_STORES", "DYTANVO_NO_ROW_FETCH",
+      "DYTANVO_HUGE_PAGES", "DYTANVO_CLAIMED_WORK",  "DYTANVO_WIDE_STORES", "DYTANVO_NO_ROW_FETCH",
       "DYTANVO_CONV_SHUFFLE", "DYTANVO_CONV_LOCAL", "DYTANVO_CONV_PIX",   "DYTANVO_CONV_OB",
       "DYTANVO_WINOGRAD",   "DYTANVO_WINOGRAD_TILE", "DYTANVO_WINOGRAD_INTERLEAVE"};
   return names;
@@ -90,7 +90,7 @@ Tuning Tuning::from_environment(const DeviceInfo& info) {
 void Tuning::apply(const DeviceInfo& info, const std::string& name, const std::string& value) {
   if (name == "DYTANVO_HUGE_PAGES") {
     huge_pages = parse_switch(name, value);
-  } else if (name == "DYTANVO_BALANCED") {
+  } else if (name == "DYTANVO_CLAIMED_WORK") {
     claimed_work = parse_switch(name, value) && info.is_cpu() && info.subgroup_ballot;
   } else if (name == "DYTANVO_WIDE_STORES") {
     const bool wanted = parse_switch(name, value);
@@ -114,7 +114,7 @@ void Tuning::apply(const DeviceInfo& info, const std::string& name, const std::s
   } else if (name == "DYTANVO_WINOGRAD_INTERLEAVE") {
     winograd_position_group = parse_choice(name, value, {1, 2, 4});
   } else {
-    throw RuntimeError("unknown tuning variable '" + name + "' (known: DYTANVO_HUGE_PAGES, DYTANVO_BALANCED, ...; " +
+    throw RuntimeError("unknown tuning variable '" + name + "' (known: DYTANVO_HUGE_PAGES, DYTANVO_CLAIMED_WORK, ...; " +
                        "see the README's tuning table)");
   }
 }
@@ -132,7 +132,7 @@ std::string Tuning::describe() const {
   auto flag = [](bool b) { return b ? "on" : "off"; };
   s << "driver threads " << driver_threads << "\n"
     << "huge pages (DYTANVO_HUGE_PAGES) " << flag(huge_pages) << "\n"
-    << "claimed work (DYTANVO_BALANCED) " << flag(claimed_work) << "\n"
+    << "claimed work (DYTANVO_CLAIMED_WORK) " << flag(claimed_work) << "\n"
     << "wide stores (DYTANVO_WIDE_STORES) " << flag(wide_stores) << "\n"
     << "Winograd row fetch (DYTANVO_NO_ROW_FETCH unset) " << flag(row_fetch) << "\n"
     << "conv2d weight shuffles (DYTANVO_CONV_SHUFFLE) "

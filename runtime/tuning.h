@@ -28,9 +28,9 @@ struct Tuning {
   // DYTANVO_HUGE_PAGES: device buffers of 2 MiB and more in host memory advised for transparent
   // huge pages (CPU drivers that import host memory).
   bool huge_pages = true;
-  // DYTANVO_BALANCED: persistent workgroups claim a dispatch's work at run time (CPU drivers).
+  // DYTANVO_CLAIMED_WORK: persistent workgroups claim a dispatch's work at run time (CPU drivers).
   bool claimed_work = false;
-  // DYTANVO_WIDE_STORES: the _w64 variants (pairs of floats stored as one 64-bit word).
+  // DYTANVO_WIDE_STORES: the _wide variants (pairs of floats stored as one 64-bit word).
   bool wide_stores = false;
   // DYTANVO_NO_ROW_FETCH unsets it: the Winograd input transform reads planar rows as RGBA texels.
   bool row_fetch = true;

@@ -74,9 +74,9 @@ layout(constant_id = 13) const uint INTERLEAVE = 1;
 layout(constant_id = 14) const uint ACT = 0;
 const uint kMaxOB = 4;
 
-#ifdef DYTANVO_SUBGROUP_SHUFFLE  // the workgroups claimed at run time (balanced.glsl)
-#define BALANCED_CONSTANT_ID 15
-#define BALANCED_BINDING 5
+#ifdef DYTANVO_SUBGROUP_SHUFFLE  // the workgroups claimed at run time (claimed_work.glsl)
+#define CLAIMED_CONSTANT_ID 15
+#define CLAIMED_BINDING 5
 #endif
 
 layout(std430, binding = 0) writeonly buffer Out { store_t y[]; };
@@ -103,11 +103,11 @@ layout(push_constant) uniform Params {
   uint bstride_x, bstride_y, bstride_r;
   float slope;    // LeakyReLU's (ACT = 2)
 #ifdef DYTANVO_SUBGROUP_SHUFFLE
-  uint grid_x, grid_y, grid_z, counter_base, claims;  // balanced.glsl's
+  uint grid_x, grid_y, grid_z, counter_base, claims;  // claimed_work.glsl's
 #endif
 } p;
 #ifdef DYTANVO_SUBGROUP_SHUFFLE
-#include "balanced.glsl"  // after `p`, which it reads
+#include "claimed_work.glsl"  // after `p`, which it reads
 #endif
 
 const uint kMaxPix = 16;  // array bound; the loops run to PIX and are unrolled after specialization
@@ -344,7 +344,7 @@ void run_workgroup(const uvec3 workgroup) {
 }
 
 #ifdef DYTANVO_SUBGROUP_SHUFFLE
-BALANCED_MAIN(run_workgroup)
+CLAIMED_MAIN(run_workgroup)
 #else
 void main() { run_workgroup(gl_WorkGroupID); }
 #endif

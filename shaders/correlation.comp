@@ -20,7 +20,7 @@ layout(constant_id = 5) const bool B_QUADS = false;
 // about as much as one of the 4 gathers it replaces on lavapipe).
 layout(constant_id = 6) const bool A_ROWS = false;
 // True (PX = 4, whole rows of whole texels, y's offsets multiples of 4): each displacement's PX
-// outputs are one store (on lavapipe one loop over the lanes instead of 4; the _w64 variant
+// outputs are one store (on lavapipe one loop over the lanes instead of 4; the _wide variant
 // writes them as two 64-bit words, see storage.glsl).
 layout(constant_id = 7) const bool Y_ROWS = false;
 // The activation (0 none, 1 ReLU, 2 LeakyReLU), a specialization constant (see conv2d.comp's ACT).

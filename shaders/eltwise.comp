@@ -12,7 +12,7 @@
 layout(local_size_x_id = 0, local_size_y_id = 1, local_size_z_id = 2) in;
 layout(constant_id = 3) const uint OP = 0;
 // True (copies whose element counts, offsets and batch strides are multiples of 4): four elements
-// per invocation, one RGBA fetch and one 4-wide store (two 64-bit words in the _w64 variant), so
+// per invocation, one RGBA fetch and one 4-wide store (two 64-bit words in the _wide variant), so
 // a quarter of the per-lane loops; p.total then counts texels.
 layout(constant_id = 4) const bool COPY_QUADS = false;
 

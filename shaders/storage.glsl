@@ -12,7 +12,7 @@
 #define store_t2 vec2
 #define store_t4 vec4
 #endif
-#ifdef DYTANVO_WIDE_STORES  // the _w64 variants (fp32 only)
+#ifdef DYTANVO_WIDE_STORES  // the _wide variants (fp32 only)
 #extension GL_ARB_gpu_shader_int64 : require
 // Floats a and b as one 64-bit word, a in the low half: in memory (little-endian) a, then b.
 uint64_t wide(float a, float b) { return packUint2x32(uvec2(floatBitsToUint(a), floatBitsToUint(b))); }

@@ -1,10 +1,10 @@
 #version 450
 #extension GL_GOOGLE_include_directive : require
-#ifdef DYTANVO_WIDE_STORES  // the _w64 variants (CPU drivers), whose subgroups also claim their work
+#ifdef DYTANVO_WIDE_STORES  // the _wide variants (CPU drivers), whose subgroups also claim their work
 #extension GL_KHR_shader_subgroup_ballot : require
-#define BALANCED_CONSTANT_ID 8
-#define BALANCED_BINDING 2
-#define BALANCED_SUBGROUPS
+#define CLAIMED_CONSTANT_ID 8
+#define CLAIMED_BINDING 2
+#define CLAIMED_SUBGROUPS
 #endif
 #include "storage.glsl"
 #include "position_sets.glsl"
@@ -48,7 +48,7 @@ const uint kMaxRowTexels = 5;  // (8 - 1) * 2 + 1 elements from any offset: F(6x
 
 layout(std430, binding = 0) writeonly buffer V { store_t4 v4[]; };
 #ifdef DYTANVO_WIDE_STORES
-// The _w64 variant (INTERLEAVE even, off_v a multiple of 8): positions k and k + 1 (k even) are
+// The _wide variant (INTERLEAVE even, off_v a multiple of 8): positions k and k + 1 (k even) are
 // adjacent texels, stored as one element of four 64-bit words. On lavapipe a store at per-lane
 // addresses is a loop over the lanes with a bounds check per scalar it writes, so writing 32 bytes
 // as 4 scalars instead of 8 nearly halves the transform's stores.
@@ -65,11 +65,11 @@ layout(push_constant) uniform Params {
                   // V's offset (off_v) is that of channel 0 of position 0 times INTERLEAVE
   uint dilation;
 #ifdef DYTANVO_WIDE_STORES
-  uint grid_x, grid_y, grid_z, counter_base, claims;  // balanced.glsl's
+  uint grid_x, grid_y, grid_z, counter_base, claims;  // claimed_work.glsl's
 #endif
 } p;
 #ifdef DYTANVO_WIDE_STORES
-#include "balanced.glsl"  // after `p`, which it reads
+#include "claimed_work.glsl"  // after `p`, which it reads
 #endif
 
 // The tile row at image row y (columns x0, x0 + d, ...) of the 4 channel planes starting at
@@ -196,7 +196,7 @@ void run_invocation(const uvec3 invocation) {
 }
 
 #ifdef DYTANVO_WIDE_STORES
-BALANCED_MAIN(run_invocation)
+CLAIMED_MAIN(run_invocation)
 #else
 void main() { run_invocation(gl_GlobalInvocationID); }
 #endif

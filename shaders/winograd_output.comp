@@ -1,10 +1,10 @@
 #version 450
 #extension GL_GOOGLE_include_directive : require
-#ifdef DYTANVO_WIDE_STORES  // the _w64 variants (CPU drivers), whose subgroups also claim their work
+#ifdef DYTANVO_WIDE_STORES  // the _wide variants (CPU drivers), whose subgroups also claim their work
 #extension GL_KHR_shader_subgroup_ballot : require
-#define BALANCED_CONSTANT_ID 11
-#define BALANCED_BINDING 4
-#define BALANCED_SUBGROUPS
+#define CLAIMED_CONSTANT_ID 11
+#define CLAIMED_BINDING 4
+#define CLAIMED_SUBGROUPS
 #endif
 #include "storage.glsl"
 #include "activation.glsl"
@@ -67,11 +67,11 @@ layout(push_constant) uniform Params {
   float slope;  // LeakyReLU's (ACT = 2)
   uint dilation;  // tiles hold outputs `dilation` apart (see winograd_input.comp)
 #ifdef DYTANVO_WIDE_STORES
-  uint grid_x, grid_y, grid_z, counter_base, claims;  // balanced.glsl's
+  uint grid_x, grid_y, grid_z, counter_base, claims;  // claimed_work.glsl's
 #endif
 } p;
 #ifdef DYTANVO_WIDE_STORES
-#include "balanced.glsl"  // after `p`, which it reads
+#include "claimed_work.glsl"  // after `p`, which it reads
 #endif
 
 uint tile_origin(uint t, uint d) { return (t / d) * M * d + t % d; }
@@ -197,7 +197,7 @@ void run_invocation(const uvec3 invocation) {
 }
 
 #ifdef DYTANVO_WIDE_STORES
-BALANCED_MAIN(run_invocation)
+CLAIMED_MAIN(run_invocation)
 #else
 void main() { run_invocation(gl_GlobalInvocationID); }
 #endif

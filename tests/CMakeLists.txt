@@ -15,7 +15,7 @@ add_custom_command(
   VERBATIM)
 add_custom_target(op_fixtures DEPENDS ${DYTANVO_FIXTURE_DIR}/stamp)
 
-add_library(dytanvo_test_support STATIC support/test_support.cpp support/gtest_main.cpp)
+add_library(dytanvo_test_support STATIC support/test_support.cpp support/op_check.cpp support/gtest_main.cpp)
 target_include_directories(dytanvo_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(dytanvo_test_support PUBLIC dytanvo_runtime dytanvo_weights GTest::gtest)
 target_compile_definitions(dytanvo_test_support PUBLIC DYTANVO_FIXTURE_DIR="${DYTANVO_FIXTURE_DIR}")

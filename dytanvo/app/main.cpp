@@ -35,6 +35,9 @@ void add_run_options(CLI::App& run, RunOptions& o) {
   run.add_option("--out", o.out, "output folder (created)")->required();
   run.add_flag("--save-flow", o.save_flow, "write flow/NNNNNN.npy (h x w x 2, x20) and a colour PNG per pair");
   run.add_flag("--save-mask", o.save_mask, "write mask/NNNNNN.png (the mask of the last pass) per pair");
+  run.add_flag("--save-depth", o.save_depth,
+               "write depth/NNNNNN.npy (MiDaS inverse depth of frame t, 448 x Wm float32) and a colour PNG per pair "
+               "(needs --midas-weights)");
   run.add_option("--gt", o.gt, "ground-truth poses: evaluate (ATE, RPE, KITTI) and plot");
   run.add_option("--gt-format", o.gt_format, "ground-truth format: tartanair, kitti, airdos, tum")
       ->capture_default_str()

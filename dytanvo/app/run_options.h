@@ -2,6 +2,7 @@
 #pragma once
 
 #include <optional>
+#include <stdexcept>
 #include <string>
 
 namespace dytanvo::app {
@@ -16,12 +17,18 @@ struct RunOptions {
   std::string init_mask = "cow";
   uint32_t seed = 0;
   std::string out;
-  bool save_flow = false, save_mask = false;
+  bool save_flow = false, save_mask = false, save_depth = false;
   std::string gt, gt_format = "tartanair";
   bool profile = false, verbose = false, quiet = false;
   bool fp16 = false;  // fp16 storage of every tensor
   std::string device;
   int max_frames = 0;  // 0: all
+};
+
+// A mistake in the options (exit code 2), as opposed to a failure while running (1).
+class UsageError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
 };
 
 // Runs the whole sequence; returns the process exit code. Errors are printed, not thrown.

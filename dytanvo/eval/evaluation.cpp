@@ -18,22 +18,22 @@ constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 constexpr double kPi = 3.14159265358979323846;
 
 // Float32 norm in NumPy's order, because the reference's motions are float32 arrays.
-float translationNormF(const Motion& m) { return std::sqrt(m[0] * m[0] + m[1] * m[1] + m[2] * m[2]); }
+float translation_norm_f(const Motion& m) { return std::sqrt(m[0] * m[0] + m[1] * m[1] + m[2] * m[2]); }
 
 double clipUnit(double x) { return std::min(1.0, std::max(-1.0, x)); }
 
 // RPE's compute_angle: arccos of (trace - 1) / 2, clipped to [-1, 1].
-double rotationAngle(const Eigen::Matrix4d& T) {
+double rotation_angle(const Eigen::Matrix4d& T) {
   const double trace = T(0, 0) + T(1, 1) + T(2, 2);
   return std::acos(clipUnit((trace - 1) / 2));
 }
 
 // evaluate_kitti.rotation_error writes the same angle as 0.5 * (a + b + c - 1).
-double kittiRotationError(const Eigen::Matrix4d& E) {
+double kitti_rotation_error(const Eigen::Matrix4d& E) {
   return std::acos(clipUnit(0.5 * (E(0, 0) + E(1, 1) + E(2, 2) - 1)));
 }
 
-double translationNorm(const Eigen::Matrix4d& T) { return T.topRightCorner<3, 1>().norm(); }
+double translation_norm(const Eigen::Matrix4d& T) { return T.topRightCorner<3, 1>().norm(); }
 
 Eigen::Vector3d columnMean(const Eigen::Matrix3Xd& points) { return points.rowwise().sum() / static_cast<double>(points.cols()); }
 
@@ -44,7 +44,7 @@ Eigen::Matrix3Xd positionsOf(const std::vector<PoseQuat>& poses) {
 }
 
 // Horn alignment as evaluate_ate_scale.align: rot maps the centred GT onto the centred estimate.
-Eigen::Matrix3d hornRotation(const Eigen::Matrix3Xd& model_centred, const Eigen::Matrix3Xd& data_centred) {
+Eigen::Matrix3d horn_rotation(const Eigen::Matrix3Xd& model_centred, const Eigen::Matrix3Xd& data_centred) {
   const Eigen::Matrix3d W = model_centred * data_centred.transpose();
   const Eigen::JacobiSVD<Eigen::Matrix3d> svd(W.transpose(), Eigen::ComputeFullU | Eigen::ComputeFullV);
   const Eigen::Matrix3d U = svd.matrixU();
@@ -67,7 +67,7 @@ std::vector<Motion> per_frame_scale_alignment(const std::vector<Motion>& gt_moti
                                 " ground-truth motions for " + std::to_string(est_motions.size()) + " estimated ones");
   std::vector<Motion> scaled = est_motions;
   for (std::size_t i = 0; i < scaled.size(); ++i) {
-    const float scale = translationNormF(gt_motions[i]) / translationNormF(est_motions[i]);
+    const float scale = translation_norm_f(gt_motions[i]) / translation_norm_f(est_motions[i]);
     scaled[i].head<3>() = est_motions[i].head<3>() * scale;
   }
   return scaled;
@@ -108,7 +108,7 @@ AteResult compute_ate(const std::vector<PoseQuat>& gt, const std::vector<PoseQua
   const Eigen::Matrix3Xd data_centred = data.colwise() - data_mean;
 
   AteResult result;
-  result.rotation = hornRotation(model_centred, data_centred);
+  result.rotation = horn_rotation(model_centred, data_centred);
   // The estimate is scaled (not the GT) so that the error stays in ground-truth units.
   const double norms = model_centred.colwise().squaredNorm().sum();
   const double dots = (data_centred.array() * (result.rotation * model_centred).array()).sum();
@@ -195,14 +195,14 @@ std::int64_t PythonRandom::randint(std::int64_t a, std::int64_t b) {
 
 namespace {
 // Short trajectories use every ordered pair; longer ones (n >= sqrt(max_pairs)) a random sample.
-bool drawsRandomPairs(std::size_t num_poses, std::size_t max_pairs) {
+bool draws_random_pairs(std::size_t num_poses, std::size_t max_pairs) {
   return max_pairs != 0 && static_cast<double>(num_poses) >= std::sqrt(static_cast<double>(max_pairs));
 }
 }  // namespace
 
 std::vector<std::pair<std::size_t, std::size_t>> rpe_pairs(std::size_t num_poses, std::size_t max_pairs, std::uint64_t seed) {
   std::vector<std::pair<std::size_t, std::size_t>> pairs;
-  if (!drawsRandomPairs(num_poses, max_pairs)) {
+  if (!draws_random_pairs(num_poses, max_pairs)) {
     for (std::size_t i = 0; i < num_poses; ++i)
       for (std::size_t j = 0; j < num_poses; ++j) pairs.emplace_back(i, j);
     return pairs;
@@ -225,7 +225,7 @@ RpeResult compute_rpe(const std::vector<Eigen::Matrix4d>& gt, const std::vector<
   RpeResult result;
   const std::uint64_t seed = options.seed ? *options.seed : freshSeed();
   const auto pairs = rpe_pairs(est.size(), options.max_pairs, seed);
-  result.random_pairs = drawsRandomPairs(est.size(), options.max_pairs);
+  result.random_pairs = draws_random_pairs(est.size(), options.max_pairs);
   if (result.random_pairs) result.seed = seed;
   if (pairs.size() < 2) throw std::invalid_argument("compute_rpe: fewer than 2 pose pairs between ground truth and estimate");
 
@@ -234,8 +234,8 @@ RpeResult compute_rpe(const std::vector<Eigen::Matrix4d>& gt, const std::vector<
     const Eigen::Matrix4d est_delta = est[j].inverse() * est[i];
     const Eigen::Matrix4d gt_delta = gt[j].inverse() * gt[i];
     const Eigen::Matrix4d error = est_delta.inverse() * gt_delta;
-    translation_sum += translationNorm(error);
-    rotation_sum += rotationAngle(error);
+    translation_sum += translation_norm(error);
+    rotation_sum += rotation_angle(error);
   }
   result.num_pairs = pairs.size();
   result.rotation = rotation_sum / static_cast<double>(pairs.size());
@@ -261,13 +261,13 @@ std::optional<std::size_t> segmentEnd(const std::vector<double>& distances, std:
   return std::nullopt;
 }
 
-std::vector<double> segmentLengths(bool kitti_lengths) {
+std::vector<double> segment_lengths(bool kitti_lengths) {
   std::vector<double> lengths;
   for (int k = 1; k <= 8; ++k) lengths.push_back(kitti_lengths ? 100.0 * k : 5.0 * k);
   return lengths;
 }
 
-double meanOf(const std::vector<double>& values) {
+double mean_of(const std::vector<double>& values) {
   if (values.empty()) return kNaN;
   double sum = 0;
   for (double v : values) sum += v;
@@ -282,7 +282,7 @@ KittiResult compute_kitti_metric(const std::vector<Eigen::Matrix4d>& gt, const s
     throw std::invalid_argument("compute_kitti_metric: trajectories of " + std::to_string(gt.size()) + " and " +
                                 std::to_string(est.size()) + " poses");
   KittiResult result;
-  result.lengths = segmentLengths(kitti_lengths);
+  result.lengths = segment_lengths(kitti_lengths);
   const std::vector<double> distances = trajectory_distances(gt);
   const std::size_t num_lengths = result.lengths.size();
   std::vector<std::vector<double>> rotation_per_length(num_lengths), translation_per_length(num_lengths);
@@ -294,8 +294,8 @@ KittiResult compute_kitti_metric(const std::vector<Eigen::Matrix4d>& gt, const s
       const Eigen::Matrix4d gt_delta = gt[first].inverse() * gt[*last];
       const Eigen::Matrix4d est_delta = est[first].inverse() * est[*last];
       const Eigen::Matrix4d error = est_delta.inverse() * gt_delta;
-      rotation_per_length[l].push_back(kittiRotationError(error) / length);
-      translation_per_length[l].push_back(translationNorm(error) / length);
+      rotation_per_length[l].push_back(kitti_rotation_error(error) / length);
+      translation_per_length[l].push_back(translation_norm(error) / length);
       ++result.num_segments;
     }
   }
@@ -303,11 +303,11 @@ KittiResult compute_kitti_metric(const std::vector<Eigen::Matrix4d>& gt, const s
   std::vector<double> rotation_means, translation_means;
   for (std::size_t l = 0; l < num_lengths; ++l) {
     if (rotation_per_length[l].empty()) continue;
-    rotation_means.push_back(meanOf(rotation_per_length[l]) * 180 / kPi);
-    translation_means.push_back(meanOf(translation_per_length[l]));
+    rotation_means.push_back(mean_of(rotation_per_length[l]) * 180 / kPi);
+    translation_means.push_back(mean_of(translation_per_length[l]));
   }
-  result.rotation_deg_per_m = meanOf(rotation_means);
-  result.translation_ratio = meanOf(translation_means);
+  result.rotation_deg_per_m = mean_of(rotation_means);
+  result.translation_ratio = mean_of(translation_means);
   return result;
 }
 
@@ -353,23 +353,23 @@ MotionEvaluation evaluate_motions(const std::vector<PoseQuat>& gt, const std::ve
 // --- metrics.json ---------------------------------------------------------------------------
 
 namespace {
-nlohmann::json finiteOrNull(double value) { return std::isfinite(value) ? nlohmann::json(value) : nlohmann::json(nullptr); }
+nlohmann::json finite_or_null(double value) { return std::isfinite(value) ? nlohmann::json(value) : nlohmann::json(nullptr); }
 }  // namespace
 
 nlohmann::json metrics_json(const EvaluationResult& result) {
   nlohmann::json j;
   j["num_frames"] = result.num_frames;
-  j["ate"] = finiteOrNull(result.ate.ate);
-  j["ate_scale"] = finiteOrNull(result.ate.scale);
-  j["scale"] = finiteOrNull(result.rescale_factor);
-  j["rpe_rot_rad"] = finiteOrNull(result.rpe.rotation);
-  j["rpe_rot_deg"] = finiteOrNull(result.rpe.rotation * 180 / kPi);
-  j["rpe_trans"] = finiteOrNull(result.rpe.translation);
+  j["ate"] = finite_or_null(result.ate.ate);
+  j["ate_scale"] = finite_or_null(result.ate.scale);
+  j["scale"] = finite_or_null(result.rescale_factor);
+  j["rpe_rot_rad"] = finite_or_null(result.rpe.rotation);
+  j["rpe_rot_deg"] = finite_or_null(result.rpe.rotation * 180 / kPi);
+  j["rpe_trans"] = finite_or_null(result.rpe.translation);
   j["rpe_pairs"] = result.rpe.num_pairs;
   j["rpe_random_pairs"] = result.rpe.random_pairs;
   j["rpe_seed"] = result.rpe.seed ? nlohmann::json(*result.rpe.seed) : nlohmann::json(nullptr);
-  j["kitti_r_err_deg_per_m"] = finiteOrNull(result.kitti.rotation_deg_per_m);
-  j["kitti_t_err"] = finiteOrNull(result.kitti.translation_ratio);
+  j["kitti_r_err_deg_per_m"] = finite_or_null(result.kitti.rotation_deg_per_m);
+  j["kitti_t_err"] = finite_or_null(result.kitti.translation_ratio);
   j["kitti_segment_lengths_m"] = result.kitti.lengths;
   j["kitti_segments"] = result.kitti.num_segments;
   return j;

@@ -9,7 +9,6 @@
 
 #include <opencv2/imgproc.hpp>
 
-#include "dytanvo/input/frames.h"
 #include "dytanvo/input/input_error.h"
 
 namespace dytanvo {

@@ -9,9 +9,10 @@
 
 #include <opencv2/core.hpp>
 
+#include "dytanvo/input/frame_geometry.h"
+
 namespace dytanvo {
 
-struct FrameGeometry;  // frames.h
 
 struct Intrinsics {
   double fx = 0, fy = 0, cx = 0, cy = 0;

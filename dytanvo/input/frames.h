@@ -1,6 +1,6 @@
 // Frames of a run (pipeline.md §3, §4): the frame list of an image folder or a video, pairing
-// of consecutive frames, loading with the reference's imread semantics, the geometric
-// preprocessing (KITTI ResizeData, CropCenter) and the conversion to network input planes.
+// of consecutive frames, loading with the reference's imread semantics. Their geometry and
+// conversion to network planes: frame_geometry.h; a pair as network inputs: network_inputs.h.
 #pragma once
 
 #include <cstddef>
@@ -12,44 +12,9 @@
 
 #include <opencv2/core.hpp>
 
+#include "dytanvo/input/frame_geometry.h"
+
 namespace dytanvo {
-
-// ---- network input size (`--size HxW`) ----
-
-struct NetworkSize {
-  int height = 448;  // H
-  int width = 640;   // W
-};
-const std::vector<int>& valid_network_heights();  // 320 384 448 512
-const std::vector<int>& valid_network_widths();   // 576 640 704 768
-// Parses "HxW", e.g. "448x640"; throws InputError naming the valid values otherwise.
-NetworkSize parse_size_option(std::string_view text);
-
-// ---- geometry (Datasets/utils.py ResizeData, CropCenter) ----
-
-// What the reference's transform chain does to a frame of a given raw size. Every entry of
-// a sample (both images, the intrinsics layer, later the segmentation mask) gets the same
-// operations because the reference decides from the first entry's size only.
-struct FrameGeometry {
-  cv::Size raw;                         // W_raw x H_raw as read
-  std::optional<cv::Size> kitti_resize;  // ResizeData((H, 1226)), only when it changes the size
-  std::optional<cv::Size> crop_resize;   // CropCenter's per-axis enlargement of short axes
-  cv::Rect crop;                         // centre crop, in the (resized) frame
-  cv::Size network() const { return crop.size(); }  // W x H
-};
-
-inline constexpr int kKittiResizeWidth = 1226;
-FrameGeometry plan_geometry(cv::Size raw, NetworkSize target, bool kitti);
-// Resizes (cv::resize INTER_LINEAR, any depth/channels) and crops; the result is contiguous.
-cv::Mat apply_geometry(const cv::Mat& src, const FrameGeometry& geometry);
-
-// ---- network input ----
-
-// CV_8UC3 BGR (H x W) -> planes B, G, R of float32 value/255 (the reference's ToTensor),
-// written to dst[0 .. 3*H*W).
-void bgr_to_network_planes(const cv::Mat& bgr, float* dst);
-// Any CV_32FCn matrix, HWC -> CHW into dst[0 .. n*H*W).
-void hwc_to_chw(const cv::Mat& src, float* dst);
 
 // ---- frame list and loading ----
 
@@ -103,13 +68,5 @@ class FramePairs {
   std::optional<Frame> previous_;
   std::size_t pairs_ = 0;
 };
-
-// One data-loader item: both images and the intrinsics layer as network input planes.
-struct NetworkInputs {
-  std::vector<float> img1, img2;  // 3 x H x W each
-  std::vector<float> intrinsic;   // 2 x H/4 x W/4
-};
-struct Intrinsics;  // camera.h
-NetworkInputs prepare_pair(const FramePair& pair, const Intrinsics& k, NetworkSize size, bool kitti);
 
 }  // namespace dytanvo

@@ -16,13 +16,16 @@ const weights::WeightEntry& entry_of_shape(const weights::WeightStore& store, co
 
 }  // namespace
 
-HostConv read_conv(const weights::WeightStore& store, const std::string& key) {
+HostConv read_conv(const weights::WeightStore& store, const std::string& key, int groups) {
   const auto& w = store.at(key + ".weight");
   if (w.shape.size() != 4)
     throw weights::WeightError(store.source_name() + ": '" + w.name + "' has shape " + weights::shape_to_string(w.shape) +
                                ", expected rank 4");
   HostConv c{key, int(w.shape[0]), int(w.shape[1]), int(w.shape[2]), int(w.shape[3]),
-             std::vector<float>(w.data.begin(), w.data.end()), {}};
+             std::vector<float>(w.data.begin(), w.data.end()), {}, groups};
+  if (groups < 1 || c.cout % groups != 0)
+    throw weights::WeightError(store.source_name() + ": '" + w.name + "' has " + std::to_string(c.cout) +
+                               " output channels, which " + std::to_string(groups) + " groups do not divide");
   // The bias's length is the manifest's to check: a transposed convolution's weight is read here
   // too ([in, out, kh, kw], its bias [out]).
   if (const auto* b = store.find(key + ".bias")) c.bias.assign(b->data.begin(), b->data.end());

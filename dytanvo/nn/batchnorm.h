@@ -11,11 +11,14 @@
 namespace dytanvo {
 
 // A convolution's weights on the host, as the planner takes them: [cout, cin / groups, kh, kw]
-// row-major and one bias per output channel (empty: none).
+// row-major and one bias per output channel (empty: none). The weight's shape does not say how
+// many groups a layer has: the network does.
 struct HostConv {
   std::string key;
   int cout = 0, cin_per_group = 0, kh = 0, kw = 0;
   std::vector<float> weight, bias;
+  int groups = 1;
+  int cin() const { return cin_per_group * groups; }
 };
 
 // BatchNorm2d's running statistics and affine parameters, per output channel.
@@ -24,8 +27,8 @@ struct BatchNormParams {
   float eps = 1e-5f;
 };
 
-// `<key>.weight` (rank 4) and `<key>.bias` if present.
-HostConv read_conv(const weights::WeightStore& store, const std::string& key);
+// `<key>.weight` (rank 4) and `<key>.bias` if present, of a convolution in `groups` groups.
+HostConv read_conv(const weights::WeightStore& store, const std::string& key, int groups = 1);
 // `<key>.weight`, `.bias`, `.running_mean`, `.running_var`, each of `channels` values.
 BatchNormParams read_batchnorm(const weights::WeightStore& store, const std::string& key, int channels,
                                float eps = 1e-5f);

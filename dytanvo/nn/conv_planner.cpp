@@ -58,8 +58,8 @@ ConvLayer ConvPlanner::load(const weights::WeightStore& store, const std::string
 
 ConvLayer ConvPlanner::load_with_batchnorm(const weights::WeightStore& store, const std::string& conv_key,
                                            const std::string& bn_key, int out_h, int out_w, int stride, int pad,
-                                           int dilation) {
-  const HostConv conv = read_conv(store, conv_key);
+                                           int dilation, int groups) {
+  const HostConv conv = read_conv(store, conv_key, groups);
   return load(fold_batchnorm(conv, read_batchnorm(store, bn_key, conv.cout)), out_h, out_w, stride, pad, dilation);
 }
 
@@ -74,7 +74,7 @@ ConvLayer ConvPlanner::load_shared(const weights::WeightStore& store, const std:
 
 ConvLayer ConvPlanner::load_choosing(const HostConv& conv, int out_h, int out_w, int stride, int pad, int dilation,
                                      bool shared_input) {
-  const rt::ops::Conv2dGeometry g{conv.kh, conv.kw, stride, stride, pad, pad, dilation, dilation, 1};
+  const rt::ops::Conv2dGeometry g{conv.kh, conv.kw, stride, stride, pad, pad, dilation, dilation, conv.groups};
   int tile = winograd_enabled_ && rt::ops::winograd_applies(g)
                  ? program_.context().tuning().winograd_tile(conv.cin_per_group, conv.cout, out_h * out_w,
                                                              program_.storage() == rt::Element::F16)
@@ -127,7 +127,7 @@ ConvLayer ConvPlanner::load_with_tile(const HostConv& conv, int out_h, int out_w
   const std::span<const float> weight = conv.weight, bias = conv.bias;
   ConvLayer layer;
   layer.cout = conv.cout;
-  layer.cin = conv.cin_per_group;
+  layer.cin = conv.cin();
   if (tile) {
     const int chunk = rt::ops::winograd_chunk_channels(out_h, out_w, layer.cin, g.dil_h, tile,
                                                        rt::ops::kWinogradMaxChunkBytes / rt::element_bytes(program_.storage()));

@@ -31,7 +31,7 @@ rt::ops::LinearWeights load_linear(rt::Program& program, const weights::WeightSt
 struct ConvLayer {
   std::optional<rt::ops::Conv2dWeights> direct;
   std::optional<rt::ops::WinogradWeights> winograd;
-  int cin = 0, cout = 0;
+  int cin = 0, cout = 0;  // all groups'
 };
 
 // Decides the path per layer and sizes the Winograd scratch that all of them share.
@@ -41,9 +41,10 @@ class ConvPlanner {
   // `out_h` x `out_w`: the layer's output size (the Winograd tiling depends on it).
   ConvLayer load(const weights::WeightStore& store, const std::string& key, int out_h, int out_w, int stride = 1,
                  int pad = 1, int dilation = 1);
-  // `conv_key` followed by the BatchNorm `bn_key` (eval, eps 1e-5), folded into one convolution.
+  // `conv_key` followed by the BatchNorm `bn_key` (eval, eps 1e-5), folded into one convolution
+  // of `groups` groups.
   ConvLayer load_with_batchnorm(const weights::WeightStore& store, const std::string& conv_key, const std::string& bn_key,
-                                int out_h, int out_w, int stride = 1, int pad = 1, int dilation = 1);
+                                int out_h, int out_w, int stride = 1, int pad = 1, int dilation = 1, int groups = 1);
   // A convolution from weights already on the host (e.g. folded, or made by the network).
   ConvLayer load(const HostConv& conv, int out_h, int out_w, int stride = 1, int pad = 1, int dilation = 1);
   // A 3x3 stride-1 layer (pad = dilation) that will read a shared input transform with others

@@ -3,14 +3,14 @@
 namespace dytanvo {
 
 rt::Tensor NetworkBuilder::make(rt::Shape shape, const std::string& name, rt::ops::ChannelLayout layout) {
-  if (!keep_) return program_.intermediate(shape, name);
-  rt::Tensor t = program_.persistent(shape, name);
-  kept_.push_back({name, t, layout});
+  if (!keep_) return program_.intermediate(shape, name).with_layout(layout);
+  rt::Tensor t = program_.persistent(shape, name).with_layout(layout);
+  kept_.push_back({name, t});
   return t;
 }
 
 void NetworkBuilder::keep(const std::string& name, const rt::Tensor& view, rt::ops::ChannelLayout layout) {
-  if (keep_) kept_.push_back({name, view, layout});
+  if (keep_) kept_.push_back({name, view.with_layout(layout)});
 }
 
 void NetworkBuilder::conv(const std::string& name, const rt::Tensor& x, const ConvLayer& layer, const rt::Tensor& out,

@@ -11,12 +11,11 @@
 
 namespace dytanvo {
 
-// A tensor a network exposes by name (its intermediates when kept, for parity tests), and the
-// order of its elements.
+// A tensor a network exposes by name (its intermediates when kept, for parity tests); the tensor
+// carries the order of its elements (rt::Tensor::layout).
 struct NamedTensor {
   std::string name;
   rt::Tensor tensor;
-  rt::ops::ChannelLayout layout = rt::ops::ChannelLayout::Planar;
 };
 using NamedTensors = std::vector<NamedTensor>;
 
@@ -31,7 +30,8 @@ class NetworkBuilder {
   ConvPlanner& convs() { return convs_; }
   bool keeping() const { return keep_; }
 
-  // An activation: from the arena, or persistent and kept under `name` when keeping intermediates.
+  // An activation whose elements come in `layout`: from the arena, or persistent and kept under
+  // `name` when keeping intermediates.
   rt::Tensor make(rt::Shape shape, const std::string& name,
                   rt::ops::ChannelLayout layout = rt::ops::ChannelLayout::Planar);
   // Exposes a view (e.g. a channel slice of a kept tensor) when keeping intermediates.

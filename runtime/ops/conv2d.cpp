@@ -65,7 +65,7 @@ uint32_t output_blocks(const Context& ctx, int cout_g) {
 
 // The conv2d_shuffle variant (see conv2d.comp) on CPU drivers: it needs compute-stage subgroup
 // shuffles and subgroups of 8 lanes or more that a workgroup fills (lanes 0-7 fetch a step's
-// weights for the others), and subgroup ballot (it claims its workgroups, shaders/balanced.glsl).
+// weights for the others), and subgroup ballot (it claims its workgroups, shaders/claimed_work.glsl).
 // GPUs keep the plain variant until measured.
 // DYTANVO_CONV_SHUFFLE=0|1 overrides.
 bool shuffle_weights(const Context& ctx, uint32_t local) {
@@ -254,7 +254,7 @@ void conv2d(Program& program, const std::string& name, const Tensor& x, const Co
             uint32_t(x.batch_stride()), uint32_t(out.batch_stride()), uint32_t(residual ? residual->batch_stride() : 0),
             f32_bits(epilogue.slope)};
   d.groups = extent.grid(split);
-  d.balanced = d.shader.starts_with("conv2d_shuffle");  // the variants that include shaders/balanced.glsl
+  d.claimable = d.shader.starts_with("conv2d_shuffle");  // the variants that include shaders/claimed_work.glsl
   d.loop_iterations = loop_passes(g.kh, g.kw, cin_g, flat_k);
   program.add(std::move(d));
 }

@@ -32,7 +32,7 @@ struct Conv2dWeights {
   Conv2dGeometry geometry;
 };
 
-// Whether `program`'s shaders store channel quads as pairs of 64-bit words (the _w64 variants,
+// Whether `program`'s shaders store channel quads as pairs of 64-bit words (the _wide variants,
 // rt::Tuning::wide_stores; fp32 programs only).
 bool wide_stores(const Program& program);
 

@@ -195,10 +195,10 @@ uint32_t texels_per_row(const Context& ctx, const Tensor& src, const Tiling& t) 
   return texels < n && texels <= 5 && src.offset_in_slot() % 4 == 0 ? uint32_t(texels) : 0u;
 }
 
-// The transforms' _w64 variants (CPU drivers) claim their work per subgroup (shaders/balanced.glsl).
+// The transforms' _wide variants (CPU drivers) claim their work per subgroup (shaders/claimed_work.glsl).
 // Their loops have constant bounds, which NIR unrolls; the bound allows for a few that it keeps.
 void claim_where_wide(Dispatch& d) {
-  d.balanced = d.shader.ends_with("_w64");
+  d.claimable = d.shader.ends_with("_wide");
   d.claim_subgroups = true;
   d.loop_iterations = 16;
 }

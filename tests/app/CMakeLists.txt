@@ -16,3 +16,10 @@ add_test(NAME dytanvo_conv_bench_versus_smoke
          COMMAND ${DYTANVO_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/check_conv_bench.py $<TARGET_FILE:dytanvo-conv-bench>
                  ${CMAKE_CURRENT_BINARY_DIR}/conv_bench_work)
 set_tests_properties(dytanvo_conv_bench_versus_smoke PROPERTIES LABELS gpu TIMEOUT 600)
+
+# `dytanvo run --save-depth` (MiDaS at 448x576 on the n448 frames) against the PyTorch reference.
+add_test(NAME dytanvo_run_depth_matches_reference
+         COMMAND ${DYTANVO_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/check_depth.py $<TARGET_FILE:dytanvo>
+                 ${CMAKE_BINARY_DIR}/fixtures/networks/n448 ${CMAKE_BINARY_DIR}/fixtures/networks/midas128
+                 ${CMAKE_CURRENT_BINARY_DIR}/depth_work)
+set_tests_properties(dytanvo_run_depth_matches_reference PROPERTIES LABELS gpu TIMEOUT 900)

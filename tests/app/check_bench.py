@@ -43,6 +43,23 @@ def main():
         check(abs(got.get("median", -1) - statistics.median(want)) < 1e-9, label + ": their median")
     for stage in ("matching", "pose1", "end to end, 1 iteration (wall)"):
         check(result["stages"].get(stage, {}).get("torch_ms", 0) > 0, stage + ": PyTorch's time beside ours")
+    check_midas(binary, work, env)
+
+
+def check_midas(binary, work, env):
+    out = os.path.join(work, "bench_midas.json")
+    p = subprocess.run([binary, "--threads", "2", "--size", "320x576", "--pairs", "1", "--warmup", "0", "--peers",
+                        "--midas", "--midas-size", "64x96", "--json", out], capture_output=True, text=True, env=env)
+    print(p.stdout)
+    check(p.returncode == 0, "dytanvo-bench --midas exits 0 (stderr: %s)" % p.stderr.strip()[-400:])
+    if p.returncode != 0:
+        return
+    m = json.load(open(out)).get("midas", {})
+    check(m.get("median_ms", 0) > 0 and m.get("torch_ms", 0) > 0, "midas: our time and PyTorch's")
+    check(abs(m.get("macs", 0) - 181.026e9 * (64 * 96) / (448 * 576)) < 0.01 * 181.026e9 * (64 * 96) / (448 * 576),
+          "midas: the spec's multiply-adds, scaled to 64x96")
+    check(m.get("weight_bytes", 0) > 4 * 105e6 and m.get("activation_bytes", 0) > 0, "midas: weight and activation bytes")
+    check("midas 64x96" in p.stdout, "midas row in the table")
 
 
 if __name__ == "__main__":

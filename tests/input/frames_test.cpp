@@ -8,6 +8,7 @@
 
 #include "dytanvo/input/camera.h"
 #include "dytanvo/input/frames.h"
+#include "dytanvo/input/network_inputs.h"
 #include "dytanvo/input/input_error.h"
 #include "input_fixtures.h"
 

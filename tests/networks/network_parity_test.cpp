@@ -40,7 +40,7 @@ std::string fixture(const std::string& set, const std::string& file) {
 // A kept intermediate's values in NCHW order, whatever its layout.
 std::vector<float> read_planar(rt::Program& program, const NamedTensor& kept) {
   const auto got = program.read(kept.tensor);
-  return kept.layout == rt::ops::ChannelLayout::ChannelQuads ? quads_to_planar(got, kept.tensor.shape()) : got;
+  return kept.tensor.layout() == rt::ops::ChannelLayout::ChannelQuads ? quads_to_planar(got, kept.tensor.shape()) : got;
 }
 
 double tolerance_for(const std::string& name) {

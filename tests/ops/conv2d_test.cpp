@@ -191,7 +191,7 @@ TEST_P(WinogradTest, QuadInputAndOutputMatchPyTorch) {
   if (!check_quads(name, tile)) GTEST_SKIP() << name << ": channels do not fill quads";
 }
 
-// The plain store variants, which GPUs run, where the CPU driver here picks the _w64 ones
+// The plain store variants, which GPUs run, where the CPU driver here picks the _wide ones
 // (runtime/ops/variants.h): every store path of the transforms and the GEMM once more, on the
 // small fixtures.
 TEST_F(GpuTest, WinogradPlainStoreVariantsMatchPyTorch) {
@@ -311,7 +311,7 @@ TEST_F(GpuTest, WinogradRejectsUnknownTile) {
   EXPECT_THROW(rt::ops::winograd_weights(program, "conv", weight, {}, 4, 3, 3, 1, 8), rt::RuntimeError);
 }
 
-// Claimed work (Dispatch::balanced, shaders/balanced.glsl) on CPU drivers: every replay claims
+// Claimed work (Dispatch::claimable, shaders/claimed_work.glsl) on CPU drivers: every replay claims
 // the whole grid again (sentinels planted before each run must all be overwritten), and the
 // result is bit for bit the plain grid's. Runs `record` twice with and twice without claims;
 // returns the claimed and the plain output, or nothing where `claims` says the claimed program
@@ -321,7 +321,7 @@ std::optional<std::pair<std::vector<float>, std::vector<float>>> claimed_and_pla
     const std::function<bool(const rt::Program&)>& claims) {
   std::vector<float> results[2];
   for (bool claimed : {true, false}) {
-    rt::ScopedTuning balanced(context, "DYTANVO_BALANCED", claimed ? "1" : "0");
+    rt::ScopedTuning work(context, "DYTANVO_CLAIMED_WORK", claimed ? "1" : "0");
     rt::Program program(context, "conv2d_claims");
     rt::Tensor x = program.persistent(c.shape("x"), "x");
     GuardedOutput out = guarded_output(program, c.shape("expected"), "y");
@@ -331,7 +331,7 @@ std::optional<std::pair<std::vector<float>, std::vector<float>>> claimed_and_pla
     for (size_t i = 0; i < program.dispatch_count(); ++i) claiming += program.claiming_workgroups(i) ? 1 : 0;
     if (claimed && !claims(program)) return std::nullopt;
     if (!claimed) {
-      EXPECT_EQ(claiming, 0u) << "DYTANVO_BALANCED=0 still claims";
+      EXPECT_EQ(claiming, 0u) << "DYTANVO_CLAIMED_WORK=0 still claims";
     }
     program.write(x, c.floats("x"));
     for (int run = 0; run < 2; ++run) {

@@ -9,7 +9,7 @@
 
 #include "runtime/error.h"
 
-#include "support/test_support.h"
+#include "support/op_check.h"
 
 namespace dytanvo::test {
 namespace {
@@ -46,13 +46,33 @@ void check_correlation(const std::string& name, const std::string& what, bool wh
   if (timed) print_best_time(program, "correlation " + name + what + " " + fs.str() + " -> " + ys.str());
 }
 
-TEST_P(CorrelationTest, MatchesPyTorch) { check_correlation(GetParam(), ""); }
+// Into a guarded channel slice, in every variant the device runs (op_check.h).
+TEST_P(CorrelationTest, MatchesPyTorch) {
+  const FixtureCase c = load_case("correlation", GetParam());
+  const auto& p = c.params;
+  const int fb = p["f_before"], fa = p["f_after"];
+  OpCheck check;
+  check.inputs = {"f1", "f2"};
+  check.make_input = [&](rt::Program& program, const std::string& name, rt::Shape s) {
+    const int before = name == "f1" ? fb : fa, after = name == "f1" ? fa : 0;
+    return program.persistent({s.n, s.c + before + after, s.h, s.w}, name).channels(before, s.c);
+  };
+  check.outputs = {"expected"};
+  check.output_slices["expected"] = {p["slice_before"], p["slice_after"]};
+  check.record = [&](rt::Program& program, const Tensors& in, const Tensors& out) {
+    rt::ops::CorrelationOptions options;
+    options.max_displacement = p["d"];
+    options.epilogue = {fixture_activation(p["act"]), p["slope"]};
+    rt::ops::correlation(program, "corr", in.at("f1"), in.at("f2"), out.at("expected"), options);
+  };
+  check.rtol = kRtol;
+  check_op(c, check, GetParam());
+}
 
-// The plain store variant, which GPUs run, where the CPU driver here picks the _w64 one
-// (runtime/ops/variants.h).
+// Whole outputs with the plain store variant, which GPUs run, where the CPU driver here picks the
+// _wide one (runtime/ops/variants.h).
 TEST_P(CorrelationTest, MatchesPyTorchWithPlainStores) {
   rt::ScopedTuning plain(context(), "DYTANVO_WIDE_STORES", "0");
-  check_correlation(GetParam(), " (plain stores)");
   check_correlation(GetParam(), " (plain stores, whole output)", true);
 }
 

@@ -3,16 +3,15 @@
 // Tolerance: 1e-5 of the output's largest magnitude (the kernel reproduces the reference's
 // float32 steps, so in practice it agrees to an ulp); the 0/1 mask must match exactly,
 // including at flows constructed to land on the 0.9999 threshold and on the borders.
-// pwc_* cases also report the device time of the dispatch (best of 5 runs).
 #include "runtime/ops/warp.h"
 
-#include <algorithm>
-#include <cmath>
-#include <iostream>
+#include <map>
+#include <string>
+#include <utility>
 
 #include "runtime/error.h"
 
-#include "support/test_support.h"
+#include "support/op_check.h"
 
 namespace dytanvo::test {
 namespace {
@@ -21,45 +20,50 @@ constexpr double kRtol = 1e-5;
 
 class WarpTest : public GpuTest, public ::testing::WithParamInterface<std::string> {};
 
+// Every variant the device runs (op_check.h); inputs and outputs as channel slices of wider
+// tensors where the case says so.
 TEST_P(WarpTest, MatchesPyTorch) {
   const FixtureCase c = load_case("warp", GetParam());
   const auto& p = c.params;
-  const rt::Shape xs = c.shape("x"), ms = c.shape("expected_mask");
-  const bool timed = GetParam().rfind("pwc_warp", 0) == 0;
   const bool write_mask = p["write_mask"];
-  const int xb = p["x_before"], xa = p["x_after"], fb = p["f_before"], fa = p["f_after"];
+  const std::map<std::string, std::pair<int, int>> input_slices = {{"x", {p["x_before"], p["x_after"]}},
+                                                                   {"flow", {p["f_before"], p["f_after"]}}};
+  OpCheck check;
+  check.inputs = {"x", "flow"};
+  check.make_input = [&](rt::Program& program, const std::string& name, rt::Shape s) {
+    const auto [before, after] = input_slices.at(name);
+    return program.persistent({s.n, s.c + before + after, s.h, s.w}, name).channels(before, s.c);
+  };
+  check.outputs = {"expected"};
+  check.output_slices["expected"] = {p["slice_before"], p["slice_after"]};
+  if (write_mask) {
+    check.outputs.push_back("expected_mask");  // 0/1: any difference exceeds the tolerance
+    check.output_slices["expected_mask"] = {1, 0};
+  }
+  check.record = [&](rt::Program& program, const Tensors& in, const Tensors& out) {
+    rt::ops::WarpOptions options;
+    options.scale = p["scale"];
+    options.mode = p["mode"] == "rigid" ? rt::ops::WarpMode::Rigidmask : rt::ops::WarpMode::Pwc;
+    if (write_mask) options.mask_out = &out.at("expected_mask");
+    rt::ops::warp(program, "warp", in.at("x"), in.at("flow"), out.at("expected"), options);
+  };
+  check.rtol = kRtol;  // not in fp16: flows rounded to half move samples across the mask's 0.9999
+  check_op(c, check, GetParam());
+}
 
-  rt::Program program(context(), "warp_test");
-  rt::Tensor x = program.persistent({xs.n, xs.c + xb + xa, xs.h, xs.w}, "x").channels(xb, xs.c);
-  rt::Tensor flow = program.persistent({xs.n, 2 + fb + fa, xs.h, xs.w}, "flow").channels(fb, 2);
-  GuardedOutput out = guarded_output(program, xs, "warped", p["slice_before"], p["slice_after"]);
-  GuardedOutput mask = guarded_output(program, ms, "mask", 1, 0);
-  rt::ops::WarpOptions options;
-  options.scale = p["scale"];
-  options.mode = p["mode"] == "rigid" ? rt::ops::WarpMode::Rigidmask : rt::ops::WarpMode::Pwc;
-  if (write_mask) options.mask_out = &mask.view;
-  rt::ops::warp(program, "warp", x, flow, out.view, options);
-  program.finalize(timed);
-  program.write(x, c.floats("x"));
-  program.write(flow, c.floats("flow"));
-  plant_sentinels(program, out);
+// Without mask_out the mask is not written.
+TEST_F(GpuTest, WarpWritesNoMaskUnlessAsked) {
+  rt::Program program(context(), "warp_no_mask");
+  rt::Tensor x = program.persistent({1, 8, 5, 6}, "x"), flow = program.persistent({1, 2, 5, 6}, "flow");
+  rt::Tensor out = program.persistent({1, 8, 5, 6}, "out");
+  GuardedOutput mask = guarded_output(program, {1, 1, 5, 6}, "mask", 1, 0);
+  rt::ops::warp(program, "warp", x, flow, out);
+  program.finalize();
+  program.write(x, std::vector<float>(8 * 30, 1.0f));
+  program.write(flow, std::vector<float>(2 * 30, 0.5f));
   plant_sentinels(program, mask);
   program.run();
-  expect_close(read_checked(program, out), c.floats("expected"), kRtol, GetParam());
-  const auto got_mask = read_checked(program, mask);
-  if (write_mask) {
-    const auto want_mask = c.floats("expected_mask");
-    size_t differ = 0;
-    for (size_t i = 0; i < want_mask.size(); ++i) {
-      const bool same = std::isnan(want_mask[i]) ? std::isnan(got_mask[i]) : got_mask[i] == want_mask[i];
-      if (!same && differ++ < 5)
-        ADD_FAILURE() << GetParam() << ": mask element " << i << " gpu=" << got_mask[i] << " ref=" << want_mask[i];
-    }
-    EXPECT_EQ(differ, 0u) << GetParam() << ": mask elements differ";
-  } else {
-    for (float v : got_mask) EXPECT_EQ(v, kSentinel) << "mask written although not requested";
-  }
-  if (timed) print_best_time(program, "warp " + GetParam() + " " + xs.str());
+  for (float v : read_checked(program, mask)) EXPECT_EQ(v, kSentinel) << "mask written although not requested";
 }
 
 // The same cases with the output in channel quads (the decoder's f2 for the correlation), where
@@ -89,7 +93,7 @@ TEST_P(WarpTest, WritesChannelQuads) {
   check_quads(GetParam(), " (quads)");
 }
 
-// The plain store variant, which GPUs run, where the CPU driver here picks the _w64 one
+// The plain store variant, which GPUs run, where the CPU driver here picks the _wide one
 // (runtime/ops/variants.h).
 TEST_P(WarpTest, WritesChannelQuadsWithPlainStores) {
   if (load_case("warp", GetParam()).shape("x").c % 4 != 0) GTEST_SKIP() << "channels do not fill quads";

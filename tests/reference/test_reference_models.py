@@ -24,6 +24,7 @@ import pose_ref  # noqa: E402
 import preprocess_ref as pp  # noqa: E402
 import pwc_ref  # noqa: E402
 import safetensors_io as st  # noqa: E402
+from selfcheck import run_checks  # noqa: E402
 
 SPEC_DIR = os.environ.get("DYTANVO_SPEC_DIR", "/work/shared/spec")
 torch.set_num_threads(1)
@@ -498,38 +499,8 @@ def check_fixture_dir(d):
 
 
 def main(argv):
-    sel = None
-    fixture = None
-    if "-k" in argv:
-        sel = argv[argv.index("-k") + 1]
-    if "--fixture" in argv:
-        fixture = argv[argv.index("--fixture") + 1]
     tests = [(n, f) for n, f in sorted(globals().items()) if n.startswith("test_") and callable(f)]
-    failed = 0
-    for name, fn in tests:
-        if sel and sel not in name:
-            continue
-        t = time.time()
-        try:
-            fn()
-            print("PASS %-40s %.1fs" % (name, time.time() - t))
-        except Exception as e:  # noqa: BLE001
-            failed += 1
-            import traceback
-            traceback.print_exc()
-            print("FAIL %-40s %r" % (name, e))
-    if fixture:
-        t = time.time()
-        try:
-            check_fixture_dir(fixture)
-            print("PASS %-40s %.1fs" % ("fixture " + fixture, time.time() - t))
-        except Exception as e:  # noqa: BLE001
-            failed += 1
-            import traceback
-            traceback.print_exc()
-            print("FAIL fixture %r" % (e,))
-    print("%d failed" % failed)
-    return 1 if failed else 0
+    return run_checks(tests, argv, check_fixture_dir)
 
 
 if __name__ == "__main__":

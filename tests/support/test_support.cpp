@@ -50,6 +50,15 @@ rt::Shape FixtureCase::shape(const std::string& tensor) const {
   return {dims[0], dims[1], dims[2], dims[3]};
 }
 
+rt::Dims FixtureCase::dims(const std::string& tensor) const {
+  const auto* t = file.find(tensor);
+  if (!t) throw std::runtime_error("fixture " + name + " has no tensor '" + tensor + "'");
+  if (t->shape.empty() || t->shape.size() > size_t(rt::kMaxRank))
+    throw std::runtime_error("fixture tensor '" + tensor + "' has rank " + std::to_string(t->shape.size()) +
+                             ", expected 1 to " + std::to_string(rt::kMaxRank));
+  return rt::Dims(t->shape);
+}
+
 std::vector<std::string> case_names(const std::string& op) {
   std::ifstream in(std::string(DYTANVO_FIXTURE_DIR) + "/" + op + "/cases.txt");
   std::vector<std::string> names;

@@ -39,6 +39,7 @@ struct FixtureCase {
   bool has(const std::string& tensor) const { return file.find(tensor) != nullptr; }
   std::vector<float> floats(const std::string& tensor) const;
   rt::Shape shape(const std::string& tensor) const;  // 1-4 dims, right-aligned into NCHW
+  rt::Dims dims(const std::string& tensor) const;    // any rank 1-6, as stored
 };
 
 std::vector<std::string> case_names(const std::string& op);

@@ -1,0 +1,60 @@
+#include "dytanvo/app/run_outputs.h"
+
+#include <cstdio>
+
+#include "dytanvo/eval/trajectory_io.h"
+#include "dytanvo/output/depth_io.h"
+#include "dytanvo/output/flow_io.h"
+#include "dytanvo/output/mask_io.h"
+
+namespace dytanvo::app {
+
+namespace fs = std::filesystem;
+
+Outputs open_outputs(const RunOptions& o) {
+  Outputs out;
+  out.dir = o.out;
+  std::error_code ec;
+  fs::create_directories(out.dir, ec);
+  if (ec) throw UsageError("--out " + o.out + ": cannot create the folder: " + ec.message());
+  if (o.save_flow) fs::create_directories(out.dir / "flow");
+  if (o.save_mask) fs::create_directories(out.dir / "mask");
+  if (o.save_depth) fs::create_directories(out.dir / "depth");
+  out.depth = o.save_depth;
+  out.flow = o.save_flow;
+  out.mask = o.save_mask;
+  out.motions.open(out.dir / "motions.txt", std::ios::trunc);
+  if (!out.motions) throw UsageError("--out " + o.out + ": cannot write motions.txt");
+  return out;
+}
+
+void write_motion_line(std::ofstream& out, const std::vector<float>& m) {
+  char line[256];
+  std::snprintf(line, sizeof line, "%.9g %.9g %.9g %.9g %.9g %.9g\n", m[0], m[1], m[2], m[3], m[4], m[5]);
+  out << line;
+  out.flush();  // a later failure must not lose this pair
+}
+
+void save_pair_files(const Outputs& out, size_t pair, const PairResult& r, const cv::Mat& mask, int h, int w) {
+  const std::string stem = flow_file_stem(pair);
+  if (out.flow) {
+    const cv::Mat flow = flow_from_network_planes(r.flow.data(), h, w);
+    write_flow_npy((out.dir / "flow" / (stem + ".npy")).string(), flow);
+    write_flow_png((out.dir / "flow" / (stem + ".png")).string(), flow);
+  }
+  if (out.mask) write_mask_png((out.dir / "mask" / (stem + ".png")).string(), mask);
+}
+
+void save_depth_files(const Outputs& out, size_t pair, const std::vector<float>& depth, int h, int w) {
+  const std::string stem = flow_file_stem(pair);
+  write_depth_npy((out.dir / "depth" / (stem + ".npy")).string(), depth.data(), h, w);
+  write_depth_png((out.dir / "depth" / (stem + ".png")).string(), depth.data(), h, w);
+}
+
+void write_trajectories(const fs::path& dir, const std::vector<Motion>& motions) {
+  const auto poses = compose_trajectory(motions);
+  write_tartan_air_poses(dir / "trajectory.txt", poses);
+  write_tum_poses(dir / "trajectory_tum.txt", poses);
+}
+
+}  // namespace dytanvo::app

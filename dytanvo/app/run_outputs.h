@@ -1,0 +1,34 @@
+// What `dytanvo run` writes into --out: motions.txt line by line as pairs are computed (flushed,
+// so a later failure keeps them), the per-pair flow and mask files, the trajectories.
+#pragma once
+
+#include <filesystem>
+#include <fstream>
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+#include "dytanvo/app/run_options.h"
+#include "dytanvo/eval/geometry.h"
+#include "dytanvo/odometry.h"
+
+namespace dytanvo::app {
+
+struct Outputs {
+  std::filesystem::path dir;
+  std::ofstream motions;
+  bool flow = false, mask = false, depth = false;
+};
+
+// Creates --out (and its flow/, mask/ where asked) and opens motions.txt; UsageError otherwise.
+Outputs open_outputs(const RunOptions& o);
+// One "tx ty tz rx ry rz" line, flushed.
+void write_motion_line(std::ofstream& out, const std::vector<float>& m);
+// flow/NNNNNN.npy and .png, mask/NNNNNN.png, where asked.
+void save_pair_files(const Outputs& out, size_t pair, const PairResult& r, const cv::Mat& mask, int h, int w);
+// depth/NNNNNN.npy and .png (h x w inverse depth).
+void save_depth_files(const Outputs& out, size_t pair, const std::vector<float>& depth, int h, int w);
+// trajectory.txt (TartanAir) and trajectory_tum.txt.
+void write_trajectories(const std::filesystem::path& dir, const std::vector<Motion>& motions);
+
+}  // namespace dytanvo::app
