@@ -54,8 +54,9 @@ nlohmann::json print_midas_stage(rt::Context& ctx, const std::string& size, int 
               j["weight_bytes"].get<double>() / 1048576.0, j["activation_bytes"].get<double>() / 1048576.0);
   for (const auto& [shader, ms] : j["shader_ms"].items())
     std::printf("  midas device time in %-28s %10.1f ms\n", shader.c_str(), ms.get<double>());
-  for (const auto& d : j["top_dispatches"])
-    std::printf("  midas dispatch %-40s %10.1f ms\n", d["name"].get<std::string>().c_str(), d["ms"].get<double>());
+  for (size_t i = 0; i < std::min<size_t>(12, j["dispatches"].size()); ++i)
+    std::printf("  midas dispatch %-52s %10.1f ms\n", j["dispatches"][i]["name"].get<std::string>().c_str(),
+                j["dispatches"][i]["ms"].get<double>());
   j["median_ms"] = s.median, j["min_ms"] = s.min, j["max_ms"] = s.max, j["gflops"] = 2 * macs / (s.median * 1e6);
   return j;
 }

@@ -73,12 +73,11 @@ nlohmann::json time_midas(rt::Context& ctx, const MidasStageOptions& o) {
   if (ctx.info().timestamps)
     for (const auto& d : program.timings()) shader_ms[d.shader] += d.ms, dispatches.push_back({d.ms, d.name});
   std::sort(dispatches.rbegin(), dispatches.rend());
-  nlohmann::json top = nlohmann::json::array();
-  for (size_t i = 0; i < std::min<size_t>(12, dispatches.size()); ++i)
-    top.push_back({{"name", dispatches[i].second}, {"ms", dispatches[i].first}});
+  nlohmann::json top = nlohmann::json::array();  // every dispatch, costliest first
+  for (const auto& [ms, name] : dispatches) top.push_back({{"name", name}, {"ms", ms}});
   nlohmann::json j = {{"ms", ms}, {"macs", net.macs()}, {"weight_bytes", program.constant_bytes()},
                       {"activation_bytes", program.arena_bytes() + program.dedicated_bytes()},
-                      {"shader_ms", shader_ms}, {"top_dispatches", top}};
+                      {"shader_ms", shader_ms}, {"dispatches", top}};
   if (o.peer) {
     const nlohmann::json request = {{"threads", o.threads}, {"height", o.height}, {"width", o.width},
                                     {"runs", o.runs}, {"warmup", o.warmup}};

@@ -15,11 +15,6 @@ namespace dytanvo::rt {
 class Context;
 class HugePageMapping;
 
-// What a device buffer is created for: tensors bound as storage buffers and texel buffers, and
-// copies to and from staging buffers.
-constexpr VkBufferUsageFlags kDeviceBufferUsage = VK_BUFFER_USAGE_TRANSFER_SRC_BIT | VK_BUFFER_USAGE_TRANSFER_DST_BIT |
-                                                  VK_BUFFER_USAGE_STORAGE_BUFFER_BIT |
-                                                  VK_BUFFER_USAGE_UNIFORM_TEXEL_BUFFER_BIT;
 // Device buffers from this size on are imported host memory where the device allows it
 // (DeviceInfo::host_pointer_import): rounded up to whole 2 MiB pages, smaller ones would waste
 // too much.

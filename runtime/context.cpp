@@ -9,7 +9,6 @@
 #include <iostream>
 #include <thread>
 
-#include "runtime/buffer.h"
 #include "runtime/error.h"
 #include "runtime/host_memory.h"
 #include "runtime/kernel.h"
@@ -392,7 +391,7 @@ uint32_t Context::host_pointer_memory_types(void* pointer) const {
 const Kernel& Context::kernel(const KernelDesc& desc) {
   const std::string key = desc.key();
   auto it = kernels_.find(key);
-  if (it == kernels_.end()) it = kernels_.emplace(key, std::make_unique<Kernel>(*this, desc)).first;
+  if (it == kernels_.end()) it = kernels_.emplace(key, std::make_unique<Kernel>(device_, pipeline_cache_, desc)).first;
   return *it->second;
 }
 

@@ -20,6 +20,12 @@ namespace dytanvo::rt {
 class Kernel;
 struct KernelDesc;
 
+// What a device buffer is created for: tensors bound as storage buffers and texel buffers, and
+// copies to and from staging buffers.
+constexpr VkBufferUsageFlags kDeviceBufferUsage = VK_BUFFER_USAGE_TRANSFER_SRC_BIT | VK_BUFFER_USAGE_TRANSFER_DST_BIT |
+                                                  VK_BUFFER_USAGE_STORAGE_BUFFER_BIT |
+                                                  VK_BUFFER_USAGE_UNIFORM_TEXEL_BUFFER_BIT;
+
 struct ContextOptions {
   // Device choice: an index into the enumeration or a case-insensitive name substring.
   // Empty: $DYTANVO_DEVICE, else discrete GPU, integrated GPU, other, CPU (lavapipe).

@@ -1,6 +1,5 @@
 #include "runtime/kernel.h"
 
-#include "runtime/context.h"
 #include "runtime/error.h"
 #include "runtime/shader_registry.h"
 
@@ -15,7 +14,7 @@ std::string KernelDesc::key() const {
   return k;
 }
 
-Kernel::Kernel(Context& ctx, const KernelDesc& desc) : device_(ctx.device()), desc_(desc) {
+Kernel::Kernel(VkDevice device, VkPipelineCache cache, const KernelDesc& desc) : device_(device), desc_(desc) {
   const std::string variant = desc.variant();
   auto words = shaders::find(variant);
   if (words.empty()) throw RuntimeError("no embedded shader named '" + variant + "' (shaders/" + desc.shader + ".comp)");
@@ -58,7 +57,7 @@ Kernel::Kernel(Context& ctx, const KernelDesc& desc) : device_(ctx.device()), de
   pi.stage.pName = "main";
   pi.stage.pSpecializationInfo = &spec;
   pi.layout = layout_;
-  vk_check(vkCreateComputePipelines(device_, ctx.pipeline_cache(), 1, &pi, nullptr, &pipeline_),
+  vk_check(vkCreateComputePipelines(device_, cache, 1, &pi, nullptr, &pipeline_),
            "vkCreateComputePipelines" + what);
 }
 

@@ -13,8 +13,6 @@
 
 namespace dytanvo::rt {
 
-class Context;
-
 struct KernelDesc {
   std::string shader;                   // shaders/<shader>.comp
   uint32_t bindings = 1;                // buffers at bindings 0..bindings-1
@@ -32,7 +30,8 @@ struct KernelDesc {
 
 class Kernel {
  public:
-  Kernel(Context& ctx, const KernelDesc& desc);
+  // Compiles `desc` on `device`, through `cache` (the context's pipeline cache, or none).
+  Kernel(VkDevice device, VkPipelineCache cache, const KernelDesc& desc);
   ~Kernel();
   Kernel(const Kernel&) = delete;
   Kernel& operator=(const Kernel&) = delete;
