@@ -102,6 +102,7 @@ MidasNet::MidasNet(rt::Program& program, const weights::WeightStore& store, int 
     if (r < 3) fusions_[r].unit1 = unit(1);
     fusions_[r].unit2 = unit(2);
   }
+  for (int s = 0; s < 4; ++s) stage_quads_[s] = rn_[s].winograd.has_value();
   head_[0] = convs.load(store, "scratch.output_conv.0", h / 2, w / 2);
   load_head_conv2(store, h, w, head_chunk_bytes ? head_chunk_bytes : program.context().info().max_storage_buffer_range / 4);
   head_[1] = convs.load(store, "scratch.output_conv.4", h, w, 1, 0);
@@ -119,23 +120,27 @@ void MidasNet::load_head_conv2(const weights::WeightStore& store, int h, int w, 
     head_conv2_.push_back(nn_.convs().load(chunk == conv.cin_per_group ? conv : channel_share(conv, c0, chunk, c0 == 0), h, w));
 }
 
+// The tensors carry their layouts (a residual's is the output's).
 void MidasNet::conv(const std::string& name, const Tensor& x, const ConvLayer& layer, const Tensor& out, bool relu,
                     const Tensor* residual) {
-  nn_.conv(name, x, layer, out, relu_if(relu), residual);
+  nn_.conv(name, x, layer, out, relu_if(relu), residual, {x.layout(), out.layout()});
 }
 
 // out = ReLU(BN3(conv3(ReLU(BN2(conv2(ReLU(BN1(conv1(x))))))) + identity), BN folded; the add
 // and the ReLU are conv3's epilogue.
+// In a stage_quads_ stage everything but conv1's output (the padded grouped conv2 reads planar
+// inputs) is in channel quads: the 1x1 layers then fetch 4 channels of a pixel per texel.
 void MidasNet::bottleneck(const Bottleneck& b, const Tensor& x, int width, const Tensor& y, const std::string& name) {
   const Shape in = x.shape(), out = y.shape();
+  const auto layout = y.layout();
   Tensor identity = x;
   if (b.downsample) {
-    identity = program_.intermediate(out, name + ".downsample");
+    identity = program_.intermediate(out, name + ".downsample").with_layout(layout);
     conv(name + ".downsample", x, *b.downsample, identity, false);
   }
   Tensor y1 = program_.intermediate({1, width, in.h, in.w}, name + ".conv1");
   conv(name + ".conv1", x, b.conv1, y1, true);
-  Tensor y2 = program_.intermediate({1, width, out.h, out.w}, name + ".conv2");
+  Tensor y2 = program_.intermediate({1, width, out.h, out.w}, name + ".conv2").with_layout(layout);
   conv(name + ".conv2", y1, b.conv2, y2, true);
   conv(name + ".conv3", y2, b.conv3, y, true, &identity);
 }
@@ -146,8 +151,9 @@ Tensor MidasNet::encoder_stage(int s, Tensor x, const std::string& tag) {
     const std::string name = tag + "." + st.prefix + "." + std::to_string(b);
     const int stride = stages_[s][b].stride;
     const Shape out{1, 4 * st.planes, x.h() / stride, x.w() / stride};
-    Tensor y = b + 1 == st.blocks ? nn_.make(out, "layer_" + std::to_string(s + 1))
-                                  : program_.intermediate(out, name + ".out");
+    const auto layout = stage_quads_[s] ? rt::ops::ChannelLayout::ChannelQuads : rt::ops::ChannelLayout::Planar;
+    Tensor y = b + 1 == st.blocks ? nn_.make(out, "layer_" + std::to_string(s + 1), layout)
+                                  : program_.intermediate(out, name + ".out").with_layout(layout);
     bottleneck(stages_[s][b], x, 4 * st.planes, y, name);
     x = y;
   }

@@ -74,6 +74,9 @@ class MidasNet {
   std::vector<ConvLayer> head_conv2_;  // output_conv.2 by input-channel chunk (the bias in the first)
   int head_chunk_channels_ = 0;
   std::vector<int> stage_segments_;
+  // A stage's activations in channel quads (see MidasNet::bottleneck) where its output's reader,
+  // the stage's *_rn projection, takes them: a Winograd layer (a direct 3x3 reads planar inputs).
+  std::array<bool, 4> stage_quads_{};
 };
 
 }  // namespace dytanvo

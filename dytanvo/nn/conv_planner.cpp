@@ -142,10 +142,9 @@ ConvLayer ConvPlanner::load_with_tile(const HostConv& conv, int out_h, int out_w
 void ConvPlanner::record(const std::string& name, const rt::Tensor& x, const ConvLayer& layer, const rt::Tensor& out,
                         rt::ops::Epilogue epilogue, const rt::Tensor* residual, const rt::ops::WinogradLayout& layout) {
   using rt::ops::ChannelLayout;
-  if (layer.direct) {
-    if (layout.input != ChannelLayout::Planar)
-      throw rt::RuntimeError(name + ": the direct convolution takes a planar input here");
+  if (layer.direct) {  // channel-quad inputs where unpadded (conv2d refuses the rest)
     rt::ops::Conv2dLayout direct_layout;
+    direct_layout.input = layout.input;
     direct_layout.output = layout.output;
     return rt::ops::conv2d(program_, name, x, *layer.direct, out, epilogue, residual, direct_layout);
   }

@@ -74,7 +74,7 @@ class ConvPlanner {
     return double(input.n) * input.h * input.w * phases.cin * (phases.cout / 4) * 16;
   }
   // Records one convolution; call after the last load(). `layout`: of the input and output (a
-  // direct layer, whose padded taps read planar inputs, may still write channel quads).
+  // direct layer reads channel quads only where unpadded; it may write them whatever its taps).
   void record(const std::string& name, const rt::Tensor& x, const ConvLayer& layer, const rt::Tensor& out,
               rt::ops::Epilogue epilogue, const rt::Tensor* residual = nullptr,
               const rt::ops::WinogradLayout& layout = {});

@@ -40,6 +40,17 @@ struct MidasFixture {
   }
 };
 
+bool in_quads(const rt::Tensor& t) { return t.layout() == rt::ops::ChannelLayout::ChannelQuads; }
+
+// A kept tensor's values in NCHW order, whatever its layout, and back.
+std::vector<float> read_planar(rt::Program& program, const rt::Tensor& t) {
+  const auto v = program.read(t);
+  return in_quads(t) ? quads_to_planar(v, t.shape()) : v;
+}
+void write_planar(rt::Program& program, const rt::Tensor& t, const std::vector<float>& planar) {
+  program.write(t, in_quads(t) ? planar_to_quads(planar, t.shape()) : planar);
+}
+
 struct Recorded {
   rt::Program program;
   MidasNet net;
@@ -75,15 +86,16 @@ TEST_F(MidasParity, EachStageMatchesPyTorchWithTeacherForcing) {
   for (size_t s = 0; s < kStageOutputs.size(); ++s) {
     // Everything earlier stages computed, as the reference computed it.
     for (size_t e = 0; e < s; ++e)
-      for (const auto& name : kStageOutputs[e]) r.program.write(r.kept.at(name), fx.floats(fx.ref, name));
+      for (const auto& name : kStageOutputs[e]) write_planar(r.program, r.kept.at(name), fx.floats(fx.ref, name));
     r.program.run(r.net.stage_segments()[s]);
     for (const auto& name : kStageOutputs[s])
-      expect_close(r.program.read(r.kept.at(name)), fx.floats(fx.ref, name), kStageRtol, "MiDaS " + name);
+      expect_close(read_planar(r.program, r.kept.at(name)), fx.floats(fx.ref, name), kStageRtol, "MiDaS " + name);
   }
 }
 
 TEST_F(MidasParity, WholeNetworkMatchesPyTorch) {
   Recorded r(store, h(), w());
+  EXPECT_EQ(in_quads(r.kept.at("layer_1")), context().tuning().winograd) << "the encoder's layout";
   r.program.write(r.net.input(), fx.floats(fx.input, "input"));
   r.program.run();
   const auto got = r.program.read(r.out);
@@ -103,6 +115,16 @@ TEST_F(MidasParity, HeadInChannelChunksMatchesPyTorch) {
   r.program.run();
   expect_close(r.program.read(r.kept.at("head_2")), fx.floats(fx.ref, "head_2"), kOutputRtol, "MiDaS head_2 (chunked)");
   expect_close(r.program.read(r.out), fx.floats(fx.ref, "out"), kOutputRtol, "MiDaS output (chunked)");
+}
+
+// Without Winograd (the GPU default until measured) the encoder stays planar: the same results.
+TEST_F(MidasParity, WholeNetworkMatchesPyTorchWithoutWinograd) {
+  rt::ScopedTuning direct(context(), "DYTANVO_WINOGRAD", "0");
+  Recorded r(store, h(), w());
+  EXPECT_FALSE(in_quads(r.kept.at("layer_1")));
+  r.program.write(r.net.input(), fx.floats(fx.input, "input"));
+  r.program.run();
+  expect_close(r.program.read(r.out), fx.floats(fx.ref, "out"), kOutputRtol, "MiDaS output (direct kernels)");
 }
 
 TEST_F(GpuTest, MidasRefusesSizesThatAreNotMultiplesOf32) {
