@@ -76,7 +76,23 @@ std::string sha256_hex(const std::filesystem::path& file) {
   return hex;
 }
 
+namespace {
+
+// The output may not be the input (whatever the spelling), nor an existing file unless forced.
+void check_output_path(const std::filesystem::path& in, const std::filesystem::path& out, bool force) {
+  std::error_code ec;
+  if (std::filesystem::exists(out, ec)) {
+    if (std::filesystem::equivalent(in, out, ec))
+      throw WeightError(out.string() + ": is the input file itself; give another output path");
+    if (!force) throw WeightError(out.string() + ": exists; pass --force to replace it");
+    if (std::filesystem::is_directory(out, ec)) throw WeightError(out.string() + ": is a folder, expected a file path");
+  }
+}
+
+}  // namespace
+
 int convert(const std::filesystem::path& in, const std::filesystem::path& out, const ConvertOptions& options, std::ostream& log) {
+  check_output_path(in, out, options.force);
   if (!is_checkpoint_file(in))
     throw WeightError(in.string() + ": is already safetensors; expected a PyTorch checkpoint (.pkl/.pth/.pt)");
   const Checkpoint ck = Checkpoint::open(in);
@@ -91,7 +107,19 @@ int convert(const std::filesystem::path& in, const std::filesystem::path& out, c
   for (const auto& t : ck.tensors()) converted.push_back(convert_tensor(ck, t, options.keep_dtype));
   std::vector<weights::TensorToWrite> to_write;
   for (const auto& c : converted) to_write.push_back({c.name, c.dtype, c.shape, c.bytes});
-  weights::write_safetensors(out, to_write, metadata);
+  // Written beside the output and renamed into place: a failure leaves no partial file.
+  std::filesystem::path partial = out;
+  partial += ".partial";
+  try {
+    weights::write_safetensors(partial, to_write, metadata);
+    std::error_code ec;
+    std::filesystem::rename(partial, out, ec);
+    if (ec) throw WeightError(out.string() + ": cannot write: " + ec.message());
+  } catch (...) {
+    std::error_code ec;
+    std::filesystem::remove(partial, ec);
+    throw;
+  }
   log << out.string() << ": " << converted.size() << " tensors, " << metadata.size() << " metadata entries\n";
   return kOk;
 }

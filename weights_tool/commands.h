@@ -16,6 +16,7 @@ enum ExitCode : int {
 
 struct ConvertOptions {
   bool keep_dtype = false;  // keep F16/F64/BF16 instead of converting floating tensors to F32
+  bool force = false;       // replace an existing output (never the input itself)
 };
 int convert(const std::filesystem::path& in, const std::filesystem::path& out, const ConvertOptions& options, std::ostream& log);
 

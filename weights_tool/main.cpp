@@ -18,6 +18,7 @@ int main(int argc, char** argv) {
   convert->add_option("input", in, "checkpoint (.pkl/.pth/.pt)")->required();
   convert->add_option("output", out, "safetensors file to write")->required();
   convert->add_flag("--keep-dtype", convert_options.keep_dtype, "keep F16/BF16/F64 tensors instead of converting to F32");
+  convert->add_flag("--force", convert_options.force, "replace the output file if it exists");
 
   std::string list_file;
   auto* list = app.add_subcommand("list", "One line per tensor: name dtype shape elements");

@@ -15,7 +15,8 @@ void add_run_options(CLI::App& run, RunOptions& o) {
   run.add_option("--images", o.images, "folder of .png/.jpg frames (sorted by name) or a video file")->required();
   run.add_option("--size", o.size, "network input HxW: height 320/384/448/512, width 576/640/704/768")
       ->capture_default_str();
-  auto* intr = run.add_option("--intrinsics", o.intrinsics, "camera intrinsics fx,fy,cx,cy at the raw frame size");
+  auto* intr = run.add_option("--intrinsics", o.intrinsics, "camera intrinsics fx,fy,cx,cy at the raw frame size")
+                   ->each([&o](const std::string&) { o.intrinsics_given = true; });
   run.add_option("--dataset", o.dataset, "intrinsics preset: kitti, airdos, tartanair, sceneflow, rs_d435, commaai")
       ->capture_default_str();
   run.add_option("--kitti-calib", o.kitti_calib, "KITTI calib.txt (implies the KITTI resize path)")->excludes(intr);
@@ -41,7 +42,8 @@ void add_run_options(CLI::App& run, RunOptions& o) {
   run.add_option("--gt", o.gt, "ground-truth poses: evaluate (ATE, RPE, KITTI) and plot");
   run.add_option("--gt-format", o.gt_format, "ground-truth format: tartanair, kitti, airdos, tum")
       ->capture_default_str()
-      ->check(CLI::IsMember({"tartanair", "kitti", "airdos", "tum"}));
+      ->check(CLI::IsMember({"tartanair", "kitti", "airdos", "tum"}))
+      ->each([&o](const std::string&) { o.gt_format_given = true; });
   run.add_option("--max-frames", o.max_frames, "stop after this many frames (0: all)")->check(CLI::NonNegativeNumber);
   run.add_flag("--profile", o.profile, "per-stage device timings, the costliest dispatches and the time per shader");
   run.add_flag("--fp16", o.fp16,

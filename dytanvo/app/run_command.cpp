@@ -2,6 +2,7 @@
 // trajectory, optional flow/mask files and evaluation. Motions are written as they are computed,
 // so an error part-way keeps every result computed before it. The files it writes:
 // run_outputs.h; --profile's tables: run_profile.h; the progress line: progress.h.
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <optional>
@@ -85,6 +86,10 @@ int run_sequence(const RunOptions& o) {
   if (o.iterations > 1 && o.seg_weights.empty())
     throw UsageError("--iterations " + std::to_string(o.iterations) + " needs --seg-weights and --midas-weights");
   if (o.save_depth && o.midas_weights.empty()) throw UsageError("--save-depth needs --midas-weights FILE");
+  if (o.intrinsics_given && o.intrinsics.empty()) throw UsageError("--intrinsics is empty; expected fx,fy,cx,cy");
+  if (o.gt_format_given && o.gt.empty()) throw UsageError("--gt-format " + o.gt_format + " is given without --gt FILE");
+  if (!o.seg_weights.empty() && o.iterations == 1)
+    std::fprintf(stderr, "dytanvo: warning: --seg-weights is unused at --iterations 1 (one pose pass, no segmentation)\n");
   if (!o.midas_weights.empty() && !o.save_depth && o.seg_weights.empty())
     std::fprintf(stderr, "dytanvo: warning: --midas-weights is unused without --save-depth or --seg-weights\n");
   std::optional<weights::WeightStore> midas_weights;
@@ -144,6 +149,10 @@ int run_sequence(const RunOptions& o) {
       profile.add("device pair (wall)", ms_since(t0));
       for (const auto& s : vo.stage_times()) profile.add("device: " + s.name, s.ms);
       profile.add_pair_dispatches(vo.dispatch_times());
+      for (float v : r.motion)
+        if (!std::isfinite(v))
+          throw std::runtime_error("pair " + std::to_string(motions.size()) + " gave a non-finite motion (NaN or Inf); "
+                                   "not written");
       motions.push_back(Motion(Eigen::Map<const Eigen::Matrix<float, 6, 1>>(r.motion.data())));
       write_motion_line(out.motions, r.motion);
       save_pair_files(out, motions.size() - 1, r, mask, h, wd);

@@ -23,6 +23,8 @@ struct RunOptions {
   bool fp16 = false;  // fp16 storage of every tensor
   std::string device;
   int max_frames = 0;  // 0: all
+  // Options the user typed (a default or an empty value is not the same as no option).
+  bool intrinsics_given = false, gt_format_given = false;
 };
 
 // A mistake in the options (exit code 2), as opposed to a failure while running (1).

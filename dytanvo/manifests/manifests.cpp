@@ -423,4 +423,33 @@ int64_t parameter_count(const std::vector<ExpectedTensor>& manifest, bool requir
   return total;
 }
 
+std::optional<std::string> identify(const weights::WeightStore& store) {
+  for (const std::string& model : model_names())
+    if (store.inspect(*by_model_name(model)).ok()) return model;
+  return std::nullopt;
+}
+
+std::string describe_model(std::string_view model) {
+  if (model == "pwc") return "matching-network file (PWC-DC, flownet.pkl)";
+  if (model == "pose") return "pose-network file (VOFlowRes, posenet.pkl)";
+  if (model == "vonet") return "combined VO file (flowNet + flowPoseNet, vonet_ft.pkl; give it as --vo-weights)";
+  if (model == "segnet") return "segmentation-network file (segnet-sf.pth)";
+  if (model == "segnet-kitti") return "segmentation-network file (segnet-kitti.pth)";
+  if (model == "midas") return "MiDaS depth file (midas_v21_384.pt)";
+  return std::string(model) + " file";
+}
+
+void check_network(const weights::WeightStore& store, const std::vector<ExpectedTensor>& manifest,
+                   std::string_view network_name) {
+  if (store.inspect(manifest).ok()) return;
+  const auto other = store.prefix().empty() ? identify(store) : std::nullopt;
+  try {
+    store.check(manifest, network_name);
+  } catch (const weights::WeightError& e) {
+    if (!other) throw;
+    throw weights::WeightError(store.source_name() + ": this is a " + describe_model(*other) + ", not " +
+                               std::string(network_name) + " weights\n" + e.what());
+  }
+}
+
 }  // namespace dytanvo::manifests

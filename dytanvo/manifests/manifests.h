@@ -27,6 +27,15 @@ std::vector<ExpectedTensor> midas();   // MiDaS v2.1 large (midas_v21_384.pt)
 std::optional<std::vector<ExpectedTensor>> by_model_name(std::string_view model);
 std::vector<std::string> model_names();
 
+// The released network a file holds (a model name above), where it fits one manifest whole.
+std::optional<std::string> identify(const weights::WeightStore& store);
+// What a model name's file is, for messages: "pose-network file (posenet.pkl)".
+std::string describe_model(std::string_view model);
+// store.check(manifest, network_name), and where the file is another released network's, a
+// first line saying so ("this is a pose-network file (posenet.pkl), not ...").
+void check_network(const weights::WeightStore& store, const std::vector<ExpectedTensor>& manifest,
+                   std::string_view network_name);
+
 // Learnable parameters: every element except BatchNorm running statistics and counters.
 int64_t parameter_count(const std::vector<ExpectedTensor>& manifest, bool required_only = false);
 int64_t element_count(const ExpectedTensor& t);

@@ -71,7 +71,7 @@ MidasNet::MidasNet(rt::Program& program, const weights::WeightStore& store, int 
                    uint64_t head_chunk_bytes)
     : program_(program), h_(h), w_(w), nn_(program, keep_intermediates) {
   check_size(h, w);
-  store.check(manifests::midas(), "MiDaS v2.1 depth network");
+  manifests::check_network(store, manifests::midas(), "MiDaS v2.1 depth network");
   ConvPlanner& convs = nn_.convs();
   stem_ = convs.load_with_batchnorm(store, "pretrained.layer1.0", "pretrained.layer1.1", h / 2, w / 2, 2, 3);
   for (int s = 0; s < 4; ++s) {

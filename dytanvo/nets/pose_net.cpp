@@ -30,7 +30,7 @@ void PoseNet::check_grid(int h, int w) {
 PoseNet::PoseNet(rt::Program& program, const weights::WeightStore& store, int h, int w, bool keep_intermediates)
     : program_(program), h_(h), w_(w), nn_(program, keep_intermediates), convs_(nn_.convs()) {
   check_grid(h, w);
-  store.check(manifests::pose(), "VOFlowRes pose network");
+  manifests::check_network(store, manifests::pose(), "VOFlowRes pose network");
   // Each layer is loaded for its output size: the 3x3 stride-1 ones on the larger maps get
   // Winograd where ConvPlanner's measured rules pick it.
   int oh = half_up(h), ow = half_up(w);

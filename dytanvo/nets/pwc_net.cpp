@@ -34,7 +34,7 @@ void PwcNet::check_size(int height, int width) {
 PwcNet::PwcNet(rt::Program& program, const weights::WeightStore& store, int height, int width, bool keep_intermediates)
     : program_(program), height_(height), width_(width), nn_(program, keep_intermediates), convs_(nn_.convs()) {
   check_size(height, width);
-  store.check(manifests::pwc(), "PWC-DC matching network");
+  manifests::check_network(store, manifests::pwc(), "PWC-DC matching network");
   for (int l = 1; l <= 6; ++l) {
     const std::string n = std::to_string(l);
     // Level 6 runs its stride-2 convolution `conv6aa` first (spec §3).

@@ -15,7 +15,7 @@ import sys
 import numpy as np
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "reference"))
-from safetensors_io import load_file  # noqa: E402
+from safetensors_io import load_file, save_file  # noqa: E402
 
 failures = []
 passes = []
@@ -101,6 +101,43 @@ def main():
     code, log = run(binary, ["--images", os.path.join(work, "no_such_dir"), "--intrinsics", intr, "--vo-weights",
                              os.path.join(fixture, "vonet.safetensors"), "--out", bad])
     check(code != 0 and "no_such_dir" in log, "missing frame folder fails naming it: " + log.strip()[:200])
+    check_refusals(binary, fixture, frames, intr, work)
+
+
+def check_refusals(binary, fixture, frames, intr, work):
+    """Options given but unusable are errors (exit 2) or named warnings; a file of another network
+    is named as such; a non-finite motion stops the run naming the pair and is not written."""
+    vo = ["--vo-weights", os.path.join(fixture, "vonet.safetensors")]
+    out = os.path.join(work, "refused")
+    code, log = run(binary, ["--images", frames, "--intrinsics", intr, "--out", out, "--gt-format", "kitti"] + vo)
+    check(code == 2 and "--gt-format kitti is given without --gt" in log, "--gt-format without --gt: " + log.strip())
+    code, log = run(binary, ["--images", frames, "--intrinsics", "", "--out", out] + vo)
+    check(code == 2 and "--intrinsics is empty" in log, "an empty --intrinsics: " + log.strip())
+    code, log = run(binary, ["--images", frames, "--intrinsics", intr, "--out", out, "--flow-weights",
+                             os.path.join(fixture, "posenet.pkl"), "--pose-weights", os.path.join(fixture, "posenet.pkl")])
+    check(code != 0 and "this is a pose-network file" in log.splitlines()[0],
+          "a pose-network file as --flow-weights is named as such first: " + log.splitlines()[0][:200])
+    code, log = run(binary, ["--images", frames, "--intrinsics", intr, "--out", out, "--pose-weights",
+                             os.path.join(fixture, "vonet.safetensors"), "--flow-weights",
+                             os.path.join(fixture, "flownet.pkl")])
+    check(code != 0 and "--vo-weights" in log.splitlines()[0], "a vonet file as --pose-weights says to use --vo-weights: "
+          + log.splitlines()[0][:200])
+    code, log = run(binary, ["--images", frames, "--intrinsics", intr, "--out", out, "--seg-weights",
+                             os.path.join(fixture, "missing.pth"), "--init-mask", "none"] + vo)
+    check(code == 0 and "--seg-weights is unused at --iterations 1" in log, "--seg-weights at one iteration is a named "
+          "warning: " + log.strip()[:200])
+    # Pose weights scaled until the activations overflow: the motion is not finite.
+    tensors = load_file(os.path.join(fixture, "posenet.safetensors"))
+    huge = {k: v * np.float32(1e12) if v.ndim > 1 else v for k, v in tensors.items()}
+    huge_path = os.path.join(work, "posenet_huge.safetensors")
+    save_file(huge, huge_path)
+    nan_out = os.path.join(work, "nonfinite")
+    code, log = run(binary, ["--images", frames, "--intrinsics", intr, "--out", nan_out, "--init-mask", "none",
+                             "--flow-weights", os.path.join(fixture, "flownet.pkl"), "--pose-weights", huge_path])
+    motions = open(os.path.join(nan_out, "motions.txt")).read() if os.path.exists(os.path.join(nan_out, "motions.txt")) else None
+    check(code == 1 and "pair 0 gave a non-finite motion" in log and motions is not None and "nan" not in motions.lower()
+          and "inf" not in motions.lower(), "a non-finite motion stops the run naming the pair, nothing non-finite "
+          "written (exit %d): %s" % (code, log.strip()[:300]))
 
 
 def check_feature_reuse(binary, fixture, frames, intr, work):

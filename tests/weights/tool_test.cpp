@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <array>
+#include <fstream>
 #include <functional>
 #include <sstream>
 #include <unistd.h>
@@ -116,6 +117,46 @@ TEST(Tool, ConvertRecordsSourceAndHash) {
   ASSERT_EQ(std::fread(hex, 1, 64, p), 64u);
   ::pclose(p);
   EXPECT_EQ(st.metadata().at("source_sha256"), std::string(hex));
+}
+
+// convert never replaces its input, replaces an existing output only with --force, and leaves no
+// partial file behind when it fails.
+TEST(Tool, ConvertKeepsInputAndExistingFiles) {
+  test::TempDir dir;
+  const auto in = dir / "w.pt";
+  std::filesystem::copy_file(fixture("small_zip.pt"), in);
+  const auto before = test::read_text(in);
+  ToolRun r = run_tool("convert " + q(in) + " " + q(in));
+  EXPECT_NE(r.code, 0);
+  EXPECT_THAT(r.err, HasSubstr("is the input file itself"));
+  r = run_tool("convert --force " + q(in) + " " + q(dir / "." / "w.pt"));
+  EXPECT_NE(r.code, 0) << "--force must not replace the input either";
+  EXPECT_EQ(test::read_text(in), before);
+
+  const auto out = dir / "w.safetensors";
+  ASSERT_EQ(run_tool("convert " + q(in) + " " + q(out)).code, 0);
+  const auto first = test::read_text(out);
+  r = run_tool("convert " + q(fixture("nested_zip.pt")) + " " + q(out));
+  EXPECT_NE(r.code, 0);
+  EXPECT_THAT(r.err, HasSubstr("exists; pass --force"));
+  EXPECT_EQ(test::read_text(out), first);
+  r = run_tool("convert --force " + q(fixture("nested_zip.pt")) + " " + q(out));
+  EXPECT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(test::read_text(out), first);
+
+  // A failing conversion (a truncated checkpoint) leaves neither the output nor a partial file.
+  const auto cut = dir / "cut.pt";
+  {
+    const std::string bytes = test::read_text(fixture("small_zip.pt"));
+    std::ofstream(cut, std::ios::binary) << bytes.substr(0, bytes.size() / 2);
+  }
+  const auto failed = dir / "failed.safetensors";
+  EXPECT_NE(run_tool("convert " + q(cut) + " " + q(failed)).code, 0);
+  EXPECT_FALSE(std::filesystem::exists(failed));
+  EXPECT_FALSE(std::filesystem::exists(dir / "failed.safetensors.partial"));
+  // Nor when the output's folder does not exist.
+  EXPECT_NE(run_tool("convert " + q(in) + " " + q(dir / "no_such_dir" / "x.safetensors")).code, 0);
+  EXPECT_FALSE(std::filesystem::exists(dir / "no_such_dir"));
 }
 
 class ToolBadInput : public ::testing::TestWithParam<std::string> {};
