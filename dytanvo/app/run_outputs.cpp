@@ -11,12 +11,43 @@ namespace dytanvo::app {
 
 namespace fs = std::filesystem;
 
+namespace {
+
+// "000042.npy", "000042.png", "000042_overlay.png": a per-pair file this command writes.
+bool is_pair_file(const fs::path& p) {
+  const std::string name = p.filename().string();
+  if (name.size() < 10 || name.find_first_not_of("0123456789") != 6) return false;
+  const std::string rest = name.substr(6);
+  return rest == ".npy" || rest == ".png" || rest.starts_with("_");
+}
+
+// An earlier run's results in `dir` (the files this command writes, nothing else), so that a
+// reused --out never mixes them with the new ones.
+void remove_earlier_results(const fs::path& dir) {
+  for (const char* file : {"motions.txt", "trajectory.txt", "trajectory_tum.txt", "trajectory_aligned.txt",
+                           "trajectory.png", "metrics.json"})
+    fs::remove(dir / file);
+  for (const char* sub : {"flow", "mask", "depth"}) {
+    std::error_code ec;
+    if (!fs::is_directory(dir / sub, ec)) continue;
+    for (const auto& e : fs::directory_iterator(dir / sub))
+      if (e.is_regular_file() && is_pair_file(e.path())) fs::remove(e.path());
+  }
+}
+
+}  // namespace
+
 Outputs open_outputs(const RunOptions& o) {
   Outputs out;
   out.dir = o.out;
   std::error_code ec;
   fs::create_directories(out.dir, ec);
   if (ec) throw UsageError("--out " + o.out + ": cannot create the folder: " + ec.message());
+  try {
+    remove_earlier_results(out.dir);
+  } catch (const fs::filesystem_error& e) {
+    throw UsageError("--out " + o.out + ": cannot remove an earlier run's results: " + e.what());
+  }
   if (o.save_flow) fs::create_directories(out.dir / "flow");
   if (o.save_mask) fs::create_directories(out.dir / "mask");
   if (o.save_depth) fs::create_directories(out.dir / "depth");

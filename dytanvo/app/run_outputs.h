@@ -20,7 +20,8 @@ struct Outputs {
   bool flow = false, mask = false, depth = false;
 };
 
-// Creates --out (and its flow/, mask/ where asked) and opens motions.txt; UsageError otherwise.
+// Creates --out (and its flow/, mask/, depth/ where asked), removes an earlier run's results from
+// it (only the files this command writes), and opens motions.txt; UsageError otherwise.
 Outputs open_outputs(const RunOptions& o);
 // One "tx ty tz rx ry rz" line, flushed.
 void write_motion_line(std::ofstream& out, const std::vector<float>& m);

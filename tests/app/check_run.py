@@ -126,6 +126,24 @@ def check_refusals(binary, fixture, frames, intr, work):
                              os.path.join(fixture, "missing.pth"), "--init-mask", "none"] + vo)
     check(code == 0 and "--seg-weights is unused at --iterations 1" in log, "--seg-weights at one iteration is a named "
           "warning: " + log.strip()[:200])
+    # A reused --out: the earlier run's results go, the user's own files stay.
+    reused = os.path.join(work, "reused_out")
+    three = os.path.join(work, "three_frames")
+    os.makedirs(three, exist_ok=True)
+    for i, f in enumerate([0, 1, 0]):
+        shutil.copy(os.path.join(frames, "%06d.png" % f), os.path.join(three, "%06d.png" % i))
+    first = run(binary, ["--images", three, "--intrinsics", intr, "--out", reused, "--save-flow", "--save-mask",
+                         "--init-mask", "none"] + vo)[0]
+    with open(os.path.join(reused, "notes.txt"), "w") as f:
+        f.write("mine\n")
+    second = run(binary, ["--images", frames, "--intrinsics", intr, "--out", reused, "--save-flow",
+                          "--init-mask", "none"] + vo)[0]
+    left = sorted(os.listdir(os.path.join(reused, "flow"))) + sorted(os.listdir(os.path.join(reused, "mask")))
+    lines = open(os.path.join(reused, "motions.txt")).read().splitlines()
+    check(first == 0 and second == 0 and left == ["000000.npy", "000000.png"] and len(lines) == 1
+          and os.path.exists(os.path.join(reused, "notes.txt")),
+          "a reused --out holds only the new run's results beside the user's files: %s, %d motion lines"
+          % (left, len(lines)))
     # Pose weights scaled until the activations overflow: the motion is not finite.
     tensors = load_file(os.path.join(fixture, "posenet.safetensors"))
     huge = {k: v * np.float32(1e12) if v.ndim > 1 else v for k, v in tensors.items()}
