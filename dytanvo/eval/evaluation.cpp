@@ -20,24 +20,25 @@ constexpr double kPi = 3.14159265358979323846;
 // Float32 norm in NumPy's order, because the reference's motions are float32 arrays.
 float translation_norm_f(const Motion& m) { return std::sqrt(m[0] * m[0] + m[1] * m[1] + m[2] * m[2]); }
 
-double clipUnit(double x) { return std::min(1.0, std::max(-1.0, x)); }
+// np.clip to [-1, 1]; NaN stays NaN (std::max(-1, NaN) would give -1, an angle of 180 degrees).
+double clip_unit(double x) { return std::isnan(x) ? x : std::min(1.0, std::max(-1.0, x)); }
 
 // RPE's compute_angle: arccos of (trace - 1) / 2, clipped to [-1, 1].
 double rotation_angle(const Eigen::Matrix4d& T) {
   const double trace = T(0, 0) + T(1, 1) + T(2, 2);
-  return std::acos(clipUnit((trace - 1) / 2));
+  return std::acos(clip_unit((trace - 1) / 2));
 }
 
 // evaluate_kitti.rotation_error writes the same angle as 0.5 * (a + b + c - 1).
 double kitti_rotation_error(const Eigen::Matrix4d& E) {
-  return std::acos(clipUnit(0.5 * (E(0, 0) + E(1, 1) + E(2, 2) - 1)));
+  return std::acos(clip_unit(0.5 * (E(0, 0) + E(1, 1) + E(2, 2) - 1)));
 }
 
 double translation_norm(const Eigen::Matrix4d& T) { return T.topRightCorner<3, 1>().norm(); }
 
-Eigen::Vector3d columnMean(const Eigen::Matrix3Xd& points) { return points.rowwise().sum() / static_cast<double>(points.cols()); }
+Eigen::Vector3d column_mean(const Eigen::Matrix3Xd& points) { return points.rowwise().sum() / static_cast<double>(points.cols()); }
 
-Eigen::Matrix3Xd positionsOf(const std::vector<PoseQuat>& poses) {
+Eigen::Matrix3Xd positions_of(const std::vector<PoseQuat>& poses) {
   Eigen::Matrix3Xd xyz(3, poses.size());
   for (std::size_t i = 0; i < poses.size(); ++i) xyz.col(i) = poses[i].position;
   return xyz;
@@ -54,7 +55,7 @@ Eigen::Matrix3d horn_rotation(const Eigen::Matrix3Xd& model_centred, const Eigen
   return U * S * Vh;
 }
 
-std::uint64_t freshSeed() {
+std::uint64_t fresh_seed() {
   std::random_device device;
   return (static_cast<std::uint64_t>(device()) << 32) | device();
 }
@@ -102,8 +103,8 @@ AteResult compute_ate(const std::vector<PoseQuat>& gt, const std::vector<PoseQua
   if (gt.size() != est.size() || gt.empty())
     throw std::invalid_argument("compute_ate: trajectories of " + std::to_string(gt.size()) + " and " +
                                 std::to_string(est.size()) + " poses");
-  const Eigen::Matrix3Xd model = positionsOf(gt), data = positionsOf(est);
-  const Eigen::Vector3d model_mean = columnMean(model), data_mean = columnMean(data);
+  const Eigen::Matrix3Xd model = positions_of(gt), data = positions_of(est);
+  const Eigen::Vector3d model_mean = column_mean(model), data_mean = column_mean(data);
   const Eigen::Matrix3Xd model_centred = model.colwise() - model_mean;
   const Eigen::Matrix3Xd data_centred = data.colwise() - data_mean;
 
@@ -223,7 +224,7 @@ RpeResult compute_rpe(const std::vector<Eigen::Matrix4d>& gt, const std::vector<
     throw std::invalid_argument("compute_rpe: trajectories of " + std::to_string(gt.size()) + " and " +
                                 std::to_string(est.size()) + " poses");
   RpeResult result;
-  const std::uint64_t seed = options.seed ? *options.seed : freshSeed();
+  const std::uint64_t seed = options.seed ? *options.seed : fresh_seed();
   const auto pairs = rpe_pairs(est.size(), options.max_pairs, seed);
   result.random_pairs = draws_random_pairs(est.size(), options.max_pairs);
   if (result.random_pairs) result.seed = seed;
@@ -255,7 +256,7 @@ std::vector<double> trajectory_distances(const std::vector<Eigen::Matrix4d>& pos
 namespace {
 
 // First frame at or after `first` that lies more than `length` further along the GT path.
-std::optional<std::size_t> segmentEnd(const std::vector<double>& distances, std::size_t first, double length) {
+std::optional<std::size_t> segment_end(const std::vector<double>& distances, std::size_t first, double length) {
   for (std::size_t i = first; i < distances.size(); ++i)
     if (distances[i] > distances[first] + length) return i;
   return std::nullopt;
@@ -289,7 +290,7 @@ KittiResult compute_kitti_metric(const std::vector<Eigen::Matrix4d>& gt, const s
   for (std::size_t first = 0; first < gt.size(); ++first) {
     for (std::size_t l = 0; l < num_lengths; ++l) {
       const double length = result.lengths[l];
-      const std::optional<std::size_t> last = segmentEnd(distances, first, length);
+      const std::optional<std::size_t> last = segment_end(distances, first, length);
       if (!last) continue;
       const Eigen::Matrix4d gt_delta = gt[first].inverse() * gt[*last];
       const Eigen::Matrix4d est_delta = est[first].inverse() * est[*last];

@@ -9,7 +9,7 @@ namespace dytanvo {
 namespace {
 
 // Sums in NumPy's order for short vectors (left to right), so rounding matches the reference.
-double sumOfSquares3(double a, double b, double c) { return a * a + b * b + c * c; }
+double sum_of_squares3(double a, double b, double c) { return a * a + b * b + c * c; }
 double norm4(const Eigen::Vector4d& q) { return std::sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]); }
 
 // Below this angle SciPy switches to a Taylor series for sin/θ-type factors.
@@ -18,7 +18,7 @@ constexpr double kSmallAngle = 1e-3;
 }  // namespace
 
 Eigen::Vector4d rotvec_to_quat(const Eigen::Vector3d& r) {
-  const double theta = std::sqrt(sumOfSquares3(r[0], r[1], r[2]));
+  const double theta = std::sqrt(sum_of_squares3(r[0], r[1], r[2]));
   const double scale = theta <= kSmallAngle ? 0.5 - theta * theta / 48 + std::pow(theta, 4.0) / 3840
                                             : std::sin(theta / 2) / theta;
   return {scale * r[0], scale * r[1], scale * r[2], std::cos(theta / 2)};
@@ -63,7 +63,7 @@ Eigen::Vector4d matrix_to_quat(const Eigen::Matrix3d& R) {
 
 Eigen::Vector3d quat_to_rotvec(const Eigen::Vector4d& q_in) {
   const Eigen::Vector4d q = q_in[3] < 0 ? Eigen::Vector4d(-q_in) : q_in;
-  const double angle = 2 * std::atan2(std::sqrt(sumOfSquares3(q[0], q[1], q[2])), q[3]);
+  const double angle = 2 * std::atan2(std::sqrt(sum_of_squares3(q[0], q[1], q[2])), q[3]);
   const double scale = angle <= kSmallAngle ? 2 + angle * angle / 12 + 7 * std::pow(angle, 4.0) / 2880
                                             : angle / std::sin(angle / 2);
   return {scale * q[0], scale * q[1], scale * q[2]};

@@ -32,14 +32,14 @@ struct Bounds {
 struct Mapping {
   cv::Rect area;
   double cx, cy, pixels_per_metre;
-  cv::Point2d toPixel(double x, double y) const {
+  cv::Point2d to_pixel(double x, double y) const {
     return {area.x + area.width / 2.0 + (x - cx) * pixels_per_metre, area.y + area.height / 2.0 - (y - cy) * pixels_per_metre};
   }
-  double worldX(double px) const { return cx + (px - area.x - area.width / 2.0) / pixels_per_metre; }
-  double worldY(double py) const { return cy - (py - area.y - area.height / 2.0) / pixels_per_metre; }
+  double world_x(double px) const { return cx + (px - area.x - area.width / 2.0) / pixels_per_metre; }
+  double world_y(double py) const { return cy - (py - area.y - area.height / 2.0) / pixels_per_metre; }
 };
 
-Bounds boundsOf(const std::vector<PoseQuat>& gt, const std::vector<PoseQuat>& est) {
+Bounds bounds_of(const std::vector<PoseQuat>& gt, const std::vector<PoseQuat>& est) {
   Bounds b;
   for (const PoseQuat& p : gt) b.add(p.position);
   for (const PoseQuat& p : est) b.add(p.position);
@@ -47,7 +47,7 @@ Bounds boundsOf(const std::vector<PoseQuat>& gt, const std::vector<PoseQuat>& es
   return b;
 }
 
-Mapping makeMapping(const Bounds& b, const cv::Rect& area) {
+Mapping make_mapping(const Bounds& b, const cv::Rect& area) {
   // 5 % margin like matplotlib, and at least 1 m so a static trajectory is still drawable.
   const double span = std::max({b.x1 - b.x0, b.y1 - b.y0, 1e-9}) * 1.1;
   const double span_x = std::max(span * area.width / std::max(area.width, area.height), 1.0);
@@ -56,21 +56,21 @@ Mapping makeMapping(const Bounds& b, const cv::Rect& area) {
   return {area, (b.x0 + b.x1) / 2, (b.y0 + b.y1) / 2, ppm};
 }
 
-std::string tickLabel(double value, double step) {
+std::string tick_label(double value, double step) {
   char buffer[32];
   const int decimals = std::max(0, static_cast<int>(std::ceil(-std::log10(step) - 1e-9)));
   std::snprintf(buffer, sizeof buffer, "%.*f", decimals, std::abs(value) < step * 1e-6 ? 0.0 : value);
   return buffer;
 }
 
-void drawCentredText(cv::Mat& img, const std::string& text, cv::Point centre, double scale = kFontScale, int thickness = 1) {
+void draw_centred_text(cv::Mat& img, const std::string& text, cv::Point centre, double scale = kFontScale, int thickness = 1) {
   int baseline = 0;
   const cv::Size size = cv::getTextSize(text, kFont, scale, thickness, &baseline);
   cv::putText(img, text, {centre.x - size.width / 2, centre.y + size.height / 2}, kFont, scale, kBlack, thickness, cv::LINE_AA);
 }
 
 // OpenCV cannot rotate text, so the y label is drawn on its own image and turned by 90°.
-void drawVerticalText(cv::Mat& img, const std::string& text, cv::Point centre) {
+void draw_vertical_text(cv::Mat& img, const std::string& text, cv::Point centre) {
   int baseline = 0;
   const cv::Size size = cv::getTextSize(text, kFont, kFontScale, 1, &baseline);
   cv::Mat label(size.height + baseline + 4, size.width + 4, CV_8UC3, kWhite);
@@ -80,46 +80,46 @@ void drawVerticalText(cv::Mat& img, const std::string& text, cv::Point centre) {
   if ((target & cv::Rect(0, 0, img.cols, img.rows)) == target) label.copyTo(img(target));
 }
 
-void drawAxes(cv::Mat& img, const Mapping& m) {
+void draw_axes(cv::Mat& img, const Mapping& m) {
   const cv::Rect& a = m.area;
-  const std::vector<double> xs = nice_ticks(m.worldX(a.x), m.worldX(a.x + a.width));
-  const std::vector<double> ys = nice_ticks(m.worldY(a.y + a.height), m.worldY(a.y));
+  const std::vector<double> xs = nice_ticks(m.world_x(a.x), m.world_x(a.x + a.width));
+  const std::vector<double> ys = nice_ticks(m.world_y(a.y + a.height), m.world_y(a.y));
   const double x_step = xs.size() > 1 ? xs[1] - xs[0] : 1, y_step = ys.size() > 1 ? ys[1] - ys[0] : 1;
   for (double x : xs) {
-    const int px = static_cast<int>(std::lround(m.toPixel(x, 0).x));
+    const int px = static_cast<int>(std::lround(m.to_pixel(x, 0).x));
     cv::line(img, {px, a.y}, {px, a.y + a.height}, kGrid, 1);
     cv::line(img, {px, a.y + a.height}, {px, a.y + a.height + 5}, kBlack, 1);
-    drawCentredText(img, tickLabel(x, x_step), {px, a.y + a.height + 16}, 0.4);
+    draw_centred_text(img, tick_label(x, x_step), {px, a.y + a.height + 16}, 0.4);
   }
   for (double y : ys) {
-    const int py = static_cast<int>(std::lround(m.toPixel(0, y).y));
+    const int py = static_cast<int>(std::lround(m.to_pixel(0, y).y));
     cv::line(img, {a.x, py}, {a.x + a.width, py}, kGrid, 1);
     cv::line(img, {a.x - 5, py}, {a.x, py}, kBlack, 1);
     int baseline = 0;
-    const std::string label = tickLabel(y, y_step);
+    const std::string label = tick_label(y, y_step);
     const cv::Size size = cv::getTextSize(label, kFont, 0.4, 1, &baseline);
     cv::putText(img, label, {a.x - 8 - size.width, py + size.height / 2}, kFont, 0.4, kBlack, 1, cv::LINE_AA);
   }
   cv::rectangle(img, a, kBlack, 1);
-  drawCentredText(img, "x (m)", {a.x + a.width / 2, a.y + a.height + 38});
-  drawVerticalText(img, "y (m)", {a.x - 58, a.y + a.height / 2});
+  draw_centred_text(img, "x (m)", {a.x + a.width / 2, a.y + a.height + 38});
+  draw_vertical_text(img, "y (m)", {a.x - 58, a.y + a.height / 2});
 }
 
-std::vector<cv::Point2d> pixelPath(const std::vector<PoseQuat>& poses, const Mapping& m) {
+std::vector<cv::Point2d> pixel_path(const std::vector<PoseQuat>& poses, const Mapping& m) {
   std::vector<cv::Point2d> path;
   for (const PoseQuat& p : poses)
-    if (std::isfinite(p.position.x()) && std::isfinite(p.position.y())) path.push_back(m.toPixel(p.position.x(), p.position.y()));
+    if (std::isfinite(p.position.x()) && std::isfinite(p.position.y())) path.push_back(m.to_pixel(p.position.x(), p.position.y()));
   return path;
 }
 
-cv::Point fixedPoint(const cv::Point2d& p) { return {static_cast<int>(std::lround(p.x)), static_cast<int>(std::lround(p.y))}; }
+cv::Point fixed_point(const cv::Point2d& p) { return {static_cast<int>(std::lround(p.x)), static_cast<int>(std::lround(p.y))}; }
 
-void drawSolid(cv::Mat& img, const std::vector<cv::Point2d>& path, const cv::Scalar& colour) {
-  for (std::size_t i = 1; i < path.size(); ++i) cv::line(img, fixedPoint(path[i - 1]), fixedPoint(path[i]), colour, 2, cv::LINE_AA);
+void draw_solid(cv::Mat& img, const std::vector<cv::Point2d>& path, const cv::Scalar& colour) {
+  for (std::size_t i = 1; i < path.size(); ++i) cv::line(img, fixed_point(path[i - 1]), fixed_point(path[i]), colour, 2, cv::LINE_AA);
 }
 
 // Dashes follow the arc length of the whole path, so short steps still show a dash pattern.
-void drawDashed(cv::Mat& img, const std::vector<cv::Point2d>& path, const cv::Scalar& colour) {
+void draw_dashed(cv::Mat& img, const std::vector<cv::Point2d>& path, const cv::Scalar& colour) {
   constexpr double dash = 9, gap = 6;
   double phase = 0;  // position within the current dash+gap period
   for (std::size_t i = 1; i < path.size(); ++i) {
@@ -129,14 +129,14 @@ void drawDashed(cv::Mat& img, const std::vector<cv::Point2d>& path, const cv::Sc
     while (s < length) {
       const bool on = phase < dash;
       const double run = std::min(length - s, on ? dash - phase : dash + gap - phase);
-      if (on) cv::line(img, fixedPoint(a + d * (s / length)), fixedPoint(a + d * ((s + run) / length)), colour, 2, cv::LINE_AA);
+      if (on) cv::line(img, fixed_point(a + d * (s / length)), fixed_point(a + d * ((s + run) / length)), colour, 2, cv::LINE_AA);
       s += run;
       phase = std::fmod(phase + run, dash + gap);
     }
   }
 }
 
-void drawLegend(cv::Mat& img, const cv::Rect& area, const std::vector<std::pair<std::string, bool>>& entries) {
+void draw_legend(cv::Mat& img, const cv::Rect& area, const std::vector<std::pair<std::string, bool>>& entries) {
   if (entries.empty()) return;
   int width = 0, baseline = 0;
   for (const auto& [label, dashed] : entries) width = std::max(width, cv::getTextSize(label, kFont, kFontScale, 1, &baseline).width);
@@ -147,7 +147,7 @@ void drawLegend(cv::Mat& img, const cv::Rect& area, const std::vector<std::pair<
     const auto& [label, dashed] = entries[k];
     const int y = box.y + 15 + 22 * static_cast<int>(k);
     const std::vector<cv::Point2d> sample{{box.x + 8.0, y * 1.0}, {box.x + 38.0, y * 1.0}};
-    dashed ? drawDashed(img, sample, kBlack) : drawSolid(img, sample, kOrange);
+    dashed ? draw_dashed(img, sample, kBlack) : draw_solid(img, sample, kOrange);
     cv::putText(img, label, {box.x + 46, y + 5}, kFont, kFontScale, kBlack, 1, cv::LINE_AA);
   }
 }
@@ -178,18 +178,18 @@ cv::Mat plot_trajectories(const std::vector<PoseQuat>& gt, const std::vector<Pos
   if (options.width < 200 || options.height < 200) throw std::invalid_argument("plot_trajectories: image smaller than 200x200");
   cv::Mat img(options.height, options.width, CV_8UC3, kWhite);
   const cv::Rect area(80, 40, options.width - 100, options.height - 100);
-  const Mapping mapping = makeMapping(boundsOf(gt, est), area);
-  drawAxes(img, mapping);
+  const Mapping mapping = make_mapping(bounds_of(gt, est), area);
+  draw_axes(img, mapping);
   cv::Mat plot_area = img(area);  // clip the trajectories to the axes box
   Mapping local = mapping;
   local.area = cv::Rect(0, 0, area.width, area.height);
-  drawDashed(plot_area, pixelPath(gt, local), kBlack);
-  drawSolid(plot_area, pixelPath(est, local), kOrange);
+  draw_dashed(plot_area, pixel_path(gt, local), kBlack);
+  draw_solid(plot_area, pixel_path(est, local), kOrange);
   std::vector<std::pair<std::string, bool>> legend;
   if (!gt.empty()) legend.emplace_back(options.gt_label, true);
   if (!est.empty()) legend.emplace_back(options.est_label, false);
-  drawLegend(img, area, legend);
-  if (!options.title.empty()) drawCentredText(img, options.title, {options.width / 2, 20}, 0.6);
+  draw_legend(img, area, legend);
+  if (!options.title.empty()) draw_centred_text(img, options.title, {options.width / 2, 20}, 0.6);
   return img;
 }
 

@@ -18,7 +18,7 @@ std::string describe(const std::filesystem::path& file, std::size_t line, const 
 }
 
 // One whitespace-separated number; a leading '+' is accepted like Python's float().
-std::optional<double> parseNumber(std::string_view token) {
+std::optional<double> parse_number(std::string_view token) {
   if (!token.empty() && token.front() == '+') token.remove_prefix(1);
   double value = 0;
   const auto [end, error] = std::from_chars(token.data(), token.data() + token.size(), value);
@@ -26,7 +26,7 @@ std::optional<double> parseNumber(std::string_view token) {
   return value;
 }
 
-std::vector<std::string_view> splitWhitespace(std::string_view text) {
+std::vector<std::string_view> split_whitespace(std::string_view text) {
   std::vector<std::string_view> tokens;
   const char* blanks = " \t\r\f\v";
   std::size_t pos = text.find_first_not_of(blanks);
@@ -38,16 +38,16 @@ std::vector<std::string_view> splitWhitespace(std::string_view text) {
   return tokens;
 }
 
-std::string_view stripComment(std::string_view line) { return line.substr(0, line.find('#')); }
+std::string_view strip_comment(std::string_view line) { return line.substr(0, line.find('#')); }
 
-std::ofstream openForWriting(const std::filesystem::path& file) {
+std::ofstream open_for_writing(const std::filesystem::path& file) {
   std::ofstream out(file, std::ios::binary);
   if (!out) throw TrajectoryFileError(file, 0, "cannot open for writing");
   return out;
 }
 
 // NumPy savetxt's default format; Python formats the float64 value of every entry.
-void appendScientific(std::string& line, double value) {
+void append_scientific(std::string& line, double value) {
   char buffer[40];
   std::snprintf(buffer, sizeof buffer, "%.18e", value);
   if (!line.empty()) line += ' ';
@@ -55,34 +55,34 @@ void appendScientific(std::string& line, double value) {
 }
 
 // Shortest text that reads back to the same double (timestamps stay readable: "0", "12.5").
-void appendShortest(std::string& line, double value) {
+void append_shortest(std::string& line, double value) {
   char buffer[40];
   const auto result = std::to_chars(buffer, buffer + sizeof buffer, value);
   if (!line.empty()) line += ' ';
   line.append(buffer, result.ptr);
 }
 
-void writeLines(const std::filesystem::path& file, const std::vector<std::string>& lines) {
-  std::ofstream out = openForWriting(file);
+void write_lines(const std::filesystem::path& file, const std::vector<std::string>& lines) {
+  std::ofstream out = open_for_writing(file);
   for (const std::string& line : lines) out << line << '\n';
   if (!out) throw TrajectoryFileError(file, 0, "write failed");
 }
 
-std::string poseLine(const PoseQuat& pose) {
+std::string pose_line(const PoseQuat& pose) {
   std::string line;
-  for (int i = 0; i < 3; ++i) appendScientific(line, pose.position[i]);
-  for (int i = 0; i < 4; ++i) appendScientific(line, pose.quat[i]);
+  for (int i = 0; i < 3; ++i) append_scientific(line, pose.position[i]);
+  for (int i = 0; i < 4; ++i) append_scientific(line, pose.quat[i]);
   return line;
 }
 
-PoseQuat poseFromColumns(const std::vector<double>& row, std::size_t first) {
+PoseQuat pose_from_columns(const std::vector<double>& row, std::size_t first) {
   PoseQuat pose;
   pose.position = Eigen::Vector3d(row[first], row[first + 1], row[first + 2]);
   pose.quat = Eigen::Vector4d(row[first + 3], row[first + 4], row[first + 5], row[first + 6]);
   return pose;
 }
 
-Eigen::Matrix4d matrixFromRow(const std::vector<double>& row) {
+Eigen::Matrix4d matrix_from_row(const std::vector<double>& row) {
   Eigen::Matrix4d T = Eigen::Matrix4d::Identity();
   for (int r = 0; r < 3; ++r)
     for (int c = 0; c < 4; ++c) T(r, c) = row[4 * r + c];
@@ -90,7 +90,7 @@ Eigen::Matrix4d matrixFromRow(const std::vector<double>& row) {
 }
 
 // Quaternions of zero norm cannot be normalised later; report them where they are.
-void checkQuaternions(const std::filesystem::path& file, const NumericTable& table, std::size_t first_quat_column) {
+void check_quaternions(const std::filesystem::path& file, const NumericTable& table, std::size_t first_quat_column) {
   for (std::size_t r = 0; r < table.rows.size(); ++r) {
     double norm2 = 0;
     for (std::size_t c = first_quat_column; c < first_quat_column + 4; ++c) norm2 += table.rows[r][c] * table.rows[r][c];
@@ -99,13 +99,13 @@ void checkQuaternions(const std::filesystem::path& file, const NumericTable& tab
 }
 
 // Timestamped formats (airdos, tum): column 0 is the time, columns 1..7 the pose.
-GroundTruth readTimestampedPoses(const std::filesystem::path& file, std::string_view what) {
+GroundTruth read_timestamped_poses(const std::filesystem::path& file, std::string_view what) {
   const NumericTable table = read_numeric_table(file, 8, what);
-  checkQuaternions(file, table, 4);
+  check_quaternions(file, table, 4);
   GroundTruth gt;
   for (const std::vector<double>& row : table.rows) {
     gt.timestamps.push_back(row[0]);
-    gt.poses.push_back(poseFromColumns(row, 1));
+    gt.poses.push_back(pose_from_columns(row, 1));
   }
   return gt;
 }
@@ -122,7 +122,7 @@ NumericTable read_numeric_table(const std::filesystem::path& file, std::optional
   NumericTable table;
   std::string line;
   for (std::size_t line_number = 1; std::getline(in, line); ++line_number) {
-    const std::vector<std::string_view> tokens = splitWhitespace(stripComment(line));
+    const std::vector<std::string_view> tokens = split_whitespace(strip_comment(line));
     if (tokens.empty()) continue;
     if (!expected_columns) expected_columns = tokens.size();
     if (tokens.size() != *expected_columns)
@@ -131,7 +131,7 @@ NumericTable read_numeric_table(const std::filesystem::path& file, std::optional
                                     std::to_string(*expected_columns) + " (" + std::string(expected_what) + ")");
     std::vector<double> row;
     for (std::size_t c = 0; c < tokens.size(); ++c) {
-      const std::optional<double> value = parseNumber(tokens[c]);
+      const std::optional<double> value = parse_number(tokens[c]);
       if (!value)
         throw TrajectoryFileError(file, line_number,
                                   "column " + std::to_string(c + 1) + " '" + std::string(tokens[c]) +
@@ -166,16 +166,16 @@ std::string_view gt_format_name(GtFormat format) {
 
 std::vector<PoseQuat> read_tartan_air_poses(const std::filesystem::path& file) {
   const NumericTable table = read_numeric_table(file, 7, "tx ty tz qx qy qz qw");
-  checkQuaternions(file, table, 3);
+  check_quaternions(file, table, 3);
   std::vector<PoseQuat> poses;
-  for (const std::vector<double>& row : table.rows) poses.push_back(poseFromColumns(row, 0));
+  for (const std::vector<double>& row : table.rows) poses.push_back(pose_from_columns(row, 0));
   return poses;
 }
 
 std::vector<Eigen::Matrix4d> read_kitti_poses(const std::filesystem::path& file) {
   const NumericTable table = read_numeric_table(file, 12, "a row-major 3x4 pose matrix, 12 values");
   std::vector<Eigen::Matrix4d> poses;
-  for (const std::vector<double>& row : table.rows) poses.push_back(matrixFromRow(row));
+  for (const std::vector<double>& row : table.rows) poses.push_back(matrix_from_row(row));
   return poses;
 }
 
@@ -193,8 +193,8 @@ std::vector<Motion> read_motions(const std::filesystem::path& file) {
 GroundTruth read_ground_truth(const std::filesystem::path& file, GtFormat format) {
   switch (format) {
     case GtFormat::TartanAir: return {read_tartan_air_poses(file), {}};
-    case GtFormat::AirDos: return readTimestampedPoses(file, "timestamp tx ty tz qx qy qz qw");
-    case GtFormat::Tum: return readTimestampedPoses(file, "t tx ty tz qx qy qz qw (TUM)");
+    case GtFormat::AirDos: return read_timestamped_poses(file, "timestamp tx ty tz qx qy qz qw");
+    case GtFormat::Tum: return read_timestamped_poses(file, "t tx ty tz qx qy qz qw (TUM)");
     case GtFormat::Kitti: {
       GroundTruth gt;
       for (const Eigen::Matrix4d& camera_pose : read_kitti_poses(file)) gt.poses.push_back(transform_to_pose(camera_to_ned(camera_pose)));
@@ -206,8 +206,8 @@ GroundTruth read_ground_truth(const std::filesystem::path& file, GtFormat format
 
 void write_tartan_air_poses(const std::filesystem::path& file, const std::vector<PoseQuat>& poses) {
   std::vector<std::string> lines;
-  for (const PoseQuat& pose : poses) lines.push_back(poseLine(pose));
-  writeLines(file, lines);
+  for (const PoseQuat& pose : poses) lines.push_back(pose_line(pose));
+  write_lines(file, lines);
 }
 
 void write_tum_poses(const std::filesystem::path& file, const std::vector<PoseQuat>& poses,
@@ -218,10 +218,10 @@ void write_tum_poses(const std::filesystem::path& file, const std::vector<PoseQu
   std::vector<std::string> lines;
   for (std::size_t i = 0; i < poses.size(); ++i) {
     std::string line;
-    appendShortest(line, timestamps.empty() ? static_cast<double>(i) : timestamps[i]);
-    lines.push_back(line + ' ' + poseLine(poses[i]));
+    append_shortest(line, timestamps.empty() ? static_cast<double>(i) : timestamps[i]);
+    lines.push_back(line + ' ' + pose_line(poses[i]));
   }
-  writeLines(file, lines);
+  write_lines(file, lines);
 }
 
 void write_kitti_poses(const std::filesystem::path& file, const std::vector<Eigen::Matrix4d>& poses) {
@@ -229,20 +229,20 @@ void write_kitti_poses(const std::filesystem::path& file, const std::vector<Eige
   for (const Eigen::Matrix4d& T : poses) {
     std::string line;
     for (int r = 0; r < 3; ++r)
-      for (int c = 0; c < 4; ++c) appendScientific(line, T(r, c));
+      for (int c = 0; c < 4; ++c) append_scientific(line, T(r, c));
     lines.push_back(line);
   }
-  writeLines(file, lines);
+  write_lines(file, lines);
 }
 
 void write_motions(const std::filesystem::path& file, const std::vector<Motion>& motions) {
   std::vector<std::string> lines;
   for (const Motion& m : motions) {
     std::string line;
-    for (int i = 0; i < 6; ++i) appendScientific(line, m[i]);
+    for (int i = 0; i < 6; ++i) append_scientific(line, m[i]);
     lines.push_back(line);
   }
-  writeLines(file, lines);
+  write_lines(file, lines);
 }
 
 std::string result_name(std::string_view dataset, std::string_view vo_model_name, std::string_view test_dir) {

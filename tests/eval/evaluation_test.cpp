@@ -5,6 +5,8 @@
 
 #include <gtest/gtest.h>
 
+#include <limits>
+
 #include "dytanvo/eval/evaluation.h"
 #include "dytanvo/eval/trajectory_io.h"
 #include "eval_test_util.h"
@@ -186,6 +188,19 @@ TEST(Errors, LengthMismatchAndTooFewPairs) {
   EXPECT_THROW(evaluate_motions(helix(10), std::vector<Motion>(10, Motion::Ones())), std::invalid_argument);
   const std::vector<Eigen::Matrix4d> one{Eigen::Matrix4d::Identity()};
   EXPECT_THROW(compute_rpe(one, one), std::invalid_argument);
+}
+
+// A NaN pose gives a NaN error, never a number: std::max(-1, NaN) would clip it to an angle of
+// 180 degrees.
+TEST(Rpe, NaNPoseGivesNaNNotAnAngle) {
+  std::vector<Eigen::Matrix4d> gt(3, Eigen::Matrix4d::Identity()), est = gt;
+  est[1](0, 0) = std::numeric_limits<double>::quiet_NaN();
+  RpeOptions options;
+  options.max_pairs = 0;
+  const RpeResult r = compute_rpe(gt, est, options);
+  EXPECT_TRUE(std::isnan(r.rotation)) << r.rotation;
+  const RpeResult clean = compute_rpe(gt, gt, options);
+  EXPECT_EQ(clean.rotation, 0.0);
 }
 
 TEST(MetricsJson, HasTheReportedFields) {
