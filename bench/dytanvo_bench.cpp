@@ -22,6 +22,7 @@
 
 #include "bench_util.h"
 #include "midas_stage.h"
+#include "random_weights.h"
 #include "dytanvo/nets/midas_net.h"
 #include "dytanvo/input/frames.h"
 #include "dytanvo/manifests/manifests.h"
@@ -59,28 +60,6 @@ nlohmann::json print_midas_stage(rt::Context& ctx, const std::string& size, int 
                 j["dispatches"][i]["ms"].get<double>());
   j["median_ms"] = s.median, j["min_ms"] = s.min, j["max_ms"] = s.max, j["gflops"] = 2 * macs / (s.median * 1e6);
   return j;
-}
-
-// Random weights for a manifest, scaled by 1/sqrt(fan-in) so activations stay finite and
-// normal (denormals or NaNs would distort CPU timings).
-std::filesystem::path write_random_weights(const std::vector<weights::ExpectedTensor>& manifest,
-                                           const std::filesystem::path& path, uint32_t seed) {
-  std::mt19937 rng(seed);
-  std::normal_distribution<float> normal(0.0f, 1.0f);
-  std::vector<std::vector<float>> data;
-  std::vector<weights::TensorToWrite> tensors;
-  for (const auto& t : manifest) {
-    int64_t n = 1, fan_in = 1;
-    for (size_t i = 0; i < t.shape.size(); ++i) n *= t.shape[i], fan_in *= i ? t.shape[i] : 1;
-    const float scale = t.shape.size() > 1 ? 1.0f / std::sqrt(float(fan_in)) : 0.01f;
-    auto& v = data.emplace_back(size_t(n));
-    for (float& x : v) x = normal(rng) * scale;
-  }
-  for (size_t i = 0; i < manifest.size(); ++i)
-    tensors.push_back({manifest[i].name, weights::DType::F32, manifest[i].shape,
-                       std::as_bytes(std::span<const float>(data[i]))});
-  weights::write_safetensors(path, tensors, {{"content", "random weights for dytanvo-bench"}});
-  return path;
 }
 
 // Random frames at the network size: a fresh image, then a few pixels changed per pair; and the
@@ -207,9 +186,9 @@ int main(int argc, char** argv) {
     const std::string tag = std::to_string(getpid());
     std::vector<std::filesystem::path> written;
     if (flow_path.empty())
-      flow_path = written.emplace_back(write_random_weights(manifests::pwc(), tmp / ("dytanvo-bench-pwc-" + tag + ".safetensors"), 1));
+      flow_path = written.emplace_back(bench::write_random_weights(manifests::pwc(), tmp / ("dytanvo-bench-pwc-" + tag + ".safetensors"), 1));
     if (pose_path.empty())
-      pose_path = written.emplace_back(write_random_weights(manifests::pose(), tmp / ("dytanvo-bench-pose-" + tag + ".safetensors"), 2));
+      pose_path = written.emplace_back(bench::write_random_weights(manifests::pose(), tmp / ("dytanvo-bench-pose-" + tag + ".safetensors"), 2));
     const auto flow = weights::WeightStore::open(flow_path), pose = weights::WeightStore::open(pose_path);
     for (const auto& f : written) std::filesystem::remove(f);  // the stores hold their own copies
 

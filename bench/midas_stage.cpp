@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "bench_util.h"
+#include "random_weights.h"
 #include "dytanvo/manifests/manifests.h"
 #include "dytanvo/nets/midas_net.h"
 #include "runtime/weights/safetensors.h"
@@ -17,33 +18,12 @@
 namespace dytanvo::bench {
 namespace {
 
-// Random MiDaS weights (fan-in scaled; BatchNorm scales and variances near 1, the bottlenecks'
-// last BatchNorm small, so that 33 residual blocks keep activations normal).
+// Random MiDaS weights, read back into a store (which keeps its own copy of the file's data).
 weights::WeightStore random_midas_weights(uint32_t seed) {
-  std::mt19937 rng(seed);
-  std::normal_distribution<float> normal(0.0f, 1.0f);
-  const auto manifest = manifests::midas();
-  std::vector<std::vector<float>> data;
-  std::vector<weights::TensorToWrite> tensors;
-  for (const auto& t : manifest) {
-    int64_t n = 1, fan_in = 1;
-    for (size_t i = 0; i < t.shape.size(); ++i) n *= t.shape[i], fan_in *= i ? t.shape[i] : 1;
-    auto& v = data.emplace_back(size_t(n));
-    const bool vector = t.shape.size() == 1;
-    const float scale = vector ? 0.05f : 1.0f / std::sqrt(float(fan_in));
-    for (float& x : v) x = normal(rng) * scale;
-    if (t.name.ends_with(".running_var"))
-      for (float& x : v) x = 1.0f + std::fabs(x);
-    if (vector && t.name.ends_with(".weight"))  // BatchNorm scales
-      for (float& x : v) x = t.name.find(".bn3.") != std::string::npos ? 0.2f : 1.0f + x;
-  }
-  for (size_t i = 0; i < manifest.size(); ++i)
-    tensors.push_back({manifest[i].name, weights::DType::F32, manifest[i].shape,
-                       std::as_bytes(std::span<const float>(data[i]))});
-  const auto path = std::filesystem::temp_directory_path() / ("dytanvo-bench-midas-" + std::to_string(getpid()) + ".safetensors");
-  weights::write_safetensors(path, tensors, {{"content", "random MiDaS weights for dytanvo-bench"}});
-  auto store = weights::WeightStore::open(path);
-  std::filesystem::remove(path);  // the store holds its own copy
+  const auto path =
+      std::filesystem::temp_directory_path() / ("dytanvo-bench-midas-" + std::to_string(getpid()) + ".safetensors");
+  auto store = weights::WeightStore::open(write_random_weights(manifests::midas(), path, seed));
+  std::filesystem::remove(path);
   return store;
 }
 

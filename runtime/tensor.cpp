@@ -89,7 +89,6 @@ Tensor Tensor::with_layout(ChannelLayout layout) const {
 
 uint64_t Tensor::extent() const {
   if (dims_.numel() == 0) return 0;
-  if (nchw_) return uint64_t(shape_.n - 1) * strides_[0] + uint64_t(shape_.c) * shape_.plane();
   uint64_t last = 0;
   for (int i = 0; i < rank(); ++i) last += uint64_t(dims_[i] - 1) * strides_[i];
   return last + 1;

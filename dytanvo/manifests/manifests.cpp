@@ -441,11 +441,10 @@ std::string describe_model(std::string_view model) {
 
 void check_network(const weights::WeightStore& store, const std::vector<ExpectedTensor>& manifest,
                    std::string_view network_name) {
-  if (store.inspect(manifest).ok()) return;
-  const auto other = store.prefix().empty() ? identify(store) : std::nullopt;
   try {
     store.check(manifest, network_name);
   } catch (const weights::WeightError& e) {
+    const auto other = store.prefix().empty() ? identify(store) : std::nullopt;
     if (!other) throw;
     throw weights::WeightError(store.source_name() + ": this is a " + describe_model(*other) + ", not " +
                                std::string(network_name) + " weights\n" + e.what());

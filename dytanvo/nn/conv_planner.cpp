@@ -4,34 +4,9 @@
 
 #include "runtime/context.h"
 #include "runtime/error.h"
-#include "runtime/ops/variants.h"
+#include "runtime/ops/conv2d.h"
 
 namespace dytanvo {
-namespace {
-
-std::span<const float> optional_bias(const weights::WeightStore& store, const std::string& key) {
-  const auto* b = store.find(key + ".bias");
-  return b ? b->data : std::span<const float>{};
-}
-
-const weights::WeightEntry& weight_of_rank(const weights::WeightStore& store, const std::string& key, size_t rank) {
-  const auto& w = store.at(key + ".weight");
-  if (w.shape.size() != rank)
-    throw weights::WeightError(store.source_name() + ": '" + w.name + "' has shape " + weights::shape_to_string(w.shape) +
-                               ", expected rank " + std::to_string(rank));
-  return w;
-}
-
-}  // namespace
-
-rt::ops::Conv2dWeights load_conv(rt::Program& program, const weights::WeightStore& store, const std::string& key,
-                                 int stride, int pad, int dilation) {
-  const auto& w = weight_of_rank(store, key, 4);
-  const int cout = int(w.shape[0]), cin = int(w.shape[1]), kh = int(w.shape[2]), kw = int(w.shape[3]);
-  rt::ops::Conv2dGeometry g{kh, kw, stride, stride, pad, pad, dilation, dilation, 1};
-  return rt::ops::conv2d_weights(program, key, w.data, optional_bias(store, key), cout, cin, g);
-}
-
 namespace {
 
 // F(6x6,3x3) instead of F(4x4,3x3) for layers that read a shared input transform (a dense

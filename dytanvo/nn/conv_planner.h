@@ -7,7 +7,7 @@
 #include <span>
 #include <string>
 
-#include "dytanvo/nn/batchnorm.h"
+#include "dytanvo/nn/layer_weights.h"
 #include "runtime/ops/conv2d.h"
 #include "runtime/ops/conv_transpose2d.h"
 #include "runtime/ops/linear.h"
@@ -16,9 +16,6 @@
 
 namespace dytanvo {
 
-// `<key>.weight` [out, in/groups, kh, kw] and `<key>.bias` (if present).
-rt::ops::Conv2dWeights load_conv(rt::Program& program, const weights::WeightStore& store, const std::string& key,
-                                 int stride = 1, int pad = 1, int dilation = 1);
 // `<key>.weight` [in, out, kh, kw] and `<key>.bias`.
 rt::ops::ConvTranspose2dWeights load_deconv(rt::Program& program, const weights::WeightStore& store,
                                             const std::string& key, int stride = 2, int pad = 1);

@@ -4,7 +4,7 @@
 
 #include <string>
 
-#include "dytanvo/nn/batchnorm.h"
+#include "dytanvo/nn/layer_weights.h"
 #include "dytanvo/nn/network_builder.h"
 #include "runtime/weights/weight_store.h"
 #include "support/test_support.h"

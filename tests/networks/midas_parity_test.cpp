@@ -42,15 +42,6 @@ struct MidasFixture {
 
 bool in_quads(const rt::Tensor& t) { return t.layout() == rt::ops::ChannelLayout::ChannelQuads; }
 
-// A kept tensor's values in NCHW order, whatever its layout, and back.
-std::vector<float> read_planar(rt::Program& program, const rt::Tensor& t) {
-  const auto v = program.read(t);
-  return in_quads(t) ? quads_to_planar(v, t.shape()) : v;
-}
-void write_planar(rt::Program& program, const rt::Tensor& t, const std::vector<float>& planar) {
-  program.write(t, in_quads(t) ? planar_to_quads(planar, t.shape()) : planar);
-}
-
 struct Recorded {
   rt::Program program;
   MidasNet net;

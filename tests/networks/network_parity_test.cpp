@@ -37,12 +37,6 @@ std::string fixture(const std::string& set, const std::string& file) {
   return std::string(NETWORK_FIXTURE_DIR) + "/" + set + "/" + file;
 }
 
-// A kept intermediate's values in NCHW order, whatever its layout.
-std::vector<float> read_planar(rt::Program& program, const NamedTensor& kept) {
-  const auto got = program.read(kept.tensor);
-  return kept.tensor.layout() == rt::ops::ChannelLayout::ChannelQuads ? quads_to_planar(got, kept.tensor.shape()) : got;
-}
-
 double tolerance_for(const std::string& name) {
   const bool pyramid = name.rfind("c1_", 0) == 0 || name.rfind("c2_", 0) == 0;
   return pyramid ? 1e-5 : 1e-4;
@@ -98,7 +92,7 @@ TEST_P(PwcParity, IntermediatesMatchReference) {
   for (const auto& kept : net.intermediates()) {
     if (!ref.has(kept.name)) continue;
     ++compared;
-    expect_close(read_planar(program, kept), ref.floats(kept.name), tolerance_for(kept.name), set + "/" + kept.name);
+    expect_close(read_planar(program, kept.tensor), ref.floats(kept.name), tolerance_for(kept.name), set + "/" + kept.name);
   }
   EXPECT_GE(compared, 40u) << "too few intermediates matched reference names";
   const auto got = program.read(flow), want = ref.floats("flow");
@@ -138,7 +132,7 @@ TEST_P(PoseParity, IntermediatesMatchReference) {
   }
 
   for (const auto& kept : net.intermediates())
-    if (ref.has(kept.name)) expect_close(read_planar(program, kept), ref.floats(kept.name), 1e-5, set + "/" + kept.name);
+    if (ref.has(kept.name)) expect_close(read_planar(program, kept.tensor), ref.floats(kept.name), 1e-5, set + "/" + kept.name);
   expect_close(program.read(net.input().channels(0, 2)), ref.floats("flow_masked"), 1e-6, set + "/flow_masked");
   const auto raw_out = program.read(raw);
   expect_close(raw_out, ref.floats("raw"), 1e-5, set + "/raw");

@@ -173,4 +173,13 @@ void expect_close(const std::vector<float>& gpu, const std::vector<float>& ref, 
                      << " at " << worst << ", max|ref| " << scale;
 }
 
+std::vector<float> read_planar(rt::Program& program, const rt::Tensor& t) {
+  const auto v = program.read(t);
+  return t.layout() == rt::ops::ChannelLayout::ChannelQuads ? quads_to_planar(v, t.shape()) : v;
+}
+
+void write_planar(rt::Program& program, const rt::Tensor& t, const std::vector<float>& planar) {
+  program.write(t, t.layout() == rt::ops::ChannelLayout::ChannelQuads ? planar_to_quads(planar, t.shape()) : planar);
+}
+
 }  // namespace dytanvo::test

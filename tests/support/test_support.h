@@ -70,6 +70,9 @@ void print_best_time(rt::Program& program, const std::string& label);
 // the layout of ChannelLayout::ChannelQuads.
 std::vector<float> planar_to_quads(const std::vector<float>& planar, rt::Shape shape);
 std::vector<float> quads_to_planar(const std::vector<float>& quads, rt::Shape shape);
+// A tensor's values in NCHW order whatever its layout (Tensor::layout), and written from them.
+std::vector<float> read_planar(rt::Program& program, const rt::Tensor& t);
+void write_planar(rt::Program& program, const rt::Tensor& t, const std::vector<float>& planar);
 
 // Per element |gpu - ref| <= rtol * max|ref| (relative to the tensor's largest finite magnitude),
 // and NaN / +Inf / -Inf in exactly the same places.

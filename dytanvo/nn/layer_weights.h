@@ -1,5 +1,7 @@
-// BatchNorm (eval) folded into the convolution before it, once at load time: the network then
-// runs one convolution with a bias where the reference runs two ops. Changes rounding only.
+// A layer's weights read from a weight store by its reference key, on the host: a rank check,
+// the optional bias, convolutions (HostConv) and BatchNorm statistics, and BatchNorm (eval) folded
+// into the convolution before it, once at load time (one convolution with a bias where the
+// reference runs two ops; changes rounding only).
 #pragma once
 
 #include <span>
@@ -27,6 +29,10 @@ struct BatchNormParams {
   float eps = 1e-5f;
 };
 
+// `<key>.weight`, which must have `rank` dimensions.
+const weights::WeightEntry& weight_of_rank(const weights::WeightStore& store, const std::string& key, size_t rank);
+// `<key>.bias`, or nothing where the layer has none.
+std::span<const float> optional_bias(const weights::WeightStore& store, const std::string& key);
 // `<key>.weight` (rank 4) and `<key>.bias` if present, of a convolution in `groups` groups.
 HostConv read_conv(const weights::WeightStore& store, const std::string& key, int groups = 1);
 // `<key>.weight`, `.bias`, `.running_mean`, `.running_var`, each of `channels` values.

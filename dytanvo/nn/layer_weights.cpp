@@ -1,4 +1,4 @@
-#include "dytanvo/nn/batchnorm.h"
+#include "dytanvo/nn/layer_weights.h"
 
 #include <cmath>
 
@@ -16,11 +16,21 @@ const weights::WeightEntry& entry_of_shape(const weights::WeightStore& store, co
 
 }  // namespace
 
-HostConv read_conv(const weights::WeightStore& store, const std::string& key, int groups) {
+const weights::WeightEntry& weight_of_rank(const weights::WeightStore& store, const std::string& key, size_t rank) {
   const auto& w = store.at(key + ".weight");
-  if (w.shape.size() != 4)
+  if (w.shape.size() != rank)
     throw weights::WeightError(store.source_name() + ": '" + w.name + "' has shape " + weights::shape_to_string(w.shape) +
-                               ", expected rank 4");
+                               ", expected rank " + std::to_string(rank));
+  return w;
+}
+
+std::span<const float> optional_bias(const weights::WeightStore& store, const std::string& key) {
+  const auto* b = store.find(key + ".bias");
+  return b ? b->data : std::span<const float>{};
+}
+
+HostConv read_conv(const weights::WeightStore& store, const std::string& key, int groups) {
+  const auto& w = weight_of_rank(store, key, 4);
   HostConv c{key, int(w.shape[0]), int(w.shape[1]), int(w.shape[2]), int(w.shape[3]),
              std::vector<float>(w.data.begin(), w.data.end()), {}, groups};
   if (groups < 1 || c.cout % groups != 0)
@@ -28,7 +38,8 @@ HostConv read_conv(const weights::WeightStore& store, const std::string& key, in
                                " output channels, which " + std::to_string(groups) + " groups do not divide");
   // The bias's length is the manifest's to check: a transposed convolution's weight is read here
   // too ([in, out, kh, kw], its bias [out]).
-  if (const auto* b = store.find(key + ".bias")) c.bias.assign(b->data.begin(), b->data.end());
+  const auto bias = optional_bias(store, key);
+  c.bias.assign(bias.begin(), bias.end());
   return c;
 }
 

@@ -1,0 +1,18 @@
+// Random weights for a network's manifest, for timing without the released checkpoints.
+#pragma once
+
+#include <cstdint>
+#include <filesystem>
+#include <vector>
+
+#include "runtime/weights/weight_store.h"
+
+namespace dytanvo::bench {
+
+// Normal values scaled by 1/sqrt(fan-in) (vectors by 0.01), so activations stay finite and normal
+// (denormals or NaNs would distort CPU timings); BatchNorm variances and scales near 1, and the
+// last BatchNorm of a residual bottleneck (`.bn3`) small, so that deep residual stacks do too.
+std::filesystem::path write_random_weights(const std::vector<weights::ExpectedTensor>& manifest,
+                                           const std::filesystem::path& path, uint32_t seed);
+
+}  // namespace dytanvo::bench
