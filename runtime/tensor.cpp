@@ -141,4 +141,9 @@ void expect_shape(const std::string& what, const char* role, const Tensor& t, co
     throw RuntimeError(what + ": " + role + " '" + t.name() + "' has shape " + t.shape().str() + ", expected " + want.str());
 }
 
+void expect_dims(const std::string& what, const char* role, const Tensor& t, const Dims& want) {
+  if (!(t.dims() == want))
+    throw RuntimeError(what + ": " + role + " '" + t.name() + "' is " + t.dims().str() + ", expected " + want.str());
+}
+
 }  // namespace dytanvo::rt

@@ -137,5 +137,7 @@ void expect_rank(const std::string& what, const char* role, const Tensor& t, int
 
 // Throws RuntimeError "<what>: <role> '<name>' has shape [..], expected [..]" unless `t` has `want`.
 void expect_shape(const std::string& what, const char* role, const Tensor& t, const Shape& want);
+// The same for any rank: `t` must have exactly the extents `want`.
+void expect_dims(const std::string& what, const char* role, const Tensor& t, const Dims& want);
 
 }  // namespace dytanvo::rt

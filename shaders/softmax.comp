@@ -4,42 +4,24 @@
 // softmax over channels: one invocation per (group g, pixel) of a batch item, three passes
 // over the K channels k * G + g: the maximum (NaN propagates, as PyTorch's vectorised max
 // does), e = exp(x - max) stored to the output with their sum, then e / sum. Inputs with
-// +Inf, or only -Inf, give NaN like PyTorch (Inf - Inf). exp is the same Cephes-style
-// exp as eltwise.comp (about 1 ulp, IEEE special cases handled explicitly).
+// +Inf, or only -Inf, give NaN like PyTorch (Inf - Inf). exp: exp_log.glsl.
+// WEIGHTED: the output has G channels, out[g] = sum_k softmax_k * v[k * G + g] (the third pass
+// recomputes e instead of storing it), accumulated in order k = 0, 1, ... as PyTorch's sum does.
 layout(local_size_x_id = 0, local_size_y_id = 1, local_size_z_id = 2) in;
+layout(constant_id = 3) const bool WEIGHTED = false;
 
 layout(std430, binding = 0) buffer Out { store_t y[]; };
 layout(std430, binding = 1) readonly buffer In { store_t x[]; };
+layout(std430, binding = 2) readonly buffer Values { store_t v[]; };  // WEIGHTED
 
 layout(push_constant) uniform Params {
   uint off_y, off_x;
+  uint off_v;  // WEIGHTED (else unused)
   uint K, G, plane;
-  uint bstride_x, bstride_y;
+  uint bstride_x, bstride_y, bstride_v;
 } p;
 
-#define kInf uintBitsToFloat(0x7f800000u)
-#define kNaN uintBitsToFloat(0x7fc00000u)
-
-float pow2(int e) { return uintBitsToFloat(uint(e + 127) << 23); }  // e in [-126, 127]
-
-float exp_f32(float x) {
-  if (isnan(x)) return x;
-  if (x >= 88.72283935546875) return kInf;  // first float above ln(FLT_MAX)
-  if (x < -104.0) return 0.0;
-  const float k = floor(x * 1.44269504088896341 + 0.5);
-  precise float r = x - k * 0.693359375;
-  r = r - k * -2.12194440e-4;
-  const float z = r * r;
-  float q = 1.9875691500e-4;
-  q = q * r + 1.3981999507e-3;
-  q = q * r + 8.3334519073e-3;
-  q = q * r + 4.1665795894e-2;
-  q = q * r + 1.6666665459e-1;
-  q = q * r + 5.0000001201e-1;
-  const float e = q * z + r + 1.0;
-  const int n = int(k), n1 = n / 2;
-  return e * pow2(n1) * pow2(n - n1);
-}
+#include "exp_log.glsl"
 
 void main() {
   const uint idx = (gl_WorkGroupID.y * gl_NumWorkGroups.x + gl_WorkGroupID.x) * gl_WorkGroupSize.x +
@@ -57,6 +39,14 @@ void main() {
     if (v > m || isnan(v)) m = v;
   }
   float sum = 0.0;
+  if (WEIGHTED) {
+    for (uint k = 0; k < p.K; ++k) sum += exp_f32(float(x[xb + k * step]) - m);
+    const uint vb = p.off_v + n * p.bstride_v + g * p.plane + pix;
+    float acc = 0.0;
+    for (uint k = 0; k < p.K; ++k) acc += exp_f32(float(x[xb + k * step]) - m) / sum * float(v[vb + k * step]);
+    y[p.off_y + n * p.bstride_y + g * p.plane + pix] = store_t(acc);
+    return;
+  }
   for (uint k = 0; k < p.K; ++k) {
     const float e = exp_f32(float(x[xb + k * step]) - m);
     y[yb + k * step] = store_t(e);

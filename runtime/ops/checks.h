@@ -14,12 +14,20 @@
 
 namespace dytanvo::rt::ops {
 
+using rt::expect_dims;
+using rt::expect_rank;
 using rt::expect_shape;
 
 inline void expect_channels(const std::string& op, const char* role, const Tensor& t, int c) {
   if (t.c() != c)
     throw RuntimeError(op + ": " + role + " '" + t.name() + "' " + t.shape().str() + " has " + std::to_string(t.c()) +
                        " channels, expected " + std::to_string(c));
+}
+
+// A cost volume: a dense rank-6 tensor {N, U, V, C, H, W} (runtime/ops/displacement_conv.h).
+inline void expect_cost_volume(const std::string& op, const char* role, const Tensor& t) {
+  expect_rank(op, role, t, 6);
+  if (!t.contiguous()) throw RuntimeError(op + ": " + role + " '" + t.name() + "' must be a dense cost volume");
 }
 
 inline void expect_size(const std::string& what, size_t got, size_t want) {

@@ -13,13 +13,14 @@ namespace {
 constexpr uint32_t kLocalSize = 64;
 constexpr uint32_t kChannelsPerInvocation = 8;
 
-// Per output index along one axis: (i0, i1, w0, w1) with value = w0 * x[i0] + w1 * x[i1]
-// (nearest: i0 only). Built on the host with torch 1.13's CPU arithmetic, so the index
-// conventions are exact: the ratio is float32 (in/out, (in-1)/(out-1) with align_corners, or
-// float32(1/scale) when a scale factor is given); the bilinear source coordinate is evaluated
-// in double from that float ratio and the weight rounded to float (measured against torch
-// 1.13: bit-identical weights); an axis whose size does not change is the identity.
-void axis_table(std::vector<float>& t, ResizeMode mode, bool align_corners, int in, int out, double scale) {
+}  // namespace
+
+// Built on the host with torch 1.13's CPU arithmetic, so the index conventions are exact: the
+// ratio is float32 (in/out, (in-1)/(out-1) with align_corners, or float32(1/scale) when a scale
+// factor is given); the bilinear source coordinate is evaluated in double from that float ratio
+// and the weight rounded to float (measured against torch 1.13: bit-identical weights); an axis
+// whose size does not change is the identity.
+void resize_axis_table(std::vector<float>& t, ResizeMode mode, bool align_corners, int in, int out, double scale) {
   if (mode == ResizeMode::Nearest) {
     for (int d = 0; d < out; ++d) {
       int64_t src;
@@ -54,7 +55,6 @@ void axis_table(std::vector<float>& t, ResizeMode mode, bool align_corners, int 
   }
 }
 
-}  // namespace
 
 Shape resize_output_shape(const Shape& in, double scale_h, double scale_w) {
   return {in.n, in.c, int(std::floor(double(in.h) * scale_h)), int(std::floor(double(in.w) * scale_w))};
@@ -76,8 +76,8 @@ void resize(Program& program, const std::string& name, const Tensor& x, const Te
 
   std::vector<float> table;
   table.reserve(size_t(want.w + want.h) * 4);
-  axis_table(table, o.mode, o.align_corners, x.w(), want.w, o.scale_w);
-  axis_table(table, o.mode, o.align_corners, x.h(), want.h, o.scale_h);
+  resize_axis_table(table, o.mode, o.align_corners, x.w(), want.w, o.scale_w);
+  resize_axis_table(table, o.mode, o.align_corners, x.h(), want.h, o.scale_h);
   // fp32 in every program: it holds source indices, exact only in fp32.
   const Tensor t = program.constant({1, 1, 1, int(table.size())}, name + ".table", std::move(table), Element::F32);
 

@@ -6,6 +6,7 @@
 #pragma once
 
 #include <string>
+#include <vector>
 
 #include "runtime/program.h"
 
@@ -24,6 +25,11 @@ struct ResizeOptions {
 
 // floor(in * scale) per axis (computed in double, as F.interpolate does).
 Shape resize_output_shape(const Shape& input, double scale_h, double scale_w);
+
+// Per output index along one axis, (i0, i1, w0, w1) appended to `table`: value = w0 * x[i0] +
+// w1 * x[i1] (nearest: i0 only), with PyTorch's index and weight arithmetic; scale as above.
+void resize_axis_table(std::vector<float>& table, ResizeMode mode, bool align_corners, int in, int out,
+                       double scale = 0);
 
 // out = multiply * interpolate(x) (+ add, which must have out's shape). out.n/c must equal x's.
 void resize(Program& program, const std::string& name, const Tensor& x, const Tensor& out, ResizeOptions options = {},

@@ -1,6 +1,7 @@
 """softmax fixtures: F.softmax over channels for odd sizes, channel counts 1/3/5/13/81,
 batch 2, interleaved groups (softmax over K of a [n, K, 2, h, w] view, as SegNet's
-hypothesis fusion), channel-slice views, large magnitudes (stability) and NaN/Inf pixels."""
+hypothesis fusion), channel-slice views, large magnitudes (stability) and NaN/Inf pixels;
+and the softmax-weighted sum of that fusion."""
 import torch
 import torch.nn.functional as F
 
@@ -40,4 +41,15 @@ def generate(root):
         params = {"interleave": g, "in_before": extra.get("in_before", 0), "in_after": extra.get("in_after", 0),
                   "out_before": extra.get("out_before", 0), "out_after": extra.get("out_after", 0)}
         writer.add(name, params, {"x": x, "expected": y})
+    writer.close()
+
+    # softmax_weighted_sum: SegNet's hypothesis fusion (segnet.md §3.2 step 9), the flows of K
+    # hypotheses weighted by the softmax of their logits, x and y separately.
+    writer = CaseWriter(root, "softmax_weighted_sum")
+    for name, n, k, h, w, scale in [("k16_9x12", 1, 16, 9, 12, 2.0), ("k76_6x7_batch2", 2, 76, 6, 7, 3.0),
+                                    ("k1_3x3", 1, 1, 3, 3, 1.0), ("k48_large_logits", 1, 48, 4, 5, 50.0)]:
+        logits = torch.randn(n, 2 * k, h, w, generator=gen) * scale
+        values = torch.randn(n, 2 * k, h, w, generator=gen) * 8
+        y = (F.softmax(logits.view(n, k, 2, h, w), 1) * values.view(n, k, 2, h, w)).sum(1)
+        writer.add(name, {}, {"logits": logits, "values": values, "expected": y})
     writer.close()

@@ -10,7 +10,7 @@
 
 #include "runtime/error.h"
 
-#include "support/test_support.h"
+#include "support/op_check.h"
 
 namespace dytanvo::test {
 namespace {
@@ -60,6 +60,27 @@ TEST_P(SoftmaxTest, MatchesPyTorch) {
 INSTANTIATE_TEST_SUITE_P(Fixtures, SoftmaxTest, ::testing::ValuesIn(case_names("softmax")),
                          [](const auto& info) { return info.param; });
 
+class SoftmaxWeightedSumTest : public GpuTest, public ::testing::WithParamInterface<std::string> {};
+
+// The weighted sum's K products are rounded and summed in PyTorch's order (k = 0, 1, ...): 1e-6
+// of the largest magnitude, as the softmax itself; in fp16 storage 2e-3 (inputs rounded to fp16).
+TEST_P(SoftmaxWeightedSumTest, MatchesPyTorch) {
+  const FixtureCase c = load_case("softmax_weighted_sum", GetParam());
+  OpCheck check;
+  check.inputs = {"logits", "values"};
+  check.outputs = {"expected"};
+  check.record = [](rt::Program& program, const Tensors& in, const Tensors& out) {
+    rt::ops::softmax_weighted_sum(program, "fusion", in.at("logits"), in.at("values"), out.at("expected"), 2);
+  };
+  check.rtol = 1e-6;
+  // Logits of magnitude ~100 rounded to fp16 move the softmax by far more than the op does.
+  check.rtol_fp16 = GetParam().find("large_logits") == std::string::npos ? 2e-3 : 0;
+  check_op(c, check, GetParam());
+}
+
+INSTANTIATE_TEST_SUITE_P(Fixtures, SoftmaxWeightedSumTest, ::testing::ValuesIn(case_names("softmax_weighted_sum")),
+                         [](const auto& info) { return info.param; });
+
 TEST_F(GpuTest, SoftmaxRejectsWrongShapes) {
   rt::Program program(context(), "softmax_shapes");
   rt::Tensor x = program.persistent({2, 6, 5, 7}, "x");
@@ -71,6 +92,10 @@ TEST_F(GpuTest, SoftmaxRejectsWrongShapes) {
   EXPECT_THROW(rt::ops::softmax_channels(program, "softmax", x, y, 4), rt::RuntimeError);  // 4 does not divide 6
   EXPECT_THROW(rt::ops::softmax_channels(program, "softmax", x, y, 0), rt::RuntimeError);
   EXPECT_NO_THROW(rt::ops::softmax_channels(program, "softmax", x, y, 3));
+  rt::Tensor sum = program.persistent({2, 2, 5, 7}, "sum");
+  EXPECT_THROW(rt::ops::softmax_weighted_sum(program, "fusion", x, y_c, sum, 2), rt::RuntimeError);  // values
+  EXPECT_THROW(rt::ops::softmax_weighted_sum(program, "fusion", x, y, y, 2), rt::RuntimeError);      // output
+  EXPECT_NO_THROW(rt::ops::softmax_weighted_sum(program, "fusion", x, y, sum, 2));
 }
 
 }  // namespace

@@ -21,9 +21,20 @@ void run_variant(const FixtureCase& c, const OpCheck& check, const OpVariant& va
   rt::Program program(context(), "op_check", variant.storage);
   Tensors in, out;
   std::map<std::string, GuardedOutput> guarded;
-  for (const auto& name : check.inputs)
-    in[name] = check.make_input ? check.make_input(program, name, c.shape(name)) : program.persistent(c.shape(name), name);
+  for (const auto& name : check.inputs) {
+    const rt::Dims dims = c.dims(name);
+    if (dims.rank() > 4)
+      in[name] = program.persistent_nd(dims, name);
+    else
+      in[name] = check.make_input ? check.make_input(program, name, c.shape(name)) : program.persistent(c.shape(name), name);
+  }
   for (const auto& name : check.outputs) {
+    const rt::Dims dims = c.dims(name);
+    if (dims.rank() > 4) {
+      guarded[name] = guarded_volume(program, dims, name, check.aligned_volumes ? kGuard + 1 : kGuard);
+      out[name] = guarded[name].view;
+      continue;
+    }
     const auto slice = check.output_slices.find(name);
     const auto [before, after] = slice == check.output_slices.end() ? std::pair<int, int>{0, 0} : slice->second;
     guarded[name] = guarded_output(program, c.shape(name), name, before, after);

@@ -28,7 +28,9 @@ using Tensors = std::map<std::string, rt::Tensor>;
 
 struct OpCheck {
   // Fixture tensors the op reads, written before the run: persistent tensors of their shapes, or
-  // what `make_input` makes (e.g. a channel slice of a wider tensor).
+  // what `make_input` makes (e.g. a channel slice of a wider tensor). Tensors of rank 5 and 6
+  // (cost volumes) are dense persistent tensors, and outputs of those ranks dense guarded volumes
+  // starting off a texel, or on one with `aligned_volumes`.
   std::vector<std::string> inputs;
   std::function<rt::Tensor(rt::Program&, const std::string& name, rt::Shape shape)> make_input;
   // Fixture tensors compared with what the op writes into guarded outputs of their shapes, as the
@@ -40,6 +42,7 @@ struct OpCheck {
   std::function<void(rt::Program&, const Tensors& in, const Tensors& out)> record;
   double rtol = 1e-5;       // relative to the largest finite magnitude of each output
   double rtol_fp16 = 0;     // 0: the op is not checked in fp16 storage
+  bool aligned_volumes = false;
 };
 
 // Runs `check` on `c` in every variant; failures name `what` and the variant.

@@ -85,6 +85,14 @@ GuardedOutput guarded_output(rt::Program& program, rt::Shape shape, const std::s
   return g;
 }
 
+GuardedOutput guarded_volume(rt::Program& program, const rt::Dims& dims, const std::string& name, int guard) {
+  GuardedOutput g;
+  g.block = program.persistent({1, 1, 1, int(dims.numel() + 2 * guard)}, name + ".guarded");
+  g.parent = rt::Tensor(g.block.slot(), uint64_t(guard), dims, rt::dense_strides(dims));
+  g.view = g.parent;
+  return g;
+}
+
 float sentinel_of(const rt::Program& program) {
   return program.storage() == rt::Element::F16 ? kSentinelF16 : kSentinel;
 }
@@ -97,8 +105,14 @@ std::vector<float> read_checked(rt::Program& program, const GuardedOutput& out) 
   const rt::Tensor& v = out.view;
   const uint64_t base = v.offset_in_slot();
   std::vector<float> values;
-  values.reserve(v.shape().numel());
-  for (int b = 0; b < v.n(); ++b)
+  values.reserve(v.dims().numel());
+  if (!v.is_nchw()) {  // a dense volume (guarded_volume)
+    for (uint64_t i = 0; i < uint64_t(v.dims().numel()); ++i) {
+      inside[base + i] = true;
+      values.push_back(all[base + i]);
+    }
+  }
+  for (int b = 0; v.is_nchw() && b < v.n(); ++b)
     for (uint64_t i = 0; i < uint64_t(v.c()) * v.shape().plane(); ++i) {
       const uint64_t at = base + uint64_t(b) * v.batch_stride() + i;
       inside[at] = true;

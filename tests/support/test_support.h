@@ -58,6 +58,9 @@ constexpr float kSentinelF16 = -31328.0f;  // exactly representable in fp16 (kSe
 constexpr int kGuard = 67;
 GuardedOutput guarded_output(rt::Program& program, rt::Shape shape, const std::string& name, int channels_before = 0,
                              int channels_after = 0);
+// A dense tensor of any rank (a cost volume) `guard` sentinel elements into its block, which
+// the op then either starts off a texel (kGuard) or on one (a multiple of 4).
+GuardedOutput guarded_volume(rt::Program& program, const rt::Dims& dims, const std::string& name, int guard = kGuard);
 void plant_sentinels(rt::Program& program, const GuardedOutput& out);
 // Reads the view back and checks that every other element of the block still holds the sentinel.
 std::vector<float> read_checked(rt::Program& program, const GuardedOutput& out);
