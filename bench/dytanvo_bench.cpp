@@ -21,9 +21,10 @@
 #include <unistd.h>
 
 #include "bench_util.h"
-#include "midas_stage.h"
+#include "network_stage.h"
 #include "random_weights.h"
 #include "dytanvo/nets/midas_net.h"
+#include "dytanvo/nets/vcn_net.h"
 #include "dytanvo/input/frames.h"
 #include "dytanvo/manifests/manifests.h"
 #include "dytanvo/odometry.h"
@@ -35,28 +36,31 @@ namespace {
 using namespace dytanvo;
 using Clock = std::chrono::steady_clock;
 
-// The MiDaS row: its time per frame, GFLOP/s, PyTorch's time, and its device memory.
-nlohmann::json print_midas_stage(rt::Context& ctx, const std::string& size, int warmup, int runs, bool fp16, int threads,
-                                 bool peers, const std::string& python) {
-  bench::MidasStageOptions o;
+// A single-network row (MiDaS or the VCN): its time per run, GFLOP/s, PyTorch's time, and its
+// device memory.
+nlohmann::json print_stage(rt::Context& ctx, const std::string& network, const std::string& size, int warmup, int runs,
+                           bool fp16, int threads, bool peers, const std::string& python) {
+  bench::StageOptions o;
+  o.network = network;
   const size_t x = size.find('x');
-  if (x == std::string::npos) throw std::runtime_error("--midas-size expects HxW, got '" + size + "'");
+  if (x == std::string::npos) throw std::runtime_error("--" + network + "-size expects HxW, got '" + size + "'");
   o.height = std::stoi(size.substr(0, x));
   o.width = std::stoi(size.substr(x + 1));
-  MidasNet::check_size(o.height, o.width);
+  if (network == "midas") MidasNet::check_size(o.height, o.width);
+  else VcnNet::check_size(o.height, o.width);
   o.warmup = warmup, o.runs = runs, o.fp16 = fp16, o.threads = threads, o.peer = peers, o.python = python;
-  nlohmann::json j = bench::time_midas(ctx, o);
+  nlohmann::json j = bench::time_stage(ctx, o);
   const auto s = bench::stats(j["ms"].get<std::vector<double>>());
   const double macs = j["macs"].get<double>();
-  std::printf("%-34s %10.2f %10.2f %10.2f %9.2f", ("midas " + size).c_str(), s.median, s.min, s.max,
+  std::printf("%-34s %10.2f %10.2f %10.2f %9.2f", (network + " " + size).c_str(), s.median, s.min, s.max,
               2 * macs / (s.median * 1e6));
   if (j.contains("torch_ms")) std::printf(" %10.2f %7.2fx", j["torch_ms"].get<double>(), j["torch_ms"].get<double>() / s.median);
-  std::printf("\nmidas: %.1f GMAC per frame, weights %.1f MiB, activations %.1f MiB\n", macs * 1e-9,
+  std::printf("\n%s: %.1f GMAC per run, weights %.1f MiB, activations %.1f MiB\n", network.c_str(), macs * 1e-9,
               j["weight_bytes"].get<double>() / 1048576.0, j["activation_bytes"].get<double>() / 1048576.0);
   for (const auto& [shader, ms] : j["shader_ms"].items())
-    std::printf("  midas device time in %-28s %10.1f ms\n", shader.c_str(), ms.get<double>());
+    std::printf("  %s device time in %-28s %10.1f ms\n", network.c_str(), shader.c_str(), ms.get<double>());
   for (size_t i = 0; i < std::min<size_t>(12, j["dispatches"].size()); ++i)
-    std::printf("  midas dispatch %-52s %10.1f ms\n", j["dispatches"][i]["name"].get<std::string>().c_str(),
+    std::printf("  %s dispatch %-52s %10.1f ms\n", network.c_str(), j["dispatches"][i]["name"].get<std::string>().c_str(),
                 j["dispatches"][i]["ms"].get<double>());
   j["median_ms"] = s.median, j["min_ms"] = s.min, j["max_ms"] = s.max, j["gflops"] = 2 * macs / (s.median * 1e6);
   return j;
@@ -169,6 +173,10 @@ int main(int argc, char** argv) {
   std::string midas_size = "448x576";
   app.add_flag("--midas", midas, "also time MiDaS (random weights) at --midas-size, with PyTorch's with --peers");
   app.add_option("--midas-size", midas_size, "MiDaS input HxW (multiples of 32)")->capture_default_str();
+  bool vcn = false;
+  std::string vcn_size = "576x768";
+  app.add_flag("--vcn", vcn, "also time SegNet's forward_VCN (random weights) at --vcn-size, with PyTorch's with --peers");
+  app.add_option("--vcn-size", vcn_size, "VCN input HxW (the segmentation size: multiples of 64)")->capture_default_str();
   app.add_option("--json", json_path, "write the results as JSON");
   app.add_option("--python", python, "Python with torch, for --peers");
   CLI11_PARSE(app, argc, argv);
@@ -287,7 +295,8 @@ int main(int argc, char** argv) {
     }
     row("end to end, 1 iteration (wall)", wall_ms, vo.matcher_macs() + vo.pose_macs(), "pair_ms");
     std::printf("end to end, 2 and 3 iterations: n/a (the segmentation network is not implemented yet)\n");
-    if (midas) out["midas"] = print_midas_stage(ctx, midas_size, warmup, pairs, fp16, threads, peers, python);
+    if (midas) out["midas"] = print_stage(ctx, "midas", midas_size, warmup, pairs, fp16, threads, peers, python);
+    if (vcn) out["vcn"] = print_stage(ctx, "vcn", vcn_size, warmup, pairs, fp16, threads, peers, python);
     if (peers && rounds > 1) print_paired_speedups(round_log, out);
     out["rounds"] = round_log;
     if (fp16) {

@@ -8,8 +8,9 @@ add_subdirectory(output)
 add_subdirectory(eval)
 
 # Odometry: the frame-pair algorithm across the networks.
-# Depth: MiDaS on a raw frame as the segmentation network prepares it.
-add_library(dytanvo_core STATIC odometry.cpp depth.cpp)
+# Depth: MiDaS on a raw frame as the segmentation network prepares it; VCN: SegNet's forward_VCN
+# on a raw frame pair.
+add_library(dytanvo_core STATIC odometry.cpp depth.cpp vcn.cpp)
 target_include_directories(dytanvo_core PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(dytanvo_core PUBLIC dytanvo_nets dytanvo_input)
 

@@ -15,7 +15,7 @@ struct Placed {
 
 }  // namespace
 
-ArenaPlan plan_arena(const std::vector<ArenaRequest>& requests, uint64_t alignment) {
+ArenaPlan plan_arena(const std::vector<ArenaRequest>& requests, uint64_t alignment, uint64_t block) {
   std::vector<size_t> order(requests.size());
   std::iota(order.begin(), order.end(), 0);
   std::stable_sort(order.begin(), order.end(), [&](size_t a, size_t b) { return requests[a].bytes > requests[b].bytes; });
@@ -25,12 +25,16 @@ ArenaPlan plan_arena(const std::vector<ArenaRequest>& requests, uint64_t alignme
   std::vector<Placed> placed;  // kept sorted by begin
   for (size_t r : order) {
     const uint64_t size = align_up(std::max<uint64_t>(requests[r].bytes, 1), alignment);
+    // The candidate, moved to the next block where it would straddle a block boundary.
+    auto inside_a_block = [&](uint64_t c) {
+      return block == 0 || c / block == (c + size - 1) / block ? c : (c / block + 1) * block;
+    };
     // Walk the live neighbours in address order and take the first gap that fits.
     uint64_t candidate = 0;
     for (const Placed& p : placed) {
       if (!lifetimes_overlap(requests[r], requests[p.request])) continue;
       if (p.begin >= candidate + size) break;
-      candidate = std::max(candidate, align_up(p.end, alignment));
+      candidate = inside_a_block(std::max(candidate, align_up(p.end, alignment)));
     }
     plan.offsets[r] = candidate;
     plan.total = std::max(plan.total, candidate + size);

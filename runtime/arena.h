@@ -19,7 +19,11 @@ struct ArenaPlan {
   uint64_t total = 0;             // bytes the arena needs
 };
 
-ArenaPlan plan_arena(const std::vector<ArenaRequest>& requests, uint64_t alignment);
+// With `block` > 0 no tensor straddles a multiple of `block` bytes, so the arena can be split into
+// buffers of `block` bytes (a device's binding range) with every tensor inside one; every request
+// must then fit in a block, and `block` must be a multiple of `alignment`. Plans that fit in one
+// block are the same with or without it.
+ArenaPlan plan_arena(const std::vector<ArenaRequest>& requests, uint64_t alignment, uint64_t block = 0);
 
 // v rounded up to a multiple of a.
 constexpr uint64_t align_up(uint64_t v, uint64_t a) { return (v + a - 1) / a * a; }

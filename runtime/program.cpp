@@ -188,15 +188,34 @@ void Program::plan_memory() {
     requests.push_back(r);
     planned.push_back(&s);
   }
-  ArenaPlan plan = plan_arena(requests, kSlotAlignment);
-  for (size_t i = 0; i < planned.size(); ++i) planned[i]->offset = plan.offsets[i] / element_bytes(planned[i]->element);
-  arena_bytes_ = align_up(std::max<uint64_t>(plan.total, 4), 4);
+  // The arena in blocks that one binding can reach (a texel view's elements too), each tensor
+  // inside one: one buffer per block.
   const uint64_t texel_limit = ctx_.info().max_texel_buffer_elements;
-  const uint64_t arena_elements = arena_bytes_ / element_bytes(storage_);
-  if (uses_texel_bindings() && arena_elements > texel_limit)
-    throw RuntimeError("program '" + name_ + "': " + std::to_string(arena_elements) +
-                       " arena elements exceed the device's maxTexelBufferElements " + std::to_string(texel_limit));
-  arena_ = std::make_unique<Buffer>(ctx_, arena_bytes_, Buffer::Kind::Device, name_ + ".arena");
+  uint64_t block = ctx_.info().max_storage_buffer_range;
+  if (uses_texel_bindings()) block = std::min(block, texel_limit * element_bytes(storage_));
+  block = block / kSlotAlignment * kSlotAlignment;
+  for (size_t i = 0; i < planned.size(); ++i)
+    if (align_up(requests[i].bytes, kSlotAlignment) > block)
+      throw RuntimeError("program '" + name_ + "': tensor '" + planned[i]->name + "' needs " +
+                         std::to_string(requests[i].bytes) + " bytes, more than one binding of this device reaches (" +
+                         std::to_string(block) + ")");
+  ArenaPlan plan = plan_arena(requests, kSlotAlignment, block);
+  const uint64_t blocks = std::max<uint64_t>((plan.total + block - 1) / block, 1);
+  std::vector<uint64_t> block_bytes(blocks, 0);
+  for (size_t i = 0; i < planned.size(); ++i) {
+    TensorSlot& s = *planned[i];
+    const uint64_t b = plan.offsets[i] / block, at = plan.offsets[i] % block;
+    s.buffer = static_cast<uint32_t>(b);
+    s.offset = at / element_bytes(s.element);
+    block_bytes[b] = std::max(block_bytes[b], at + align_up(requests[i].bytes, kSlotAlignment));
+  }
+  arena_bytes_ = 0;
+  for (uint64_t b = 0; b < blocks; ++b) {
+    const uint64_t bytes = align_up(std::max<uint64_t>(block_bytes[b], 4), 4);
+    arena_bytes_ += bytes;
+    arenas_.push_back(std::make_unique<Buffer>(ctx_, bytes, Buffer::Kind::Device,
+                                               name_ + ".arena" + (b ? std::to_string(b) : std::string())));
+  }
   for (TensorSlot& s : slots_) {
     if (s.storage != Storage::Dedicated) continue;
     if (uses_texel_bindings() && s.elements > texel_limit)
@@ -260,7 +279,7 @@ Buffer& Program::buffer_of(const Tensor& t) const {
   switch (t.slot()->storage) {
     case Storage::Constant: return *constants_[t.slot()->buffer];
     case Storage::Dedicated: return *dedicated_[t.slot()->buffer];
-    default: return *arena_;
+    default: return *arenas_[t.slot()->buffer];
   }
 }
 

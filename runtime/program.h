@@ -135,7 +135,7 @@ class Program {
   uint32_t counter_words_ = 0;
   std::unique_ptr<Buffer> counters_;
   bool finalized_ = false;
-  std::unique_ptr<Buffer> arena_;
+  std::vector<std::unique_ptr<Buffer>> arenas_;  // indexed by TensorSlot::buffer: blocks of the binding range
   std::vector<std::unique_ptr<Buffer>> constants_;  // indexed by TensorSlot::buffer
   std::vector<std::unique_ptr<Buffer>> dedicated_;  // indexed by TensorSlot::buffer
   uint64_t arena_bytes_ = 0, constant_bytes_ = 0;

@@ -10,6 +10,7 @@ export XDG_CACHE_HOME="${XDG_CACHE_HOME:-$PWD/build/cache}"  # pipeline cache, k
 echo "== PyTorch reference model self-checks"
 /usr/bin/python3 tests/reference/test_reference_models.py
 /usr/bin/python3 tests/reference/test_midas_ref.py
+/usr/bin/python3 tests/reference/test_segnet_ref.py
 
 echo "== fuzzing the checkpoint readers"
 scripts/fuzz.sh "${DYTANVO_FUZZ_SECONDS:-60}"

@@ -67,6 +67,10 @@ void main() {
   else if (OP == 7u) r = 1.0 - v;
   else if (OP == 8u) r = bv > 0.0 ? 0.0 : v;
   else if (OP == 9u) r = v > p.p0 ? 1.0 : 0.0;
-  else r = 1.0 / (1.0 + exp_f32(-v));
+  else if (OP == 10u) r = 1.0 / (1.0 + exp_f32(-v));
+  else {
+    r = p.p0 * v;
+    r = r < 0.0 ? r * p.p1 : r;
+  }
   y[p.off_y + n * p.bstride_y + idx] = store_t(r);
 }

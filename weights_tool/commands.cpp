@@ -139,7 +139,10 @@ int verify(const std::filesystem::path& file, const VerifyOptions& options, std:
   const auto manifest = manifests::by_model_name(options.model);
   if (!manifest) throw WeightError("unknown model '" + options.model + "'");
   const auto store = weights::WeightStore::open(file);
-  const weights::ManifestReport r = store.inspect(*manifest);
+  weights::ManifestReport r = store.inspect(*manifest);
+  const size_t all_extra = r.unexpected.size();
+  std::erase_if(r.unexpected, [&](const std::string& name) { return manifests::is_ignored_extra(options.model, name); });
+  const size_t ignored = all_extra - r.unexpected.size();
   for (const auto& s : r.missing) out << "missing: " << s << '\n';
   for (const auto& s : r.wrong_shape) out << "wrong shape: " << s << '\n';
   for (const auto& s : r.non_finite) out << "non-finite: " << s << '\n';
@@ -149,7 +152,8 @@ int verify(const std::filesystem::path& file, const VerifyOptions& options, std:
   const bool ok = r.ok() && (!options.strict || r.unexpected.empty());
   out << file.string() << ": " << (ok ? "OK" : "FAILED") << " for " << options.model << " (" << r.missing.size()
       << " missing, " << r.wrong_shape.size() << " wrong shape, " << r.non_finite.size() << " non-finite, "
-      << r.unexpected.size() << " unexpected; manifest " << manifest->size() << " tensors, "
+      << r.unexpected.size() << " unexpected" << (ignored ? ", " + std::to_string(ignored) + " ignored as the reference does" : "")
+      << "; manifest " << manifest->size() << " tensors, "
       << manifests::parameter_count(*manifest) << " parameters)\n";
   return ok ? kOk : kVerifyFailed;
 }

@@ -24,6 +24,10 @@ void add_run_options(CLI::App& run, RunOptions& o) {
   run.add_option("--pose-weights", o.pose_weights, "pose network weights (posenet.pkl or .safetensors)");
   run.add_option("--vo-weights", o.vo_weights, "combined weights (vonet_ft.pkl: flowNet.* + flowPoseNet.*)");
   run.add_option("--seg-weights", o.seg_weights, "segmentation network weights (segnet-sf.pth / segnet-kitti.pth)");
+  run.add_option("--seg-variant", o.seg_variant,
+                 "segmentation checkpoint variant: sf (two depth-change outputs) or kitti; default: kitti where the "
+                 "--seg-weights path contains 'kitti', as the reference decides")
+      ->check(CLI::IsMember({"sf", "kitti"}));
   run.add_option("--midas-weights", o.midas_weights, "MiDaS v2.1 weights (midas_v21_384.pt)");
   run.add_option("--iterations", o.iterations, "pose passes per frame pair (more than 1 needs segmentation)")
       ->capture_default_str()
@@ -39,6 +43,10 @@ void add_run_options(CLI::App& run, RunOptions& o) {
   run.add_flag("--save-depth", o.save_depth,
                "write depth/NNNNNN.npy (MiDaS inverse depth of frame t, 448 x Wm float32) and a colour PNG per pair "
                "(needs --midas-weights)");
+  run.add_flag("--save-vcn", o.save_vcn,
+               "write vcn/NNNNNN.npz per pair: the segmentation network's second flow (2 x H/4 x W/4, quarter-resolution "
+               "pixels), its out-of-range logit (H/4 x W/4), the depth change and its uncertainty (H x W), H x W the "
+               "segmentation input size (needs --seg-weights)");
   run.add_option("--gt", o.gt, "ground-truth poses: evaluate (ATE, RPE, KITTI) and plot");
   run.add_option("--gt-format", o.gt_format, "ground-truth format: tartanair, kitti, airdos, tum")
       ->capture_default_str()

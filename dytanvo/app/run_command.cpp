@@ -14,6 +14,7 @@
 #include "dytanvo/app/run_outputs.h"
 #include "dytanvo/app/run_profile.h"
 #include "dytanvo/depth.h"
+#include "dytanvo/vcn.h"
 #include "dytanvo/eval/evaluation.h"
 #include "dytanvo/eval/geometry.h"
 #include "dytanvo/eval/plot.h"
@@ -88,12 +89,17 @@ int run_sequence(const RunOptions& o) {
   if (o.save_depth && o.midas_weights.empty()) throw UsageError("--save-depth needs --midas-weights FILE");
   if (o.intrinsics_given && o.intrinsics.empty()) throw UsageError("--intrinsics is empty; expected fx,fy,cx,cy");
   if (o.gt_format_given && o.gt.empty()) throw UsageError("--gt-format " + o.gt_format + " is given without --gt FILE");
-  if (!o.seg_weights.empty() && o.iterations == 1)
-    std::fprintf(stderr, "dytanvo: warning: --seg-weights is unused at --iterations 1 (one pose pass, no segmentation)\n");
+  if (o.save_vcn && o.seg_weights.empty()) throw UsageError("--save-vcn needs --seg-weights FILE");
+  if (!o.seg_variant.empty() && o.seg_weights.empty())
+    throw UsageError("--seg-variant " + o.seg_variant + " is given without --seg-weights FILE");
+  if (!o.seg_weights.empty() && o.iterations == 1 && !o.save_vcn)
+    std::fprintf(stderr, "dytanvo: warning: --seg-weights is unused at --iterations 1 without --save-vcn (one pose pass, "
+                         "no segmentation)\n");
   if (!o.midas_weights.empty() && !o.save_depth && o.seg_weights.empty())
     std::fprintf(stderr, "dytanvo: warning: --midas-weights is unused without --save-depth or --seg-weights\n");
-  std::optional<weights::WeightStore> midas_weights;
+  std::optional<weights::WeightStore> midas_weights, seg_weights;
   if (o.save_depth) midas_weights = weights::WeightStore::open(o.midas_weights);
+  if (o.save_vcn) seg_weights = weights::WeightStore::open(o.seg_weights);
   Weights w = open_weights(o);
   const Intrinsics intrinsics = choose_intrinsics(o);
   FrameSource frames = FrameSource::open(o.images);
@@ -116,6 +122,16 @@ int run_sequence(const RunOptions& o) {
   Odometry vo(ctx, w.flow, w.pose, config);
   std::optional<DepthEstimator> depth;
   if (midas_weights) depth.emplace(ctx, *midas_weights, frame.bgr.size(), o.fp16);
+  std::optional<VcnEstimator> vcn;
+  if (seg_weights) {
+    const auto variant = o.seg_variant.empty() ? segnet_variant_from_name(o.seg_weights)
+                         : o.seg_variant == "kitti" ? manifests::SegnetVariant::Kitti
+                                                    : manifests::SegnetVariant::SceneFlow;
+    vcn.emplace(ctx, *seg_weights, variant, frame.bgr.size(), o.fp16);
+  }
+  if (vcn && o.verbose)
+    std::fprintf(stderr, "dytanvo: VCN at %dx%d: weights %.1f MiB, arena %.1f MiB, %.2f GMAC per pair\n", vcn->size().height,
+                 vcn->size().width, vcn->weight_bytes() / 1048576.0, vcn->arena_bytes() / 1048576.0, vcn->macs() * 1e-9);
   if (depth && o.verbose)
     std::fprintf(stderr, "dytanvo: MiDaS at %dx%d: weights %.1f MiB, arena %.1f MiB, %.2f GMAC per frame\n", depth->height(),
                  depth->width(), depth->weight_bytes() / 1048576.0, depth->arena_bytes() / 1048576.0, depth->macs() * 1e-9);
@@ -156,6 +172,12 @@ int run_sequence(const RunOptions& o) {
       motions.push_back(Motion(Eigen::Map<const Eigen::Matrix<float, 6, 1>>(r.motion.data())));
       write_motion_line(out.motions, r.motion);
       save_pair_files(out, motions.size() - 1, r, mask, h, wd);
+      if (vcn) {
+        t0 = Clock::now();
+        vcn->run(frame_t, frame.bgr);
+        save_vcn_file(out, motions.size() - 1, vcn->read(), vcn->size());
+        profile.add("VCN (device + write)", ms_since(t0));
+      }
       if (depth) {
         t0 = Clock::now();
         save_depth_files(out, motions.size() - 1, depth->estimate(frame_t), depth->height(), depth->width());

@@ -17,7 +17,8 @@ struct RunOptions {
   std::string init_mask = "cow";
   uint32_t seed = 0;
   std::string out;
-  bool save_flow = false, save_mask = false, save_depth = false;
+  bool save_flow = false, save_mask = false, save_depth = false, save_vcn = false;
+  std::string seg_variant;  // "sf" or "kitti"; empty: from the --seg-weights path, as the reference
   std::string gt, gt_format = "tartanair";
   bool profile = false, verbose = false, quiet = false;
   bool fp16 = false;  // fp16 storage of every tensor

@@ -6,6 +6,7 @@
 #include "dytanvo/output/depth_io.h"
 #include "dytanvo/output/flow_io.h"
 #include "dytanvo/output/mask_io.h"
+#include "dytanvo/output/npz_io.h"
 
 namespace dytanvo::app {
 
@@ -18,7 +19,7 @@ bool is_pair_file(const fs::path& p) {
   const std::string name = p.filename().string();
   if (name.size() < 10 || name.find_first_not_of("0123456789") != 6) return false;
   const std::string rest = name.substr(6);
-  return rest == ".npy" || rest == ".png" || rest.starts_with("_");
+  return rest == ".npy" || rest == ".png" || rest == ".npz" || rest.starts_with("_");
 }
 
 // An earlier run's results in `dir` (the files this command writes, nothing else), so that a
@@ -27,7 +28,7 @@ void remove_earlier_results(const fs::path& dir) {
   for (const char* file : {"motions.txt", "trajectory.txt", "trajectory_tum.txt", "trajectory_aligned.txt",
                            "trajectory.png", "metrics.json"})
     fs::remove(dir / file);
-  for (const char* sub : {"flow", "mask", "depth"}) {
+  for (const char* sub : {"flow", "mask", "depth", "vcn"}) {
     std::error_code ec;
     if (!fs::is_directory(dir / sub, ec)) continue;
     for (const auto& e : fs::directory_iterator(dir / sub))
@@ -51,7 +52,9 @@ Outputs open_outputs(const RunOptions& o) {
   if (o.save_flow) fs::create_directories(out.dir / "flow");
   if (o.save_mask) fs::create_directories(out.dir / "mask");
   if (o.save_depth) fs::create_directories(out.dir / "depth");
+  if (o.save_vcn) fs::create_directories(out.dir / "vcn");
   out.depth = o.save_depth;
+  out.vcn = o.save_vcn;
   out.flow = o.save_flow;
   out.mask = o.save_mask;
   out.motions.open(out.dir / "motions.txt", std::ios::trunc);
@@ -80,6 +83,15 @@ void save_depth_files(const Outputs& out, size_t pair, const std::vector<float>&
   const std::string stem = flow_file_stem(pair);
   write_depth_npy((out.dir / "depth" / (stem + ".npy")).string(), depth.data(), h, w);
   write_depth_png((out.dir / "depth" / (stem + ".png")).string(), depth.data(), h, w);
+}
+
+void save_vcn_file(const Outputs& out, size_t pair, const VcnEstimator::Result& r, cv::Size size) {
+  const int64_t h = size.height, w = size.width;
+  write_npz_float32((out.dir / "vcn" / (flow_file_stem(pair) + ".npz")).string(),
+                    {{"flow", {2, h / 4, w / 4}, r.flow.data()},
+                     {"oor", {h / 4, w / 4}, r.oor.data()},
+                     {"dchange", {h, w}, r.dchange.data()},
+                     {"dc_unc", {h, w}, r.dc_unc.data()}});
 }
 
 void write_trajectories(const fs::path& dir, const std::vector<Motion>& motions) {

@@ -11,16 +11,17 @@
 #include "dytanvo/app/run_options.h"
 #include "dytanvo/eval/geometry.h"
 #include "dytanvo/odometry.h"
+#include "dytanvo/vcn.h"
 
 namespace dytanvo::app {
 
 struct Outputs {
   std::filesystem::path dir;
   std::ofstream motions;
-  bool flow = false, mask = false, depth = false;
+  bool flow = false, mask = false, depth = false, vcn = false;
 };
 
-// Creates --out (and its flow/, mask/, depth/ where asked), removes an earlier run's results from
+// Creates --out (and its flow/, mask/, depth/, vcn/ where asked), removes an earlier run's results from
 // it (only the files this command writes), and opens motions.txt; UsageError otherwise.
 Outputs open_outputs(const RunOptions& o);
 // One "tx ty tz rx ry rz" line, flushed.
@@ -29,6 +30,8 @@ void write_motion_line(std::ofstream& out, const std::vector<float>& m);
 void save_pair_files(const Outputs& out, size_t pair, const PairResult& r, const cv::Mat& mask, int h, int w);
 // depth/NNNNNN.npy and .png (h x w inverse depth).
 void save_depth_files(const Outputs& out, size_t pair, const std::vector<float>& depth, int h, int w);
+// vcn/NNNNNN.npz: flow (2, h/4, w/4), oor (h/4, w/4), dchange and dc_unc (h, w).
+void save_vcn_file(const Outputs& out, size_t pair, const VcnEstimator::Result& r, cv::Size size);
 // trajectory.txt (TartanAir) and trajectory_tum.txt.
 void write_trajectories(const std::filesystem::path& dir, const std::vector<Motion>& motions);
 

@@ -30,21 +30,34 @@ int midas_input_width(cv::Size segnet) {
   return int(std::floor(w / 32.0) * 32.0);
 }
 
-std::vector<float> midas_planes(const cv::Mat& bgr_raw, cv::Size segnet) {
-  if (bgr_raw.type() != CV_8UC3) throw InputError("MiDaS input: expected an 8-bit 3-channel frame");
+// cv::resize of the frame to `size` (INTER_LINEAR, uint8), then plane p of pixel (b, g, r) = value(p, pixel).
+template <typename Value>
+std::vector<float> resized_planes(const cv::Mat& bgr_raw, cv::Size size, const char* what, Value value) {
+  if (bgr_raw.type() != CV_8UC3) throw InputError(std::string(what) + ": expected an 8-bit 3-channel frame");
   cv::Mat resized;
-  cv::resize(bgr_raw, resized, segnet, 0, 0, cv::INTER_LINEAR);
-  const size_t plane = size_t(segnet.width) * segnet.height;
+  cv::resize(bgr_raw, resized, size, 0, 0, cv::INTER_LINEAR);
+  const size_t plane = size_t(size.width) * size.height;
   std::vector<float> planes(3 * plane);
   for (int r = 0; r < resized.rows; ++r) {
     const auto* row = resized.ptr<cv::Vec3b>(r);
     for (int c = 0; c < resized.cols; ++c)
-      for (int ch = 0; ch < 3; ++ch) {
-        const float v = static_cast<float>(double(row[c][ch]) / 255.0);
-        planes[ch * plane + size_t(r) * segnet.width + c] = (v - kMean[ch]) / kStd[ch];
-      }
+      for (int p = 0; p < 3; ++p) planes[p * plane + size_t(r) * size.width + c] = value(p, row[c]);
   }
   return planes;
+}
+
+std::vector<float> midas_planes(const cv::Mat& bgr_raw, cv::Size segnet) {
+  return resized_planes(bgr_raw, segnet, "MiDaS input", [](int p, const cv::Vec3b& bgr) {
+    const float v = static_cast<float>(double(bgr[p]) / 255.0);
+    return (v - kMean[p]) / kStd[p];
+  });
+}
+
+std::vector<float> segnet_planes(const cv::Mat& bgr_raw, cv::Size segnet, const std::array<double, 3>& mean) {
+  // plane p (R, G, B) from BGR channel 2 - p
+  return resized_planes(bgr_raw, segnet, "segmentation input", [&](int p, const cv::Vec3b& bgr) {
+    return static_cast<float>(double(bgr[2 - p]) / 255.0 - mean[p]);
+  });
 }
 
 }  // namespace dytanvo

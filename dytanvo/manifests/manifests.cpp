@@ -404,6 +404,15 @@ std::optional<std::vector<ExpectedTensor>> by_model_name(std::string_view model)
   return std::nullopt;
 }
 
+bool is_ignored_extra(std::string_view model, std::string_view name) {
+  if (model != "segnet" && model != "segnet-kitti") return false;
+  for (std::string_view p : {"f_modules.", "p_modules.", "fuse_modules.", "oor_modules.", "det.", "mean_L", "mean_R"})
+    if (name.starts_with(p)) return true;
+  if (name == "iters") return true;
+  // dcN_conv.K (the Sequential spelling of dcN_conv1..7), N = 2..6.
+  return name.size() > 9 && name.starts_with("dc") && name.substr(3, 6) == "_conv." && name[2] >= '2' && name[2] <= '6';
+}
+
 std::vector<std::string> model_names() { return {"pwc", "pose", "vonet", "segnet", "segnet-kitti", "midas"}; }
 
 bool is_batchnorm_buffer(std::string_view name) {
@@ -433,8 +442,8 @@ std::string describe_model(std::string_view model) {
   if (model == "pwc") return "matching-network file (PWC-DC, flownet.pkl)";
   if (model == "pose") return "pose-network file (VOFlowRes, posenet.pkl)";
   if (model == "vonet") return "combined VO file (flowNet + flowPoseNet, vonet_ft.pkl; give it as --vo-weights)";
-  if (model == "segnet") return "segmentation-network file (segnet-sf.pth)";
-  if (model == "segnet-kitti") return "segmentation-network file (segnet-kitti.pth)";
+  if (model == "segnet") return "SceneFlow segmentation-network file (segnet-sf.pth, two depth-change outputs)";
+  if (model == "segnet-kitti") return "KITTI segmentation-network file (segnet-kitti.pth, one depth-change output)";
   if (model == "midas") return "MiDaS depth file (midas_v21_384.pt)";
   return std::string(model) + " file";
 }

@@ -23,6 +23,12 @@ enum class SegnetVariant { SceneFlow, Kitti };  // segnet-sf.pth (exp_unc) / seg
 std::vector<ExpectedTensor> segnet(SegnetVariant variant);
 std::vector<ExpectedTensor> midas();   // MiDaS v2.1 large (midas_v21_384.pt)
 
+// Entries a released file of `model` holds beside its manifest that the network ignores, as the
+// reference does: SegNet's alias spellings of shared modules (f_modules.*, p_modules.*,
+// fuse_modules.*, oor_modules.*, dcN_conv.*; segnet.md §7.1), its detection branch det.* (§7.7),
+// its input means mean_L.* / mean_R.* and iteration count. None for the other models.
+bool is_ignored_extra(std::string_view model, std::string_view name);
+
 // "pwc", "pose", "vonet", "segnet", "segnet-kitti", "midas"; nullopt for anything else.
 std::optional<std::vector<ExpectedTensor>> by_model_name(std::string_view model);
 std::vector<std::string> model_names();

@@ -96,6 +96,11 @@ ConvLayer ConvPlanner::load_upsampler_like(const weights::WeightStore& store, co
   return load_with_tile(conv, in_h, in_w, geometry_like(peer), tile_like(peer));
 }
 
+ConvLayer ConvPlanner::load_direct(const HostConv& conv, int stride, int pad, int dilation) {
+  rt::ops::Conv2dGeometry g{conv.kh, conv.kw, stride, stride, pad, pad, dilation, dilation, conv.groups};
+  return load_with_tile(conv, 0, 0, g, 0);
+}
+
 ConvLayer ConvPlanner::load_with_tile(const HostConv& conv, int out_h, int out_w, const rt::ops::Conv2dGeometry& g,
                                       int tile) {
   const std::string& key = conv.key;

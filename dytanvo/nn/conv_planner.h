@@ -44,6 +44,8 @@ class ConvPlanner {
                                 int out_h, int out_w, int stride = 1, int pad = 1, int dilation = 1, int groups = 1);
   // A convolution from weights already on the host (e.g. folded, or made by the network).
   ConvLayer load(const HostConv& conv, int out_h, int out_w, int stride = 1, int pad = 1, int dilation = 1);
+  // The direct kernel whatever the tuning: for inputs the Winograd path cannot take (batches).
+  ConvLayer load_direct(const HostConv& conv, int stride = 1, int pad = 1, int dilation = 1);
   // A 3x3 stride-1 layer (pad = dilation) that will read a shared input transform with others
   // (see share_input_transform), as load(); on large undilated maps with F(6x6,3x3) where load()
   // takes F(4x4,3x3): fewer products for each reader, the costlier transform paid once. Every

@@ -43,6 +43,19 @@ HostConv read_conv(const weights::WeightStore& store, const std::string& key, in
   return c;
 }
 
+HostConv read_conv3d(const weights::WeightStore& store, const std::string& key) {
+  const auto& w = weight_of_rank(store, key, 5);
+  const bool flat_last = w.shape[4] == 1, flat_first = w.shape[2] == 1;
+  if (!flat_last && !flat_first)
+    throw weights::WeightError(store.source_name() + ": '" + w.name + "' is a 3-D kernel flat along no axis");
+  // Dropping the flat axis leaves the row-major order as it is.
+  const int kh = int(flat_last ? w.shape[2] : w.shape[3]), kw = int(flat_last ? w.shape[3] : w.shape[4]);
+  HostConv c{key, int(w.shape[0]), int(w.shape[1]), kh, kw, std::vector<float>(w.data.begin(), w.data.end()), {}, 1};
+  const auto bias = optional_bias(store, key);
+  c.bias.assign(bias.begin(), bias.end());
+  return c;
+}
+
 BatchNormParams read_batchnorm(const weights::WeightStore& store, const std::string& key, int channels, float eps) {
   auto get = [&](const char* what) { return entry_of_shape(store, key + "." + what, {channels}).data; };
   return {get("weight"), get("bias"), get("running_mean"), get("running_var"), eps};

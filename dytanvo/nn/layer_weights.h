@@ -35,6 +35,9 @@ const weights::WeightEntry& weight_of_rank(const weights::WeightStore& store, co
 std::span<const float> optional_bias(const weights::WeightStore& store, const std::string& key);
 // `<key>.weight` (rank 4) and `<key>.bias` if present, of a convolution in `groups` groups.
 HostConv read_conv(const weights::WeightStore& store, const std::string& key, int groups = 1);
+// `<key>.weight` (rank 5: a Conv3d whose kernel is flat along one axis, [out, in, k, k, 1] or
+// [out, in, 1, k, k], as a k x k HostConv over the other two) and `<key>.bias` if present.
+HostConv read_conv3d(const weights::WeightStore& store, const std::string& key);
 // `<key>.weight`, `.bias`, `.running_mean`, `.running_var`, each of `channels` values.
 BatchNormParams read_batchnorm(const weights::WeightStore& store, const std::string& key, int channels,
                                float eps = 1e-5f);

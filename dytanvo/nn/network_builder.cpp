@@ -9,6 +9,13 @@ rt::Tensor NetworkBuilder::make(rt::Shape shape, const std::string& name, rt::op
   return t;
 }
 
+rt::Tensor NetworkBuilder::make_nd(const rt::Dims& dims, const std::string& name) {
+  if (!keep_) return program_.intermediate_nd(dims, name);
+  rt::Tensor t = program_.persistent_nd(dims, name);
+  kept_.push_back({name, t});
+  return t;
+}
+
 void NetworkBuilder::keep(const std::string& name, const rt::Tensor& view, rt::ops::ChannelLayout layout) {
   if (keep_) kept_.push_back({name, view.with_layout(layout)});
 }

@@ -34,6 +34,8 @@ class NetworkBuilder {
   // `name` when keeping intermediates.
   rt::Tensor make(rt::Shape shape, const std::string& name,
                   rt::ops::ChannelLayout layout = rt::ops::ChannelLayout::Planar);
+  // The same for a tensor of any rank (a cost volume).
+  rt::Tensor make_nd(const rt::Dims& dims, const std::string& name);
   // Exposes a view (e.g. a channel slice of a kept tensor) when keeping intermediates.
   void keep(const std::string& name, const rt::Tensor& view,
             rt::ops::ChannelLayout layout = rt::ops::ChannelLayout::Planar);

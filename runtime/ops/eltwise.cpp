@@ -24,6 +24,7 @@ const char* op_name(EltwiseOp op) {
     case EltwiseOp::ZeroWhereMask: return "zero_where_mask";
     case EltwiseOp::Threshold: return "threshold";
     case EltwiseOp::Sigmoid: return "sigmoid";
+    case EltwiseOp::ScaleLeakyReLU: return "scale_leaky_relu";
   }
   return "?";
 }
@@ -36,7 +37,7 @@ bool eltwise_is_binary(EltwiseOp op) {
 
 void eltwise(Program& program, const std::string& name, EltwiseOp op, const Tensor& x, const Tensor& out,
              const Tensor* b, float p0, float p1) {
-  if (uint32_t(op) > uint32_t(EltwiseOp::Sigmoid)) throw RuntimeError(name + ": unknown elementwise op");
+  if (uint32_t(op) > uint32_t(EltwiseOp::ScaleLeakyReLU)) throw RuntimeError(name + ": unknown elementwise op");
   const std::string what = name + " (" + op_name(op) + ")";
   expect_shape(what, "output", out, x.shape());
   uint32_t b_bcast_c = 0, b_bstride = 0;

@@ -22,6 +22,7 @@ enum class EltwiseOp : uint32_t {
   ZeroWhereMask = 8,  // b > 0 ? 0 : x  (the pose input's "flow[mask > 0] = 0"; NaN mask keeps x)
   Threshold = 9,      // x > p0 ? 1 : 0  (NaN -> 0)
   Sigmoid = 10,       // 1 / (1 + exp(-x))
+  ScaleLeakyReLU = 11,  // LeakyReLU(p0 * x) with slope p1 (pyramid pooling's LReLU(sum / 2))
 };
 
 bool eltwise_is_binary(EltwiseOp op);

@@ -23,3 +23,11 @@ add_test(NAME dytanvo_run_depth_matches_reference
                  ${CMAKE_BINARY_DIR}/fixtures/networks/n448 ${CMAKE_BINARY_DIR}/fixtures/networks/midas128
                  ${CMAKE_CURRENT_BINARY_DIR}/depth_work)
 set_tests_properties(dytanvo_run_depth_matches_reference PROPERTIES LABELS gpu TIMEOUT 900)
+
+# `dytanvo run --save-vcn` (SegNet's forward_VCN at 576x768 on the n448 frames) against the
+# PyTorch reference, with the random weights of the VCN fixture.
+add_test(NAME dytanvo_run_vcn_matches_reference
+         COMMAND ${DYTANVO_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/check_vcn.py $<TARGET_FILE:dytanvo> $<TARGET_FILE:weights_tool>
+                 ${CMAKE_BINARY_DIR}/fixtures/networks/n448 ${CMAKE_BINARY_DIR}/fixtures/networks/vcn256
+                 ${CMAKE_CURRENT_BINARY_DIR}/vcn_work)
+set_tests_properties(dytanvo_run_vcn_matches_reference PROPERTIES LABELS gpu TIMEOUT 900)

@@ -44,22 +44,38 @@ def main():
     for stage in ("matching", "pose1", "end to end, 1 iteration (wall)"):
         check(result["stages"].get(stage, {}).get("torch_ms", 0) > 0, stage + ": PyTorch's time beside ours")
     check_midas(binary, work, env)
+    check_vcn(binary, work, env)
+
+
+def check_stage(binary, work, env, network, size, spec_macs, spec_size, min_weight_bytes, macs_rtol):
+    """dytanvo-bench --NETWORK at SIZE: its row, PyTorch's time, the spec's multiply-adds scaled
+    from SPEC_SIZE by area, and its memory."""
+    out = os.path.join(work, "bench_%s.json" % network)
+    p = subprocess.run([binary, "--threads", "2", "--size", "320x576", "--pairs", "1", "--warmup", "0", "--peers",
+                        "--" + network, "--%s-size" % network, size, "--json", out], capture_output=True, text=True, env=env)
+    print(p.stdout)
+    check(p.returncode == 0, "dytanvo-bench --%s exits 0 (stderr: %s)" % (network, p.stderr.strip()[-400:]))
+    if p.returncode != 0:
+        return
+    m = json.load(open(out)).get(network, {})
+    check(m.get("median_ms", 0) > 0 and m.get("torch_ms", 0) > 0, network + ": our time and PyTorch's")
+    h, w = (int(v) for v in size.split("x"))
+    want = spec_macs * (h * w) / (spec_size[0] * spec_size[1])
+    check(abs(m.get("macs", 0) - want) < macs_rtol * want, "%s: the spec's multiply-adds, scaled to %s (%.4g, want %.4g)"
+          % (network, size, m.get("macs", 0), want))
+    check(m.get("weight_bytes", 0) > min_weight_bytes and m.get("activation_bytes", 0) > 0,
+          network + ": weight and activation bytes")
+    check("%s %s" % (network, size) in p.stdout, network + " row in the table")
 
 
 def check_midas(binary, work, env):
-    out = os.path.join(work, "bench_midas.json")
-    p = subprocess.run([binary, "--threads", "2", "--size", "320x576", "--pairs", "1", "--warmup", "0", "--peers",
-                        "--midas", "--midas-size", "64x96", "--json", out], capture_output=True, text=True, env=env)
-    print(p.stdout)
-    check(p.returncode == 0, "dytanvo-bench --midas exits 0 (stderr: %s)" % p.stderr.strip()[-400:])
-    if p.returncode != 0:
-        return
-    m = json.load(open(out)).get("midas", {})
-    check(m.get("median_ms", 0) > 0 and m.get("torch_ms", 0) > 0, "midas: our time and PyTorch's")
-    check(abs(m.get("macs", 0) - 181.026e9 * (64 * 96) / (448 * 576)) < 0.01 * 181.026e9 * (64 * 96) / (448 * 576),
-          "midas: the spec's multiply-adds, scaled to 64x96")
-    check(m.get("weight_bytes", 0) > 4 * 105e6 and m.get("activation_bytes", 0) > 0, "midas: weight and activation bytes")
-    check("midas 64x96" in p.stdout, "midas row in the table")
+    check_stage(binary, work, env, "midas", "64x96", 181.026e9, (448, 576), 4 * 105e6, 0.01)
+
+
+# segnet.md §8: forward_VCN is 116.2 GMAC at 576x768, all but the fixed-size pooling paths in
+# proportion to the area; 9.8 M used parameters.
+def check_vcn(binary, work, env):
+    check_stage(binary, work, env, "vcn", "128x192", 116.2e9, (576, 768), 4 * 9.8e6, 0.02)
 
 
 if __name__ == "__main__":

@@ -1,6 +1,6 @@
 // The rigidmask cost-volume ops against PyTorch written from segnet.md §3 (fixtures from
 // gen_cost_volume.py): correlation4d, displacement_conv, displacement_resize, flow_regression and
-// l2_normalize, each in every variant the device runs (op_check.h), cost volumes starting off a
+// l2_normalize; and the optical expansion of §4 (gen_affine_expansion.py), each in every variant the device runs (op_check.h), cost volumes starting off a
 // texel and on one.
 // Tolerances: 1e-5 of the output's largest magnitude (float32 reordering of the C- and 9C-long
 // sums, and of the softmax sums); the resize and the normalisation round a few times, 1e-6.
@@ -8,6 +8,7 @@
 #include <cmath>
 
 #include "runtime/error.h"
+#include "runtime/ops/affine_expansion.h"
 #include "runtime/ops/correlation4d.h"
 #include "runtime/ops/displacement_conv.h"
 #include "runtime/ops/displacement_resize.h"
@@ -134,6 +135,24 @@ TEST_P(L2NormalizeTest, MatchesPyTorch) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Fixtures, L2NormalizeTest, ::testing::ValuesIn(case_names("l2_normalize")),
+                         [](const auto& info) { return info.param; });
+
+class AffineExpansionTest : public GpuTest, public ::testing::WithParamInterface<std::string> {};
+
+// The 9-term sums of the 2x2 fit round differently: 1e-5 of each output's largest magnitude.
+TEST_P(AffineExpansionTest, MatchesPyTorch) {
+  const FixtureCase c = load_case("affine_expansion", GetParam());
+  OpCheck check;
+  check.inputs = {"flow"};
+  check.outputs = {"expansion", "error", "neg_log"};
+  check.record = [](rt::Program& program, const Tensors& in, const Tensors& out) {
+    rt::ops::affine_expansion(program, "affine", in.at("flow"), out.at("expansion"), out.at("error"), out.at("neg_log"));
+  };
+  check.rtol = kRtol;
+  check_op(c, check, GetParam());
+}
+
+INSTANTIATE_TEST_SUITE_P(Fixtures, AffineExpansionTest, ::testing::ValuesIn(case_names("affine_expansion")),
                          [](const auto& info) { return info.param; });
 
 // Shapes and sizes the ops cannot take are refused with the tensor named.

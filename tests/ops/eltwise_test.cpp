@@ -29,7 +29,7 @@ rt::ops::EltwiseOp op_of(const std::string& name) {
       {"clamp", EltwiseOp::Clamp},        {"exp", EltwiseOp::Exp},
       {"log", EltwiseOp::Log},            {"one_minus", EltwiseOp::OneMinus},
       {"zero_where_mask", EltwiseOp::ZeroWhereMask}, {"threshold", EltwiseOp::Threshold},
-      {"sigmoid", EltwiseOp::Sigmoid}};
+      {"sigmoid", EltwiseOp::Sigmoid},    {"scale_leaky_relu", EltwiseOp::ScaleLeakyReLU}};
   for (const auto& [n, op] : table)
     if (name == n) return op;
   throw std::runtime_error("unknown op " + name);

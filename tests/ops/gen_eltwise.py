@@ -40,6 +40,8 @@ def reference(op, x, b, p0, p1):
         return (x > p0).float()
     if op == "sigmoid":
         return torch.sigmoid(x)
+    if op == "scale_leaky_relu":
+        return torch.nn.functional.leaky_relu(x * p0, p1)
     raise ValueError(op)
 
 
@@ -80,6 +82,8 @@ CASES = [
     ("threshold_nan_inf", "threshold", (1, 3, 5, 7), None, 0.0, 0, "special", {}),
     ("sigmoid_wide", "sigmoid", (2, 5, 11, 13), None, 0, 0, "uniform90", {}),
     ("sigmoid_nan_inf", "sigmoid", (1, 3, 5, 7), None, 0, 0, "special", {}),
+    ("scale_leaky_relu_half", "scale_leaky_relu", (2, 13, 9, 12), None, 0.5, 0.1, "randn", {"out_before": 1}),
+    ("scale_leaky_relu_nan_inf", "scale_leaky_relu", (1, 3, 5, 7), None, 0.5, 0.1, "special", {}),
 ]
 
 SPECIAL = [NAN, INF, -INF, 0.0, -0.0, 1e30, -1e30, 1.0]

@@ -64,5 +64,45 @@ TEST(ArenaPlanner, EmptyPlan) {
   EXPECT_EQ(plan.total, 0u);
 }
 
+
+// Blocks: the arena split into buffers of one binding range, no tensor straddling two.
+TEST(ArenaPlanner, BlocksKeepEveryTensorInsideOne) {
+  const ArenaPlan plan = plan_arena({{600, 0, 1}, {600, 0, 1}, {300, 0, 1}}, 64, 1024);
+  EXPECT_EQ(plan.offsets[0], 0u);
+  EXPECT_EQ(plan.offsets[1], 1024u);  // 640 would straddle the first block's end
+  EXPECT_EQ(plan.offsets[2], 640u);   // the first block's gap still serves a smaller one
+}
+
+TEST(ArenaPlanner, PlansWithinOneBlockAreUnchanged) {
+  std::mt19937 rng(11);
+  for (int trial = 0; trial < 100; ++trial) {
+    std::vector<ArenaRequest> reqs(1 + rng() % 30);
+    for (auto& r : reqs) r = {1 + rng() % 3000, uint32_t(rng() % 20), 0};
+    for (auto& r : reqs) r.last = r.first + rng() % 8;
+    const ArenaPlan open = plan_arena(reqs, 16);
+    const ArenaPlan blocked = plan_arena(reqs, 16, (open.total + 15) / 16 * 16);
+    EXPECT_EQ(blocked.offsets, open.offsets) << "trial " << trial;
+  }
+}
+
+TEST(ArenaPlanner, RandomBlockedPlansNeverStraddleABlock) {
+  std::mt19937 rng(5);
+  constexpr uint64_t kBlock = 8192;
+  for (int trial = 0; trial < 200; ++trial) {
+    std::vector<ArenaRequest> reqs(1 + rng() % 40);
+    for (auto& r : reqs) r = {1 + rng() % kBlock, uint32_t(rng() % 30), 0};
+    for (auto& r : reqs) r.last = r.first + rng() % 10;
+    const ArenaPlan plan = plan_arena(reqs, 16, kBlock);
+    for (size_t i = 0; i < reqs.size(); ++i) {
+      EXPECT_EQ(plan.offsets[i] / kBlock, (plan.offsets[i] + reqs[i].bytes - 1) / kBlock) << "trial " << trial;
+      for (size_t j = i + 1; j < reqs.size(); ++j) {
+        if (reqs[i].first <= reqs[j].last && reqs[j].first <= reqs[i].last) {
+          ASSERT_FALSE(overlap_in_memory(plan.offsets[i], reqs[i].bytes, plan.offsets[j], reqs[j].bytes));
+        }
+      }
+    }
+  }
+}
+
 }  // namespace
 }  // namespace dytanvo::rt
