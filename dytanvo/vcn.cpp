@@ -35,8 +35,8 @@ std::array<double, 3> segnet_input_mean(const weights::WeightStore& store, const
 }
 
 VcnEstimator::VcnEstimator(rt::Context& ctx, const weights::WeightStore& store, manifests::SegnetVariant variant,
-                           cv::Size raw, bool fp16)
-    : size_(segnet_input_size(raw)), program_(ctx, "vcn", fp16 ? rt::Element::F16 : rt::Element::F32) {
+                           cv::Size raw)
+    : size_(segnet_input_size(raw)), program_(ctx, "vcn", rt::Element::F32) {
   net_ = std::make_unique<VcnNet>(program_, store, variant, size_.height, size_.width);  // checks the file first
   mean_t_ = segnet_input_mean(store, "mean_L");
   mean_t1_ = segnet_input_mean(store, "mean_R");

@@ -11,6 +11,7 @@ echo "== PyTorch reference model self-checks"
 /usr/bin/python3 tests/reference/test_reference_models.py
 /usr/bin/python3 tests/reference/test_midas_ref.py
 /usr/bin/python3 tests/reference/test_segnet_ref.py
+/usr/bin/python3 tests/reference/test_segnet_head_ref.py
 
 echo "== fuzzing the checkpoint readers"
 scripts/fuzz.sh "${DYTANVO_FUZZ_SECONDS:-60}"

@@ -56,7 +56,7 @@ void add_run_options(CLI::App& run, RunOptions& o) {
   run.add_flag("--profile", o.profile, "per-stage device timings, the costliest dispatches and the time per shader");
   run.add_flag("--fp16", o.fp16,
                "store every tensor as fp16 (arithmetic stays fp32): half the memory and bandwidth, for GPUs; "
-               "needs 16-bit storage buffers");
+               "needs 16-bit storage buffers; the VCN of --save-vcn stays fp32");
   run.add_flag("--verbose", o.verbose, "print the chosen device and the memory plan");
   run.add_flag("--quiet", o.quiet, "no progress line");
   run.add_option("--device", o.device, "Vulkan device index or name substring (default: $DYTANVO_DEVICE, else the best)");

@@ -2,6 +2,7 @@
 // trajectory, optional flow/mask files and evaluation. Motions are written as they are computed,
 // so an error part-way keeps every result computed before it. The files it writes:
 // run_outputs.h; --profile's tables: run_profile.h; the progress line: progress.h.
+#include <csignal>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -28,6 +29,37 @@ namespace dytanvo::app {
 namespace {
 
 namespace fs = std::filesystem;
+
+// SIGINT / SIGTERM during a run: the handler only records the signal; the loop stops before the
+// next pair, so the pair being computed and its files are finished, and the trajectories (and
+// metrics against the ground truth's prefix) of the pairs so far are written.
+volatile std::sig_atomic_t g_stop_signal = 0;
+
+extern "C" void record_stop_signal(int signal) { g_stop_signal = signal; }
+
+class StopSignals {
+ public:
+  StopSignals() {
+    g_stop_signal = 0;
+    struct sigaction sa {};
+    sa.sa_handler = record_stop_signal;
+    sa.sa_flags = SA_RESETHAND;  // a second Ctrl-C ends the process at once
+    sigemptyset(&sa.sa_mask);
+    for (int s : {SIGINT, SIGTERM}) sigaction(s, &sa, &previous_[s == SIGINT ? 0 : 1]);
+  }
+  ~StopSignals() {
+    sigaction(SIGINT, &previous_[0], nullptr);
+    sigaction(SIGTERM, &previous_[1], nullptr);
+  }
+  StopSignals(const StopSignals&) = delete;
+  StopSignals& operator=(const StopSignals&) = delete;
+  static int received() { return g_stop_signal; }
+
+ private:
+  struct sigaction previous_[2] {};
+};
+
+const char* signal_name(int s) { return s == SIGINT ? "SIGINT" : s == SIGTERM ? "SIGTERM" : "a signal"; }
 
 struct Weights {
   weights::WeightStore flow, pose;
@@ -66,8 +98,13 @@ std::vector<float> network_frame(const cv::Mat& bgr, const FrameGeometry& geomet
   return planes;
 }
 
-void evaluate(const RunOptions& o, const fs::path& dir, const std::vector<Motion>& motions) {
-  const GroundTruth gt = read_ground_truth(o.gt, parse_gt_format(o.gt_format));
+// Against the ground truth's first motions.size() + 1 poses when the run was `interrupted`.
+void evaluate(const RunOptions& o, const fs::path& dir, const std::vector<Motion>& motions, bool interrupted = false) {
+  GroundTruth gt = read_ground_truth(o.gt, parse_gt_format(o.gt_format));
+  if (interrupted && gt.poses.size() > motions.size() + 1) {
+    gt.poses.resize(motions.size() + 1);
+    if (gt.timestamps.size() > gt.poses.size()) gt.timestamps.resize(gt.poses.size());
+  }
   if (gt.poses.size() != motions.size() + 1)
     throw UsageError("--gt " + o.gt + ": has " + std::to_string(gt.poses.size()) + " poses, but the run has " +
                      std::to_string(motions.size() + 1) + " frames");
@@ -127,7 +164,7 @@ int run_sequence(const RunOptions& o) {
     const auto variant = o.seg_variant.empty() ? segnet_variant_from_name(o.seg_weights)
                          : o.seg_variant == "kitti" ? manifests::SegnetVariant::Kitti
                                                     : manifests::SegnetVariant::SceneFlow;
-    vcn.emplace(ctx, *seg_weights, variant, frame.bgr.size(), o.fp16);
+    vcn.emplace(ctx, *seg_weights, variant, frame.bgr.size());
   }
   if (vcn && o.verbose)
     std::fprintf(stderr, "dytanvo: VCN at %dx%d: weights %.1f MiB, arena %.1f MiB, %.2f GMAC per pair\n", vcn->size().height,
@@ -153,8 +190,10 @@ int run_sequence(const RunOptions& o) {
   cv::Mat frame_t = frame.bgr;  // the first frame of the next pair
   profile.add("first frame (host + device)", ms_since(t0));
   int status = 0;
+  const StopSignals stop_signals;
   try {
-    while ((o.max_frames == 0 || motions.size() + 1 < size_t(o.max_frames)) && frames.next(frame)) {
+    while ((o.max_frames == 0 || motions.size() + 1 < size_t(o.max_frames)) && !StopSignals::received() &&
+           frames.next(frame)) {
       t0 = Clock::now();
       const auto input = network_frame(frame.bgr, geometry);
       const cv::Mat mask = o.init_mask == "cow" ? cow_mask(h, wd, rng) : cv::Mat::zeros(h, wd, CV_32F);
@@ -194,8 +233,14 @@ int run_sequence(const RunOptions& o) {
     status = 1;
   }
   progress.finish();
+  const int stopped_by = StopSignals::received();
+  if (stopped_by && status == 0) {
+    std::fprintf(stderr, "dytanvo: interrupted by %s after %zu frame pairs; their motions, trajectories%s are in %s\n",
+                 signal_name(stopped_by), motions.size(), o.gt.empty() ? "" : " and metrics", out.dir.c_str());
+    status = 128 + stopped_by;
+  }
   write_trajectories(out.dir, motions);
-  if (status == 0 && !o.gt.empty()) evaluate(o, out.dir, motions);
+  if ((status == 0 || stopped_by) && !o.gt.empty() && !motions.empty()) evaluate(o, out.dir, motions, stopped_by != 0);
   if (o.profile) {
     profile.print();
     profile.print_top_dispatches(25);

@@ -2,15 +2,18 @@
 network fixtures: the legacy-format bare-key flownet.pkl and the zip-format `module.` posenet.pkl
 must reproduce the reference motion and flow; the combined vonet file must give the same result;
 --fp16 must stay within fp16's accuracy; --profile must report per-pair medians;
-bad input must fail with a clear message and a non-zero exit.
+bad input must fail with a clear message and a non-zero exit; SIGINT / SIGTERM must stop the run
+after the pair in progress with everything computed so far written.
 
 Usage: check_run.py DYTANVO_BINARY FIXTURE_DIR WORK_DIR"""
 import json
 import os
 import re
 import shutil
+import signal
 import subprocess
 import sys
+import time
 
 import numpy as np
 
@@ -85,6 +88,8 @@ def main():
 
     check_profile(binary, fixture, frames, intr, work)
     check_feature_reuse(binary, fixture, frames, intr, work)
+    for sig, name in ((signal.SIGINT, "SIGINT"), (signal.SIGTERM, "SIGTERM")):
+        check_interrupt(binary, fixture, frames, intr, work, sig, name)
 
     bad = os.path.join(work, "bad")
     cases = [
@@ -183,6 +188,41 @@ def check_feature_reuse(binary, fixture, frames, intr, work):
     same_flow = np.array_equal(np.load(os.path.join(looped, "flow", "000001.npy")),
                                np.load(os.path.join(fresh, "flow", "000000.npy")))
     check(same_flow, "the second pair's flow equals a fresh run's")
+
+
+def check_interrupt(binary, fixture, frames, intr, work, sig, name):
+    """A signal part-way through a 40-frame run: exit 128 + signal, a message saying so, and the
+    motions, trajectories and metrics (against the ground truth's first poses) of the pairs done."""
+    looped = os.path.join(work, "interrupt_frames")
+    os.makedirs(looped, exist_ok=True)
+    for i in range(40):
+        shutil.copy(os.path.join(frames, "%06d.png" % (i % 2)), os.path.join(looped, "%06d.png" % i))
+    gt = os.path.join(work, "interrupt_gt.txt")
+    with open(gt, "w") as f:
+        for i in range(40):
+            f.write("%g %g 0 0 0 0 1\n" % (0.1 * i, 0.01 * i * i))
+    out = os.path.join(work, "interrupted_" + name)
+    shutil.rmtree(out, ignore_errors=True)
+    p = subprocess.Popen([binary, "run", "--quiet", "--images", looped, "--intrinsics", intr, "--vo-weights",
+                          os.path.join(fixture, "vonet.safetensors"), "--init-mask", "none", "--gt", gt, "--out", out],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    motions = os.path.join(out, "motions.txt")
+    deadline = time.time() + 300
+    while time.time() < deadline and p.poll() is None:
+        if os.path.exists(motions) and open(motions).read().count("\n") >= 3:
+            break
+        time.sleep(0.05)
+    p.send_signal(sig)
+    _, err = p.communicate(timeout=300)
+    lines = open(motions).read().count("\n") if os.path.exists(motions) else 0
+    check(p.returncode == 128 + sig, "%s: exit %d (want %d)" % (name, p.returncode, 128 + sig))
+    check(("interrupted by " + name) in err, "%s: the message says so: %s" % (name, err.strip()[:300]))
+    check(3 <= lines < 39, "%s: stopped part-way with the pairs done kept (%d motions)" % (name, lines))
+    traj = os.path.join(out, "trajectory.txt")
+    check(os.path.exists(traj) and open(traj).read().count("\n") == lines + 1,
+          "%s: trajectory.txt holds the %d frames of those pairs" % (name, lines + 1))
+    check(os.path.exists(os.path.join(out, "metrics.json")), "%s: metrics against the ground truth's first %d poses"
+          % (name, lines + 1))
 
 
 def check_profile(binary, fixture, frames, intr, work):

@@ -34,6 +34,9 @@ add_reference_fixture(midas128 make_midas_fixtures.py "128x160 MiDaS fixtures" -
 # a free run at the default 576x768 (same weights).
 add_reference_fixture(vcn256 make_vcn_fixtures.py "256x320 SegNet VCN fixtures" --size 256x320 --seed 0)
 add_reference_fixture(vcn576 make_vcn_fixtures.py "a 576x768 SegNet VCN run" --size 576x768 --seed 0 --outputs-only)
+# The KITTI variant (one depth-change output, dc_unc zero), free-running at 256x320.
+add_reference_fixture(vcn256kitti make_vcn_fixtures.py "a 256x320 SegNet VCN run, KITTI variant" --size 256x320 --seed 1
+                      --variant kitti --outputs-only)
 add_custom_target(network_fixtures DEPENDS ${network_fixture_stamps})
 
 add_executable(network_tests network_parity_test.cpp conv_planner_test.cpp batchnorm_fold_test.cpp midas_parity_test.cpp vcn_parity_test.cpp)

@@ -60,7 +60,9 @@ struct Recorded {
   VcnNet net;
   VcnNet::Outputs out;
   std::map<std::string, rt::Tensor> kept;
-  Recorded(int h, int w) : program(context(), "vcn_parity"), net(program, vcn_store(), manifests::SegnetVariant::SceneFlow, h, w, true) {
+  Recorded(int h, int w, const weights::WeightStore& store = vcn_store(),
+           manifests::SegnetVariant variant = manifests::SegnetVariant::SceneFlow)
+      : program(context(), "vcn_parity"), net(program, store, variant, h, w, true) {
     out = net.make_outputs();
     net.record(out);
     for (const auto& k : net.intermediates()) kept[k.name] = k.tensor;
@@ -182,8 +184,9 @@ Agreement agreement(const std::vector<float>& got, const std::vector<float>& wan
 // of the dilated fusion stack (radius 33 pixels): at 256x320 one flip covers most of the 64x80
 // map, so there (`oor_mean_target` false) the test holds the bulk of the map exact (median error
 // <= 1e-5) and checks the mean target at the default size only.
-void expect_whole_stage_close(const VcnFixture& fx, bool oor_mean_target) {
-  Recorded r(fx.h(), fx.w());
+void expect_whole_stage_close(const VcnFixture& fx, bool oor_mean_target, const weights::WeightStore& store = vcn_store(),
+                              manifests::SegnetVariant variant = manifests::SegnetVariant::SceneFlow) {
+  Recorded r(fx.h(), fx.w(), store, variant);
   r.program.write(r.net.input(), fx.floats("input"));
   r.program.run();
   {
@@ -192,7 +195,7 @@ void expect_whole_stage_close(const VcnFixture& fx, bool oor_mean_target) {
     const bool own_only = fx.has_tensor("own_hypotheses4");
     const std::vector<float> want = fx.floats(own_only ? "own_hypotheses4" : "fusion_in4");
     const size_t plane = size_t(fx.h() / 4) * (fx.w() / 4);
-    const int k2 = 2 * 76;
+    const int k2 = 2 * 76;  // level 4's 76 hypotheses
     size_t differing = 0, values = 0;
     for (int half = 0; half < 2; ++half)
       for (int c = 0; c < 24; ++c)
@@ -232,6 +235,17 @@ TEST_F(VcnParity, WholeStageMatchesPyTorch) { expect_whole_stage_close(fx, false
 
 // The default segmentation size of a 480x640 (or 448x640) frame.
 TEST_F(VcnParity, WholeStageAt576x768MatchesPyTorch) { expect_whole_stage_close(VcnFixture("vcn576"), true); }
+
+// segnet-kitti.pth: the depth-change net has one output and dc_unc is zero (§5).
+TEST_F(VcnParity, KittiVariantMatchesPyTorch) {
+  const VcnFixture kitti("vcn256kitti");
+  const auto store = weights::WeightStore::open(kitti.dir / "segnet-kitti.pth");
+  expect_whole_stage_close(kitti, false, store, manifests::SegnetVariant::Kitti);
+  Recorded r(kitti.h(), kitti.w(), store, manifests::SegnetVariant::Kitti);
+  r.program.write(r.net.input(), kitti.floats("input"));
+  r.program.run();
+  for (float v : r.program.read(r.out.dc_unc)) ASSERT_EQ(v, 0.0f) << "the KITTI variant's uncertainty is zero";
+}
 
 TEST_F(GpuTest, VcnRefusesSizesItCannotTake) {
   EXPECT_THROW(VcnNet::check_size(576, 760), rt::RuntimeError);
