@@ -23,7 +23,6 @@ using rt::Shape;
 using rt::Tensor;
 using rt::ops::Activation;
 
-constexpr float kSlope = 0.1f;  // every LeakyReLU of SegNet
 constexpr int kMaxDisplacement = 4;
 constexpr int kDisplacements = 2 * kMaxDisplacement + 1;
 constexpr float kResidualScale = 1.0f / 200.0f;  // pred2 / 200 and dcnet(x) / 200 (§4, §5)
@@ -36,9 +35,6 @@ constexpr std::array<int, 6> kFusionDilations{1, 2, 4, 8, 16, 1};
 
 std::string level_name(int l) { return std::to_string(6 - l); }
 
-rt::ops::Epilogue leaky_if(bool leaky) {
-  return leaky ? rt::ops::Epilogue{Activation::LeakyReLU, kSlope} : rt::ops::Epilogue{};
-}
 rt::ops::Epilogue relu_if(bool relu) { return relu ? rt::ops::Epilogue{Activation::ReLU} : rt::ops::Epilogue{}; }
 
 // Cost-volume views: the [U*V, C, h, w] images the spatial convolutions see.
@@ -47,27 +43,10 @@ Tensor as_images(const Tensor& volume) {
   return volume.reshaped({int(d[0] * d[1] * d[2]), int(d[3]), int(d[4]), int(d[5])});
 }
 
-void bilinear(rt::Program& p, const std::string& name, const Tensor& x, const Tensor& out, float multiply = 1.0f,
-              const Tensor* add = nullptr) {
-  rt::ops::ResizeOptions o;
-  o.multiply = multiply;
-  rt::ops::resize(p, name, x, out, o, add);
-}
-
 // The fused flow's hypotheses: each level's own Cb, then every coarser level's (§3.2 step 7).
 int hypotheses(int l) {
   int k = 0;
   for (int i = 0; i <= l; ++i) k += kCb[i];
-  return k;
-}
-
-// pyramidPooling's windows (§2.1): q = trunc(linspace(1, m, 3)), m = floor(min(h, w) / 2),
-// kernel (trunc(h / q), trunc(w / q)), finest first.
-std::array<std::array<int, 2>, 3> pooling_kernels(int h, int w) {
-  const int m = std::min(h, w) / 2;
-  const std::array<int, 3> q{1, int((1.0 + m) / 2.0), m};
-  std::array<std::array<int, 2>, 3> k{};
-  for (int i = 0; i < 3; ++i) k[2 - i] = {int(double(h) / q[i]), int(double(w) / q[i])};
   return k;
 }
 
@@ -81,54 +60,27 @@ void VcnNet::check_size(int h, int w) {
 
 // ---- loading ---------------------------------------------------------------------------
 
-ConvLayer VcnNet::cbr(const std::string& key, int out_h, int out_w, int stride, const char* unit) {
-  const std::string u = key + "." + unit;
-  const auto& w = weight_of_rank(store_, u + ".0", 4);
-  const int pad = int(w.shape[2]) / 2;
-  return nn_.convs().load_with_batchnorm(store_, u + ".0", u + ".1", out_h, out_w, stride, pad);
-}
-
-ConvLayer VcnNet::vc(const std::string& key, int out_h, int out_w, int dilation) {
-  return nn_.convs().load_with_batchnorm(store_, key + ".0", key + ".1", out_h, out_w, 1, dilation, dilation);
-}
-
-// Every residual block of SegNet has stride 2, so a strided 1x1 shortcut.
-VcnNet::ResBlock VcnNet::res_block(const std::string& key, int out_h, int out_w) {
-  return {cbr(key + ".convbnrelu1", out_h, out_w, 2), cbr(key + ".convbn2", out_h, out_w, 1, "cb_unit"),
-          nn_.convs().load_with_batchnorm(store_, key + ".downsample.0", key + ".downsample.1", out_h, out_w, 2, 0)};
-}
-
-VcnNet::PyramidPooling VcnNet::pyramid_pooling(const std::string& key, int h, int w) {
-  PyramidPooling pp;
-  pp.kernels = pooling_kernels(h, w);
-  for (int i = 0; i < 3; ++i) {
-    const auto [kh, kw] = pp.kernels[i];
-    pp.paths[i] = cbr(key + ".path_module_list." + std::to_string(i), h / kh, w / kw);
-  }
-  return pp;
-}
-
 VcnNet::Pspnet VcnNet::load_pspnet() {
   const std::string p = "pspnet.";
   const int h2 = h_ / 2, w2 = w_ / 2;
   auto at = [&](int scale) { return std::pair<int, int>{h_ / scale, w_ / scale}; };
   Pspnet s;
-  s.conv1_1 = cbr(p + "convbnrelu1_1", h2, w2, 2);
-  s.conv1_2 = cbr(p + "convbnrelu1_2", h2, w2);
-  s.conv1_3 = cbr(p + "convbnrelu1_3", h2, w2);
-  s.res3 = res_block(p + "res_block3.0", at(8).first, at(8).second);
-  s.res5 = res_block(p + "res_block5.0", at(16).first, at(16).second);
-  s.res6 = res_block(p + "res_block6.0", at(32).first, at(32).second);
-  s.res7 = res_block(p + "res_block7.0", at(64).first, at(64).second);
-  s.pyramid = pyramid_pooling(p + "pyramid_pooling", at(64).first, at(64).second);
-  s.up6 = cbr(p + "upconv6.1", at(32).first, at(32).second);
-  s.iconv5 = cbr(p + "iconv5", at(32).first, at(32).second);
-  s.up5 = cbr(p + "upconv5.1", at(16).first, at(16).second);
-  s.iconv4 = cbr(p + "iconv4", at(16).first, at(16).second);
-  s.up4 = cbr(p + "upconv4.1", at(8).first, at(8).second);
-  s.iconv3 = cbr(p + "iconv3", at(8).first, at(8).second);
-  s.up3 = cbr(p + "upconv3.1", at(4).first, at(4).second);
-  s.iconv2 = cbr(p + "iconv2", at(4).first, at(4).second);
+  s.conv1_1 = blocks_.cbr(p + "convbnrelu1_1", h2, w2, 2);
+  s.conv1_2 = blocks_.cbr(p + "convbnrelu1_2", h2, w2);
+  s.conv1_3 = blocks_.cbr(p + "convbnrelu1_3", h2, w2);
+  s.res3 = blocks_.res_block(p + "res_block3.0", at(8).first, at(8).second);
+  s.res5 = blocks_.res_block(p + "res_block5.0", at(16).first, at(16).second);
+  s.res6 = blocks_.res_block(p + "res_block6.0", at(32).first, at(32).second);
+  s.res7 = blocks_.res_block(p + "res_block7.0", at(64).first, at(64).second);
+  s.pyramid = blocks_.pyramid_pooling(p + "pyramid_pooling", at(64).first, at(64).second);
+  s.up6 = blocks_.cbr(p + "upconv6.1", at(32).first, at(32).second);
+  s.iconv5 = blocks_.cbr(p + "iconv5", at(32).first, at(32).second);
+  s.up5 = blocks_.cbr(p + "upconv5.1", at(16).first, at(16).second);
+  s.iconv4 = blocks_.cbr(p + "iconv4", at(16).first, at(16).second);
+  s.up4 = blocks_.cbr(p + "upconv4.1", at(8).first, at(8).second);
+  s.iconv3 = blocks_.cbr(p + "iconv3", at(8).first, at(8).second);
+  s.up3 = blocks_.cbr(p + "upconv3.1", at(4).first, at(4).second);
+  s.iconv2 = blocks_.cbr(p + "iconv2", at(4).first, at(4).second);
   return s;
 }
 
@@ -181,31 +133,9 @@ VcnNet::Level VcnNet::load_level(int l) {
   lv.convb1 = sep_block(f + ".convb1", 1, lv.full);
   lv.p = sep_conv("p" + n, 1, false, false);
   for (int i = 0; i < 6; ++i)
-    lv.fusion.push_back(vc("dc" + n + "_conv" + std::to_string(i + 1), lv.h, lv.w, kFusionDilations[i]));
+    lv.fusion.push_back(blocks_.vc("dc" + n + "_conv" + std::to_string(i + 1), lv.h, lv.w, kFusionDilations[i]));
   lv.fusion.push_back(nn_.convs().load(store_, "dc" + n + "_conv7", lv.h, lv.w));
   return lv;
-}
-
-VcnNet::BfModule VcnNet::bf_module(const std::string& key, int h, int w) {
-  BfModule m;
-  m.h = h;
-  m.w = w;
-  m.proj = cbr(key + ".proj", h, w);
-  m.res3 = res_block(key + ".res_block3.0", h / 2, w / 2);
-  m.res5 = res_block(key + ".res_block5.0", h / 4, w / 4);
-  m.res6 = res_block(key + ".res_block6.0", h / 8, w / 8);
-  m.res7 = res_block(key + ".res_block7.0", h / 16, w / 16);
-  m.pyramid = pyramid_pooling(key + ".pyramid_pooling", h / 16, w / 16);
-  m.up6 = cbr(key + ".upconv6", h / 8, w / 8);
-  m.iconv5 = cbr(key + ".iconv5", h / 8, w / 8);
-  m.up5 = cbr(key + ".upconv5", h / 4, w / 4);
-  m.iconv4 = cbr(key + ".iconv4", h / 4, w / 4);
-  m.up4 = cbr(key + ".upconv4", h / 2, w / 2);
-  m.iconv3 = cbr(key + ".iconv3", h / 2, w / 2);
-  m.up3 = cbr(key + ".upconv3", h, w);
-  m.iconv2 = cbr(key + ".iconv2.0", h, w);
-  m.pred = nn_.convs().load(store_, key + ".iconv2.1", h, w);
-  return m;
 }
 
 VcnNet::VcnNet(rt::Program& program, const weights::WeightStore& store, manifests::SegnetVariant variant, int h, int w,
@@ -215,7 +145,8 @@ VcnNet::VcnNet(rt::Program& program, const weights::WeightStore& store, manifest
       h_(h),
       w_(w),
       exp_unc_(variant == manifests::SegnetVariant::SceneFlow),
-      nn_(program, keep_intermediates) {
+      nn_(program, keep_intermediates),
+      blocks_(nn_, store) {
   check_size(h, w);
   manifests::check_network(store, manifests::segnet(variant),
                            variant == manifests::SegnetVariant::Kitti ? "KITTI segmentation network (segnet-kitti.pth)"
@@ -224,16 +155,16 @@ VcnNet::VcnNet(rt::Program& program, const weights::WeightStore& store, manifest
   psp_ = load_pspnet();
   for (int l = 0; l < kLevels; ++l) levels_[l] = load_level(l);
   const int h4 = h / 4, w4 = w / 4;
-  for (int i = 0; i < 6; ++i) oor_.push_back(vc("dc2_convo." + std::to_string(i), h4, w4, kFusionDilations[i]));
+  for (int i = 0; i < 6; ++i) oor_.push_back(blocks_.vc("dc2_convo." + std::to_string(i), h4, w4, kFusionDilations[i]));
   oor_.push_back(nn_.convs().load(store, "dc2_convo.6", h4, w4));
-  f3d2v2_ = vc("f3d2v2", h4, w4);
-  f3d2v3_ = vc("f3d2v3", h4, w4);
-  f3d2_ = bf_module("f3d2", h4, w4);
-  dcnetv1_ = vc("dcnetv1", h4, w4);
-  dcnetv2_ = vc("dcnetv2", h4, w4);
-  dcnetv3_ = vc("dcnetv3", h4, w4);
-  dcnetv4_ = vc("dcnetv4", h4, w4);
-  dcnet_ = bf_module("dcnet", h4, w4);
+  f3d2v2_ = blocks_.vc("f3d2v2", h4, w4);
+  f3d2v3_ = blocks_.vc("f3d2v3", h4, w4);
+  f3d2_ = blocks_.bf_module("f3d2", h4, w4);
+  dcnetv1_ = blocks_.vc("dcnetv1", h4, w4);
+  dcnetv2_ = blocks_.vc("dcnetv2", h4, w4);
+  dcnetv3_ = blocks_.vc("dcnetv3", h4, w4);
+  dcnetv4_ = blocks_.vc("dcnetv4", h4, w4);
+  dcnet_ = blocks_.bf_module("dcnet", h4, w4);
 }
 
 // ---- recording -------------------------------------------------------------------------
@@ -242,74 +173,34 @@ void VcnNet::begin_stage(const std::string& name) {
   if (nn_.keeping()) stage_segments_.push_back(program_.begin_segment(name));
 }
 
-void VcnNet::conv(const std::string& name, const Tensor& x, const ConvLayer& layer, const Tensor& out, bool leaky,
-                  const Tensor* residual) {
-  nn_.conv(name, x, layer, out, leaky_if(leaky), residual);
-}
-
-// residualBlock: LReLU(CB(CBR(x)) + shortcut), the shortcut a strided 1x1 conv + BN.
-void VcnNet::res_block(const ResBlock& b, const Tensor& x, const Tensor& out, const std::string& name) {
-  const Shape s = out.shape();
-  Tensor y1 = program_.intermediate(s, name + ".convbnrelu1");
-  conv(name + ".convbnrelu1", x, b.conv1, y1, true);
-  Tensor shortcut = program_.intermediate(s, name + ".downsample");
-  conv(name + ".downsample", x, b.downsample, shortcut, false);
-  conv(name + ".convbn2", y1, b.conv2, out, true, &shortcut);
-}
-
-// LReLU((x + sum_i BL(CBR_i(avgpool_i(x))) / 3) / 2), accumulated in path order (§2.1).
-void VcnNet::pyramid(const PyramidPooling& pp, const Tensor& x, const Tensor& out, const std::string& name) {
-  const Shape s = x.shape();
-  Tensor acc = x;
-  for (int i = 0; i < 3; ++i) {
-    const auto [kh, kw] = pp.kernels[i];
-    const std::string n = name + ".path" + std::to_string(i);
-    const Shape ps{s.n, s.c, s.h / kh, s.w / kw};
-    Tensor pooled = program_.intermediate(ps, n + ".pool"), path = program_.intermediate(ps, n);
-    rt::ops::pool(program_, n + ".pool", rt::ops::PoolMode::Avg, x, pooled, {kh, kw, kh, kw, 0, 0});
-    conv(n, pooled, pp.paths[i], path, true);
-    Tensor sum = program_.intermediate(s, n + ".sum");
-    bilinear(program_, n + ".up", path, sum, float(1.0 / 3.0), &acc);
-    acc = sum;
-  }
-  rt::ops::eltwise(program_, name + ".out", rt::ops::EltwiseOp::ScaleLeakyReLU, acc, out, nullptr, 0.5f, kSlope);
-}
-
-// upconvK: CBR on the bilinear resize of the coarser map to the skip's size (`out`'s).
-void VcnNet::upconv(const ConvLayer& layer, const Tensor& coarse, const Tensor& out, const std::string& name) {
-  Tensor up = program_.intermediate({coarse.n(), coarse.c(), out.h(), out.w()}, name + ".resize");
-  bilinear(program_, name + ".resize", coarse, up);
-  conv(name, up, layer, out, true);
-}
-
 // One frame's pspnet (§2) into batch item `item` of the five feature tensors.
 void VcnNet::pspnet(const Tensor& image, const std::array<Tensor, kLevels>& features, int item) {
   const std::string t = "pspnet" + std::to_string(item);
   auto make = [&](int c, int scale, const std::string& n) { return program_.intermediate({1, c, h_ / scale, w_ / scale}, t + "." + n); };
   auto feature = [&](int l) { return features[l].slice(0, item, 1); };
   Tensor a = make(16, 2, "conv1_1"), b = make(16, 2, "conv1_2"), c = make(32, 2, "conv1_3");
-  conv(t + ".convbnrelu1_1", image, psp_.conv1_1, a, true);
-  conv(t + ".convbnrelu1_2", a, psp_.conv1_2, b, true);
-  conv(t + ".convbnrelu1_3", b, psp_.conv1_3, c, true);
+  blocks_.conv(t + ".convbnrelu1_1", image, psp_.conv1_1, a, true);
+  blocks_.conv(t + ".convbnrelu1_2", a, psp_.conv1_2, b, true);
+  blocks_.conv(t + ".convbnrelu1_3", b, psp_.conv1_3, c, true);
   // Each decoder input is [skip | upconv]: the skip is written straight into its slice.
   Tensor cat2 = make(64, 4, "cat2"), cat3 = make(128, 8, "cat3"), cat4 = make(192, 16, "cat4"), cat5 = make(192, 32, "cat5");
   Tensor pool1 = cat2.channels(0, 32), rconv3 = cat3.channels(0, 64), conv4e = cat4.channels(0, 128),
          conv5e = cat5.channels(0, 128);
   rt::ops::pool(program_, t + ".pool1", rt::ops::PoolMode::Max, c, pool1, rt::ops::PoolGeometry::square(3, 2, 1));
-  res_block(psp_.res3, pool1, rconv3, t + ".res_block3");
-  res_block(psp_.res5, rconv3, conv4e, t + ".res_block5");
-  res_block(psp_.res6, conv4e, conv5e, t + ".res_block6");
+  blocks_.res_block(psp_.res3, pool1, rconv3, t + ".res_block3");
+  blocks_.res_block(psp_.res5, rconv3, conv4e, t + ".res_block5");
+  blocks_.res_block(psp_.res6, conv4e, conv5e, t + ".res_block6");
   Tensor conv6e = make(128, 64, "conv6e");
-  res_block(psp_.res7, conv5e, conv6e, t + ".res_block7");
-  pyramid(psp_.pyramid, conv6e, feature(0), t + ".pyramid_pooling");
-  upconv(psp_.up6, feature(0), cat5.channels(128, 64), t + ".upconv6");
-  conv(t + ".iconv5", cat5, psp_.iconv5, feature(1), true);
-  upconv(psp_.up5, feature(1), cat4.channels(128, 64), t + ".upconv5");
-  conv(t + ".iconv4", cat4, psp_.iconv4, feature(2), true);
-  upconv(psp_.up4, feature(2), cat3.channels(64, 64), t + ".upconv4");
-  conv(t + ".iconv3", cat3, psp_.iconv3, feature(3), true);
-  upconv(psp_.up3, feature(3), cat2.channels(32, 32), t + ".upconv3");
-  conv(t + ".iconv2", cat2, psp_.iconv2, feature(4), true);
+  blocks_.res_block(psp_.res7, conv5e, conv6e, t + ".res_block7");
+  blocks_.pyramid(psp_.pyramid, conv6e, feature(0), t + ".pyramid_pooling");
+  blocks_.upconv(psp_.up6, feature(0), cat5.channels(128, 64), t + ".upconv6");
+  blocks_.conv(t + ".iconv5", cat5, psp_.iconv5, feature(1), true);
+  blocks_.upconv(psp_.up5, feature(1), cat4.channels(128, 64), t + ".upconv5");
+  blocks_.conv(t + ".iconv4", cat4, psp_.iconv4, feature(2), true);
+  blocks_.upconv(psp_.up4, feature(2), cat3.channels(64, 64), t + ".upconv4");
+  blocks_.conv(t + ".iconv3", cat3, psp_.iconv3, feature(3), true);
+  blocks_.upconv(psp_.up3, feature(3), cat2.channels(32, 32), t + ".upconv3");
+  blocks_.conv(t + ".iconv2", cat2, psp_.iconv2, feature(4), true);
 }
 
 // sepConv4d (§3.3): the displacement-plane conv, ReLU, the spatial conv; with `relu_out` a ReLU
@@ -356,7 +247,7 @@ Tensor VcnNet::butterfly(const Level& lv, const Tensor& cost, const std::string&
     Tensor uv = program_.intermediate_nd({c[0], f[1], f[2], c[3], c[4], c[5]}, n + ".uv");
     rt::ops::displacement_resize(program_, n + ".uv", coarse, uv);
     Tensor fine_images = as_images(fine);
-    bilinear(program_, n + ".hw", as_images(uv), as_images(sum), 1.0f, &fine_images);
+    rigidmask_bilinear(program_, n + ".hw", as_images(uv), as_images(sum), 1.0f, &fine_images);
     return sum;
   };
   out1 = sep_block(lv.convb2, up_add(out2, out1, name + ".up2"), name + ".convb2");
@@ -374,7 +265,7 @@ void VcnNet::level(int l, const Tensor& features, const Tensor* coarser_flow, co
   Tensor target = c2n, up_flow;
   if (coarser_flow) {
     up_flow = nn_.make({1, 2, lv.h, lv.w}, "up_flow" + std::to_string(l));
-    bilinear(program_, n + ".up_flow", *coarser_flow, up_flow, 2.0f);
+    rigidmask_bilinear(program_, n + ".up_flow", *coarser_flow, up_flow, 2.0f);
     target = program_.intermediate(fs, n + ".warp");
     rt::ops::WarpOptions warp;
     warp.mode = rt::ops::WarpMode::Rigidmask;
@@ -399,8 +290,8 @@ void VcnNet::level(int l, const Tensor& features, const Tensor* coarser_flow, co
   if (l > 0) {  // the coarser levels' hypotheses, flows x2 (§3.2 step 7)
     const Tensor& prev = fusion_in_[l - 1];
     const int pk2 = 2 * levels_[l - 1].hypotheses;
-    bilinear(program_, n + ".hyp_up", prev.channels(pk2, pk2), hyp.channels(own, pk2), 2.0f);
-    bilinear(program_, n + ".ent_up", prev.channels(0, pk2), ent.channels(own, pk2));
+    rigidmask_bilinear(program_, n + ".hyp_up", prev.channels(pk2, pk2), hyp.channels(own, pk2), 2.0f);
+    rigidmask_bilinear(program_, n + ".ent_up", prev.channels(0, pk2), ent.channels(own, pk2));
   }
   rt::ops::copy(program_, n + ".c1", c1, x.channels(2 * k2, lv.channels));
 
@@ -408,43 +299,16 @@ void VcnNet::level(int l, const Tensor& features, const Tensor* coarser_flow, co
     Tensor y = x;
     for (size_t i = 0; i + 1 < layers.size(); ++i) {
       Tensor next = program_.intermediate({1, kFusionWidths[i], lv.h, lv.w}, tag + std::to_string(i + 1));
-      conv(tag + std::to_string(i + 1), y, layers[i], next, true);
+      blocks_.conv(tag + std::to_string(i + 1), y, layers[i], next, true);
       y = next;
     }
-    conv(tag + std::to_string(layers.size()), y, layers.back(), out_t, false);
+    blocks_.conv(tag + std::to_string(layers.size()), y, layers.back(), out_t, false);
   };
   begin_stage("level" + std::to_string(l) + ".fusion");
   Tensor va = nn_.make({1, k2, lv.h, lv.w}, "va" + std::to_string(l));
   conv_stack(lv.fusion, va, "dc" + level_name(l) + "_conv");
   rt::ops::softmax_weighted_sum(program_, n + ".fuse", va, hyp, flows_[l], 2);
   if (l == kLevels - 1) conv_stack(oor_, out.oor, "dc2_convo.");
-}
-
-// bfmodule (§4.1): an encoder of four strided residual blocks and pyramid pooling, a decoder of
-// upconv + iconv pairs, and the prediction conv.
-void VcnNet::bf_module(const BfModule& m, const Tensor& x, const Tensor& out, const std::string& name) {
-  auto make = [&](int c, int scale, const std::string& n) {
-    return program_.intermediate({1, c, m.h / scale, m.w / scale}, name + "." + n);
-  };
-  Tensor cat2 = make(96, 1, "cat2"), cat3 = make(96, 2, "cat3"), cat4 = make(96, 4, "cat4"), cat5 = make(128, 8, "cat5");
-  Tensor proj = cat2.channels(0, 64), r3 = cat3.channels(0, 64), r4 = cat4.channels(0, 64), r5 = cat5.channels(0, 64);
-  conv(name + ".proj", x, m.proj, proj, true);
-  res_block(m.res3, proj, r3, name + ".res_block3");
-  res_block(m.res5, r3, r4, name + ".res_block5");
-  res_block(m.res6, r4, r5, name + ".res_block6");
-  Tensor r6 = make(128, 16, "res_block7"), r6p = make(128, 16, "pyramid_pooling");
-  res_block(m.res7, r5, r6, name + ".res_block7");
-  pyramid(m.pyramid, r6, r6p, name + ".pyramid_pooling");
-  Tensor i5 = make(64, 8, "iconv5"), i4 = make(64, 4, "iconv4"), i3 = make(64, 2, "iconv3"), i2 = make(64, 1, "iconv2");
-  upconv(m.up6, r6p, cat5.channels(64, 64), name + ".upconv6");
-  conv(name + ".iconv5", cat5, m.iconv5, i5, true);
-  upconv(m.up5, i5, cat4.channels(64, 32), name + ".upconv5");
-  conv(name + ".iconv4", cat4, m.iconv4, i4, true);
-  upconv(m.up4, i4, cat3.channels(64, 32), name + ".upconv4");
-  conv(name + ".iconv3", cat3, m.iconv3, i3, true);
-  upconv(m.up3, i3, cat2.channels(64, 32), name + ".upconv3");
-  conv(name + ".iconv2.0", cat2, m.iconv2, i2, true);
-  conv(name + ".iconv2.1", i2, m.pred, out, false);
 }
 
 // The optical expansion and the depth-change net (§4, §5).
@@ -454,29 +318,29 @@ void VcnNet::expansion(const Outputs& out) {
   Tensor exp2 = nn_.make(one, "exp2"), err2 = nn_.make(one, "err2"), neg_log = nn_.make(one, "neg_log_exp2");
   rt::ops::affine_expansion(program_, "affine", out.flow, exp2, err2, neg_log);
   Tensor x64 = program_.intermediate({1, 64, h4, w4}, "f3d2.in");
-  conv("f3d2v2", neg_log, f3d2v2_, x64.channels(0, 32), true);
-  conv("f3d2v3", err2, f3d2v3_, x64.channels(32, 32), true);
+  blocks_.conv("f3d2v2", neg_log, f3d2v2_, x64.channels(0, 32), true);
+  blocks_.conv("f3d2v3", err2, f3d2v3_, x64.channels(32, 32), true);
   Tensor pred = nn_.make(one, "f3d2_pred");
-  bf_module(f3d2_, x64, pred, "f3d2");
+  blocks_.bf_module(f3d2_, x64, pred, "f3d2");
   // dchange2 = -ln(exp2) + pred2 / 200, computed as the reference does (a multiply by 1/200).
   Tensor scaled = program_.intermediate(one, "f3d2.scaled"), dchange_q = nn_.make(one, "dchange2_pre");
   rt::ops::scale_shift(program_, "f3d2.scale", pred, kResidualScale, 0.0f, scaled);
   rt::ops::add(program_, "dchange2_pre", neg_log, scaled, dchange_q);
 
   Tensor x128 = program_.intermediate({1, 128, h4, w4}, "dcnet.in");
-  conv("dcnetv1", features_[kLevels - 1].slice(0, 0, 1), dcnetv1_, x128.channels(0, 32), true);
-  conv("dcnetv2", dchange_q, dcnetv2_, x128.channels(32, 32), true);
-  conv("dcnetv3", neg_log, dcnetv3_, x128.channels(64, 32), true);
-  conv("dcnetv4", err2, dcnetv4_, x128.channels(96, 32), true);
+  blocks_.conv("dcnetv1", features_[kLevels - 1].slice(0, 0, 1), dcnetv1_, x128.channels(0, 32), true);
+  blocks_.conv("dcnetv2", dchange_q, dcnetv2_, x128.channels(32, 32), true);
+  blocks_.conv("dcnetv3", neg_log, dcnetv3_, x128.channels(64, 32), true);
+  blocks_.conv("dcnetv4", err2, dcnetv4_, x128.channels(96, 32), true);
   const int outs = exp_unc_ ? 2 : 1;
   Tensor raw = program_.intermediate({1, outs, h4, w4}, "dcnet.out"), dcneto = nn_.make({1, outs, h4, w4}, "dcneto");
-  bf_module(dcnet_, x128, raw, "dcnet");
+  blocks_.bf_module(dcnet_, x128, raw, "dcnet");
   rt::ops::scale_shift(program_, "dcnet.scale", raw, kResidualScale, 0.0f, dcneto);
   Tensor dchange4 = nn_.make(one, "dchange2_quarter");
   rt::ops::add(program_, "dchange2", dchange_q, dcneto.channels(0, 1), dchange4);
-  bilinear(program_, "dchange2.up", dchange4, out.dchange);
+  rigidmask_bilinear(program_, "dchange2.up", dchange4, out.dchange);
   if (exp_unc_)
-    bilinear(program_, "dc_unc.up", dcneto.channels(1, 1), out.dc_unc);
+    rigidmask_bilinear(program_, "dc_unc.up", dcneto.channels(1, 1), out.dc_unc);
   else  // zeros, whatever dchange holds (nothing exceeds +Inf, and NaN compares false)
     rt::ops::threshold(program_, "dc_unc.zero", out.dchange, std::numeric_limits<float>::infinity(), out.dc_unc);
 }

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "dytanvo/manifests/manifests.h"
+#include "dytanvo/nets/rigidmask_blocks.h"
 #include "dytanvo/nn/network_builder.h"
 #include "runtime/ops/correlation4d.h"
 #include "runtime/ops/displacement_conv.h"
@@ -50,13 +51,9 @@ class VcnNet {
   static void check_size(int h, int w);
 
  private:
-  struct ResBlock {
-    ConvLayer conv1, conv2, downsample;
-  };
-  struct PyramidPooling {
-    std::array<ConvLayer, 3> paths;
-    std::array<std::array<int, 2>, 3> kernels;  // (kh, kw) of path 0, 1, 2
-  };
+  using ResBlock = RigidmaskBlocks::ResBlock;
+  using PyramidPooling = RigidmaskBlocks::PyramidPooling;
+  using BfModule = RigidmaskBlocks::BfModule;
   struct Pspnet {
     ConvLayer conv1_1, conv1_2, conv1_3;
     ResBlock res3, res5, res6, res7;
@@ -82,39 +79,21 @@ class VcnNet {
     int channels = 0, cb = 0, hypotheses = 0, h = 0, w = 0;
     bool full = false;
   };
-  struct BfModule {
-    ConvLayer proj;
-    ResBlock res3, res5, res6, res7;
-    PyramidPooling pyramid;
-    ConvLayer up6, iconv5, up5, iconv4, up4, iconv3, up3, iconv2, pred;
-    int h = 0, w = 0;
-  };
 
   // Loading, by reference key.
-  ConvLayer cbr(const std::string& key, int out_h, int out_w, int stride = 1, const char* unit = "cbr_unit");
-  ConvLayer vc(const std::string& key, int out_h, int out_w, int dilation = 1);
-  ResBlock res_block(const std::string& key, int out_h, int out_w);
-  PyramidPooling pyramid_pooling(const std::string& key, int h, int w);
   Pspnet load_pspnet();
   SepConv sep_conv(const std::string& key, int stride, bool full, bool batchnorm, int kernel = 3);
   SepBlock sep_block(const std::string& key, int stride, bool full);
   Level load_level(int level);
-  BfModule bf_module(const std::string& key, int h, int w);
 
   // Recording.
   void begin_stage(const std::string& name);
-  void conv(const std::string& name, const rt::Tensor& x, const ConvLayer& layer, const rt::Tensor& out, bool leaky,
-            const rt::Tensor* residual = nullptr);
-  void res_block(const ResBlock& b, const rt::Tensor& x, const rt::Tensor& out, const std::string& name);
-  void pyramid(const PyramidPooling& pp, const rt::Tensor& x, const rt::Tensor& out, const std::string& name);
-  void upconv(const ConvLayer& layer, const rt::Tensor& coarse, const rt::Tensor& out, const std::string& name);
   void pspnet(const rt::Tensor& image, const std::array<rt::Tensor, kLevels>& features, int item);
   rt::Tensor sep(const SepConv& s, const rt::Tensor& x, bool relu_out, const rt::Tensor* residual,
                  const std::string& name);
   rt::Tensor sep_block(const SepBlock& b, const rt::Tensor& x, const std::string& name);
   rt::Tensor butterfly(const Level& lv, const rt::Tensor& cost, const std::string& name);
   void level(int l, const rt::Tensor& features, const rt::Tensor* coarser_flow, const Outputs& out);
-  void bf_module(const BfModule& m, const rt::Tensor& x, const rt::Tensor& out, const std::string& name);
   void expansion(const Outputs& out);
 
   rt::Program& program_;
@@ -122,6 +101,7 @@ class VcnNet {
   int h_, w_;
   bool exp_unc_;
   NetworkBuilder nn_;
+  RigidmaskBlocks blocks_;
   rt::Tensor input_;
   Pspnet psp_;
   std::array<Level, kLevels> levels_;

@@ -37,9 +37,12 @@ add_reference_fixture(vcn576 make_vcn_fixtures.py "a 576x768 SegNet VCN run" --s
 # The KITTI variant (one depth-change output, dc_unc zero), free-running at 256x320.
 add_reference_fixture(vcn256kitti make_vcn_fixtures.py "a 256x320 SegNet VCN run, KITTI variant" --size 256x320 --seed 1
                       --variant kitti --outputs-only)
+# SegNet's segmentation head at 576x768 (grid 128x170) on the reference's cost maps.
+add_reference_fixture(head576 make_head_fixtures.py "576x768 SegNet head fixtures" --size 576x768 --seed 0)
 add_custom_target(network_fixtures DEPENDS ${network_fixture_stamps})
 
-add_executable(network_tests network_parity_test.cpp conv_planner_test.cpp batchnorm_fold_test.cpp midas_parity_test.cpp vcn_parity_test.cpp)
+add_executable(network_tests network_parity_test.cpp conv_planner_test.cpp batchnorm_fold_test.cpp midas_parity_test.cpp vcn_parity_test.cpp
+               seg_head_parity_test.cpp)
 target_link_libraries(network_tests dytanvo_core dytanvo_test_support)
 target_compile_definitions(network_tests PRIVATE NETWORK_FIXTURE_DIR="${NETWORK_FIXTURE_DIR}")
 add_dependencies(network_tests network_fixtures op_fixtures)
