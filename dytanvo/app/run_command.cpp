@@ -98,10 +98,39 @@ std::vector<float> network_frame(const cv::Mat& bgr, const FrameGeometry& geomet
   return planes;
 }
 
-// Against the ground truth's first motions.size() + 1 poses when the run was `interrupted`.
-void evaluate(const RunOptions& o, const fs::path& dir, const std::vector<Motion>& motions, bool interrupted = false) {
+// The camera must fit the frame, in the precision the networks use it in: focal lengths finite and
+// positive as floats, the principal point inside the raw frame (a calibration of another size, or
+// a preset for another camera, is caught here rather than as a wrong trajectory).
+void check_intrinsics_fit(const Intrinsics& k, cv::Size raw) {
+  const float fx = float(k.fx), fy = float(k.fy);
+  char what[160];
+  std::snprintf(what, sizeof what, "intrinsics fx=%g fy=%g cx=%g cy=%g", k.fx, k.fy, k.cx, k.cy);
+  if (!std::isfinite(fx) || !std::isfinite(fy) || fx <= 0 || fy <= 0)
+    throw UsageError(std::string(what) + ": focal lengths must be finite and > 0 in float32");
+  if (!(k.cx >= 0 && k.cx <= raw.width && k.cy >= 0 && k.cy <= raw.height))
+    throw UsageError(std::string(what) + ": the principal point is outside the " + std::to_string(raw.width) + "x" +
+                     std::to_string(raw.height) + " frame (are they for another image size?)");
+}
+
+// --gt read before any device work, its pose count checked against the frames where known.
+std::optional<GroundTruth> read_gt_up_front(const RunOptions& o, std::optional<size_t> frame_count) {
+  if (o.gt.empty()) return std::nullopt;
   GroundTruth gt = read_ground_truth(o.gt, parse_gt_format(o.gt_format));
-  if (interrupted && gt.poses.size() > motions.size() + 1) {
+  size_t frames = frame_count.value_or(0);
+  if (frames && o.max_frames > 0) frames = std::min(frames, size_t(o.max_frames));
+  // With --max-frames the run evaluates against the ground truth's first poses.
+  const bool fits = o.max_frames > 0 ? gt.poses.size() >= frames : gt.poses.size() == frames;
+  if (frames && !fits)
+    throw UsageError("--gt " + o.gt + ": has " + std::to_string(gt.poses.size()) + " poses, but the run has " +
+                     std::to_string(frames) + " frames");
+  return gt;
+}
+
+// Against the ground truth's first motions.size() + 1 poses when the run was `interrupted` or
+// stopped by --max-frames.
+void evaluate(const RunOptions& o, GroundTruth gt, const fs::path& dir, const std::vector<Motion>& motions,
+              bool interrupted = false) {
+  if ((interrupted || o.max_frames > 0) && gt.poses.size() > motions.size() + 1) {
     gt.poses.resize(motions.size() + 1);
     if (gt.timestamps.size() > gt.poses.size()) gt.timestamps.resize(gt.poses.size());
   }
@@ -143,6 +172,9 @@ int run_sequence(const RunOptions& o) {
   Frame frame;
   if (!frames.next(frame)) throw UsageError("--images " + o.images + ": no frames");
   const FrameGeometry geometry = plan_geometry(frame.bgr.size(), size, kitti_geometry(o));
+  check_intrinsics_fit(intrinsics, frame.bgr.size());
+  const std::optional<GroundTruth> gt = read_gt_up_front(o, frames.frame_count());
+  Outputs out = open_outputs(o);  // created and writable before any device work
 
   rt::ContextOptions co;
   co.device = o.device;
@@ -179,7 +211,6 @@ int run_sequence(const RunOptions& o) {
                  vo.pose_macs() * 1e-9);
   vo.set_intrinsics(to_planes(network_intrinsics_layer(intrinsics, geometry)));
 
-  Outputs out = open_outputs(o);
   const int h = vo.flow_height(), wd = vo.flow_width();
   LegacyRandomState rng(o.seed);
   RunProfile profile;
@@ -234,13 +265,18 @@ int run_sequence(const RunOptions& o) {
   }
   progress.finish();
   const int stopped_by = StopSignals::received();
+  if (motions.empty() && status == 0 && !stopped_by) {
+    std::fprintf(stderr, "dytanvo: --images %s: one frame (or --max-frames 1), so no frame pair to estimate a motion "
+                         "from\n", o.images.c_str());
+    status = 1;
+  }
   if (stopped_by && status == 0) {
     std::fprintf(stderr, "dytanvo: interrupted by %s after %zu frame pairs; their motions, trajectories%s are in %s\n",
                  signal_name(stopped_by), motions.size(), o.gt.empty() ? "" : " and metrics", out.dir.c_str());
     status = 128 + stopped_by;
   }
   write_trajectories(out.dir, motions);
-  if ((status == 0 || stopped_by) && !o.gt.empty() && !motions.empty()) evaluate(o, out.dir, motions, stopped_by != 0);
+  if ((status == 0 || stopped_by) && gt && !motions.empty()) evaluate(o, *gt, out.dir, motions, stopped_by != 0);
   if (o.profile) {
     profile.print();
     profile.print_top_dispatches(25);

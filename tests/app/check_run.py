@@ -131,6 +131,7 @@ def check_refusals(binary, fixture, frames, intr, work):
                              os.path.join(fixture, "missing.pth"), "--init-mask", "none"] + vo)
     check(code == 0 and "--seg-weights is unused at --iterations 1" in log, "--seg-weights at one iteration is a named "
           "warning: " + log.strip()[:200])
+    check_up_front(binary, fixture, frames, intr, work, vo)
     # A reused --out: the earlier run's results go, the user's own files stay.
     reused = os.path.join(work, "reused_out")
     three = os.path.join(work, "three_frames")
@@ -161,6 +162,32 @@ def check_refusals(binary, fixture, frames, intr, work):
     check(code == 1 and "pair 0 gave a non-finite motion" in log and motions is not None and "nan" not in motions.lower()
           and "inf" not in motions.lower(), "a non-finite motion stops the run naming the pair, nothing non-finite "
           "written (exit %d): %s" % (code, log.strip()[:300]))
+
+
+def check_up_front(binary, fixture, frames, intr, work, vo):
+    """Mistakes found before any device work (the --out folder is not even created): intrinsics
+    that do not fit the frame or overflow float32, a ground truth of the wrong length; and a run
+    with no frame pair is an error."""
+    fx, fy, cx, cy = (float(v) for v in intr.split(","))
+    out = os.path.join(work, "up_front")
+    for bad, needle in (("%g,%g,%g,%g" % (fx, fy, 50 * cx, cy), "principal point is outside"),
+                        ("1e300,%g,%g,%g" % (fy, cx, cy), "finite and > 0 in float32")):
+        shutil.rmtree(out, ignore_errors=True)
+        code, log = run(binary, ["--images", frames, "--intrinsics", bad, "--out", out] + vo)
+        check(code == 2 and needle in log and not os.path.exists(out),
+              "--intrinsics %s is refused up front (exit %d): %s" % (bad, code, log.strip()[:200]))
+    gt = os.path.join(work, "gt_five.txt")
+    with open(gt, "w") as f:
+        f.write("0 0 0 0 0 0 1\n" * 5)
+    shutil.rmtree(out, ignore_errors=True)
+    code, log = run(binary, ["--images", frames, "--intrinsics", intr, "--out", out, "--gt", gt] + vo)
+    check(code == 2 and "has 5 poses, but the run has 2 frames" in log and not os.path.exists(out),
+          "a ground truth of the wrong length is refused before the run (exit %d): %s" % (code, log.strip()[:200]))
+    single = os.path.join(work, "single_frame")
+    os.makedirs(single, exist_ok=True)
+    shutil.copy(os.path.join(frames, "000000.png"), os.path.join(single, "000000.png"))
+    code, log = run(binary, ["--images", single, "--intrinsics", intr, "--out", out] + vo)
+    check(code == 1 and "no frame pair" in log, "one frame is an error, not exit 0 (exit %d): %s" % (code, log.strip()[:200]))
 
 
 def check_feature_reuse(binary, fixture, frames, intr, work):
