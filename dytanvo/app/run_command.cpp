@@ -169,6 +169,10 @@ int run_sequence(const RunOptions& o) {
   Weights w = open_weights(o);
   const Intrinsics intrinsics = choose_intrinsics(o);
   FrameSource frames = FrameSource::open(o.images);
+  if (!frames.case_skipped().empty())
+    std::fprintf(stderr, "dytanvo: warning: %zu file(s) in --images %s skipped for an upper-case extension (as the "
+                         "reference skips them), e.g. '%s'\n", frames.case_skipped().size(), o.images.c_str(),
+                 frames.case_skipped()[0].c_str());
   Frame frame;
   if (!frames.next(frame)) throw UsageError("--images " + o.images + ": no frames");
   const FrameGeometry geometry = plan_geometry(frame.bgr.size(), size, kitti_geometry(o));

@@ -1,6 +1,7 @@
 #include "dytanvo/input/frames.h"
 
 #include <algorithm>
+#include <cctype>
 #include <array>
 #include <cmath>
 #include <cstdint>
@@ -26,6 +27,29 @@ bool is_frame_file_name(std::string_view name) {
   return ends_with(".png") || ends_with(".jpg") || ends_with(".jpeg");
 }
 
+namespace {
+
+std::string lower(std::string_view s) {
+  std::string out;
+  out.reserve(s.size());
+  for (char c : s) out.push_back(char(std::tolower(static_cast<unsigned char>(c))));
+  return out;
+}
+
+// The names a case-insensitive filter would take that the reference's does not.
+std::vector<std::string> frame_files_skipped_for_case(const std::string& dir) {
+  std::vector<std::string> skipped;
+  std::error_code ec;
+  for (const auto& entry : fs::directory_iterator(dir, ec)) {
+    const std::string name = entry.path().filename().string();
+    if (!is_frame_file_name(name) && is_frame_file_name(lower(name)) && entry.is_regular_file(ec)) skipped.push_back(name);
+  }
+  std::sort(skipped.begin(), skipped.end());
+  return skipped;
+}
+
+}  // namespace
+
 std::vector<std::string> list_frame_files(const std::string& dir) {
   std::error_code ec;
   if (!fs::exists(dir, ec)) throw InputError("frame folder '" + dir + "' does not exist");
@@ -38,7 +62,12 @@ std::vector<std::string> list_frame_files(const std::string& dir) {
   if (ec) throw InputError("cannot list frame folder '" + dir + "': " + ec.message());
   // std::string compares bytes as unsigned char: the order of Python's str sort for UTF-8.
   std::sort(files.begin(), files.end());
-  if (files.empty()) throw InputError("no .png/.jpg/.jpeg frames in '" + dir + "'");
+  if (files.empty()) {
+    const auto skipped = frame_files_skipped_for_case(dir);
+    throw InputError("no .png/.jpg/.jpeg frames in '" + dir + "'" +
+                     (skipped.empty() ? "" : " (extensions are case-sensitive, as in the reference: '" + skipped[0] +
+                                                 "' is not read)"));
+  }
   return files;
 }
 
@@ -97,12 +126,10 @@ Sniffed sniff_image(const std::string& path) {
 cv::Mat load_frame(const std::string& path) {
   std::error_code ec;
   if (!fs::is_regular_file(path, ec)) throw InputError("frame '" + path + "' does not exist");
-  // imread's default flags would silently turn these into 8-bit BGR; refuse them instead.
-  switch (sniff_image(path)) {
-    case Sniffed::Grayscale: throw InputError("frame '" + path + "' is grayscale; colour (BGR) frames are required");
-    case Sniffed::Deep: throw InputError("frame '" + path + "' has more than 8 bits per channel; 8-bit frames are required");
-    default: break;
-  }
+  // imread's default flags would silently drop a deep frame to 8 bits; refuse it instead.
+  // Grayscale frames become BGR with equal channels, as the reference's cv2.imread makes them.
+  if (sniff_image(path) == Sniffed::Deep)
+    throw InputError("frame '" + path + "' has more than 8 bits per channel; 8-bit frames are required");
   cv::Mat img = cv::imread(path);  // default flags, as the reference: 8-bit, 3 channels, BGR
   if (img.empty()) throw InputError("cannot read frame '" + path + "' (not a readable image)");
   if (img.type() != CV_8UC3) throw InputError("frame '" + path + "' did not decode to 8-bit BGR");
@@ -114,6 +141,7 @@ cv::Mat load_frame(const std::string& path) {
 struct FrameSource::State {
   std::string path;
   std::vector<std::string> files;  // folder mode
+  std::vector<std::string> case_skipped;
   cv::VideoCapture video;          // video mode
   bool is_video = false;
   std::size_t next_index = 0;
@@ -132,6 +160,7 @@ FrameSource FrameSource::open(const std::string& path) {
   if (!fs::exists(path, ec)) throw InputError("frames path '" + path + "' does not exist");
   if (fs::is_directory(path, ec)) {
     s->files = list_frame_files(path);
+    s->case_skipped = frame_files_skipped_for_case(path);
   } else {
     s->is_video = true;
     if (!s->video.open(path)) throw InputError("cannot open video '" + path + "'");
@@ -140,6 +169,7 @@ FrameSource FrameSource::open(const std::string& path) {
 }
 
 const std::string& FrameSource::path() const { return state_->path; }
+const std::vector<std::string>& FrameSource::case_skipped() const { return state_->case_skipped; }
 
 std::optional<std::size_t> FrameSource::frame_count() const {
   if (state_->is_video) return std::nullopt;  // container frame counts are not reliable

@@ -44,6 +44,9 @@ class FrameSource {
   // Next frame in order; false at the end. Every frame must have the first frame's size.
   bool next(Frame& out);
   std::optional<std::size_t> frame_count() const;  // known for folders only
+  // A folder's files skipped only for the case of their extension (a.PNG, b.Jpg): the reference's
+  // loaders skip them too, so they are left out, but the user should hear of it.
+  const std::vector<std::string>& case_skipped() const;
   const std::string& path() const;
 
  private:

@@ -183,6 +183,13 @@ def check_up_front(binary, fixture, frames, intr, work, vo):
     code, log = run(binary, ["--images", frames, "--intrinsics", intr, "--out", out, "--gt", gt] + vo)
     check(code == 2 and "has 5 poses, but the run has 2 frames" in log and not os.path.exists(out),
           "a ground truth of the wrong length is refused before the run (exit %d): %s" % (code, log.strip()[:200]))
+    mixed = os.path.join(work, "mixed_case")
+    os.makedirs(mixed, exist_ok=True)
+    for name, src in (("000000.png", 0), ("000001.png", 1), ("000002.PNG", 0)):
+        shutil.copy(os.path.join(frames, "%06d.png" % src), os.path.join(mixed, name))
+    code, log = run(binary, ["--images", mixed, "--intrinsics", intr, "--out", out, "--init-mask", "none"] + vo)
+    check(code == 0 and "skipped for an upper-case extension" in log and "000002.PNG" in log,
+          "an upper-case extension is skipped as the reference skips it, with a named warning: " + log.strip()[:200])
     single = os.path.join(work, "single_frame")
     os.makedirs(single, exist_ok=True)
     shutil.copy(os.path.join(frames, "000000.png"), os.path.join(single, "000000.png"))

@@ -144,6 +144,7 @@ TEST(FrameList, MissingFolderOrNoFramesAreErrors) {
     ADD_FAILURE();
   } catch (const InputError& e) {
     EXPECT_NE(std::string(e.what()).find(dir.string()), std::string::npos);
+    EXPECT_NE(std::string(e.what()).find("'x.PNG' is not read"), std::string::npos) << e.what();
   }
   touch(dir / "plain_file");
   EXPECT_THROW(list_frame_files((dir / "plain_file").string()), InputError);
@@ -172,20 +173,34 @@ TEST(FrameLoading, ReadsColourFramesAsBgr) {
   EXPECT_EQ(load_frame((dir / "c.jpg").string()).type(), CV_8UC3);
 }
 
-TEST(FrameLoading, RejectsUnreadableGrayscaleAndDeepFiles) {
+TEST(FrameLoading, RejectsUnreadableAndDeepFiles) {
   const auto dir = test::scratch_dir("bad");
   std::ofstream(dir / "garbage.png") << "not an image at all";
-  cv::Mat gray(8, 8, CV_8U, cv::Scalar(7)), deep(8, 8, CV_16UC3, cv::Scalar::all(1000));
-  cv::imwrite((dir / "gray.png").string(), gray);
-  cv::imwrite((dir / "gray.jpg").string(), gray);
+  cv::Mat deep(8, 8, CV_16UC3, cv::Scalar::all(1000));
   cv::imwrite((dir / "deep.png").string(), deep);
-  for (const char* name : {"garbage.png", "gray.png", "gray.jpg", "deep.png", "missing.png"}) {
+  for (const char* name : {"garbage.png", "deep.png", "missing.png"}) {
     const std::string path = (dir / name).string();
     const std::string msg = error_of([&] { load_frame(path); });
     EXPECT_NE(msg.find(path), std::string::npos) << name << ": '" << msg << "'";
   }
-  EXPECT_NE(error_of([&] { load_frame((dir / "gray.png").string()); }).find("grayscale"), std::string::npos);
   EXPECT_NE(error_of([&] { load_frame((dir / "deep.png").string()); }).find("8 bits"), std::string::npos);
+}
+
+// cv2.imread's default: a grayscale frame becomes 3-channel BGR with equal channels.
+TEST(FrameLoading, GrayscaleFramesBecomeBgrAsTheReferenceReadsThem) {
+  const auto dir = test::scratch_dir("gray");
+  cv::Mat gray(8, 8, CV_8U);
+  cv::randu(gray, 0, 255);
+  cv::imwrite((dir / "gray.png").string(), gray);
+  cv::imwrite((dir / "gray.jpg").string(), gray);
+  for (const char* name : {"gray.png", "gray.jpg"}) {
+    const cv::Mat img = load_frame((dir / name).string());
+    ASSERT_EQ(img.type(), CV_8UC3) << name;
+    std::vector<cv::Mat> ch;
+    cv::split(img, ch);
+    EXPECT_EQ(cv::countNonZero(ch[0] != ch[1]) + cv::countNonZero(ch[1] != ch[2]), 0) << name;
+  }
+  EXPECT_EQ(cv::countNonZero(load_frame((dir / "gray.png").string()).reshape(1, 64).col(0) != gray.reshape(1, 64)), 0);
 }
 
 TEST(FramePairs, PairsConsecutiveFramesOfAFolder) {
