@@ -24,6 +24,9 @@ layout(push_constant) uniform Params {
   float local_norm, global_norm;  // ln((2R+1)^2) and ln(K^2), in float32
 } p;
 
+// sum over the entries of -q * ln(clamp(q, 1e-9, 1 - 1e-9)) (the upper bound is 1.0 in float32).
+float entropy_term(float q) { return -q * log_f32(clamp(q, 1e-9, 1.0)); }
+
 void main() {
   const float local_norm = p.local_norm, global_norm = p.global_norm;
   const uint idx = gl_GlobalInvocationID.x;
@@ -42,29 +45,23 @@ void main() {
   const int bu = best / K, bv = best % K;
   const float m = s[best];
 
-  // Softmax inside the (2R+1)^2 window around the maximum, clipped at the plane's border, as sums
-  // of e = exp(s - m): the flows are sum(e * offset) / sum(e), and the entropy
-  // -sum p ln p = ln sum(e) - sum(e (s - m)) / sum(e), one log instead of one per entry (the
-  // reference's clamp of p at 1e-9 changes the sum by less than 1e-8).
-  float sum = 0.0, sx = 0.0, sy = 0.0, sd = 0.0;
+  // Softmax inside the (2R+1)^2 window around the maximum, clipped at the plane's border.
+  float sum = 0.0;
+  for (int u = max(bu - R, 0); u <= min(bu + R, K - 1); ++u)
+    for (int v = max(bv - R, 0); v <= min(bv + R, K - 1); ++v) sum += exp_f32(s[u * K + v] - m);
+  float fx = 0.0, fy = 0.0, local = 0.0;
   for (int u = max(bu - R, 0); u <= min(bu + R, K - 1); ++u)
     for (int v = max(bv - R, 0); v <= min(bv + R, K - 1); ++v) {
-      const float d = s[u * K + v] - m, e = exp_f32(d);
-      sum += e;
-      sx += e * float(u - D);
-      sy += e * float(v - D);
-      sd += e * d;
+      const float q = exp_f32(s[u * K + v] - m) / sum;
+      fx += q * float(u - D);
+      fy += q * float(v - D);
+      local += entropy_term(q);
     }
-  float fx = sx / sum, fy = sy / sum;
-  const float local = log_f32(sum) - sd / sum;
-  // The same over every entry (the global softmax has the same maximum).
-  float gsum = 0.0, gd = 0.0;
-  for (int i = 0; i < KK; ++i) {
-    const float d = s[i] - m, e = exp_f32(d);
-    gsum += e;
-    gd += e * d;
-  }
-  const float global = log_f32(gsum) - gd / gsum;
+  // The global softmax over every entry (its maximum is the same).
+  float gsum = 0.0;
+  for (int i = 0; i < KK; ++i) gsum += exp_f32(s[i] - m);
+  float global = 0.0;
+  for (int i = 0; i < KK; ++i) global += entropy_term(exp_f32(s[i] - m) / gsum);
 
   if (ADD) {
     const uint b = p.off_base + n * p.bstride_base + pix;
