@@ -36,40 +36,37 @@ std::string lower(std::string_view s) {
   return out;
 }
 
-// The names a case-insensitive filter would take that the reference's does not.
-std::vector<std::string> frame_files_skipped_for_case(const std::string& dir) {
-  std::vector<std::string> skipped;
+// A folder's frame files (sorted) and the names only a case-insensitive filter would take,
+// listed in one pass.
+struct FrameFolder {
+  std::vector<std::string> files, case_skipped;
+};
+
+FrameFolder scan_frame_folder(const std::string& dir) {
   std::error_code ec;
+  if (!fs::exists(dir, ec)) throw InputError("frame folder '" + dir + "' does not exist");
+  if (!fs::is_directory(dir, ec)) throw InputError("'" + dir + "' is not a folder");
+  FrameFolder folder;
   for (const auto& entry : fs::directory_iterator(dir, ec)) {
     const std::string name = entry.path().filename().string();
-    if (!is_frame_file_name(name) && is_frame_file_name(lower(name)) && entry.is_regular_file(ec)) skipped.push_back(name);
+    const bool frame = is_frame_file_name(name), case_only = !frame && is_frame_file_name(lower(name));
+    if ((frame || case_only) && entry.is_regular_file(ec))
+      (frame ? folder.files : folder.case_skipped).push_back(frame ? dir + "/" + name : name);
   }
-  std::sort(skipped.begin(), skipped.end());
-  return skipped;
+  if (ec) throw InputError("cannot list frame folder '" + dir + "': " + ec.message());
+  // std::string compares bytes as unsigned char: the order of Python's str sort for UTF-8.
+  std::sort(folder.files.begin(), folder.files.end());
+  std::sort(folder.case_skipped.begin(), folder.case_skipped.end());
+  if (folder.files.empty())
+    throw InputError("no .png/.jpg/.jpeg frames in '" + dir + "'" +
+                     (folder.case_skipped.empty() ? "" : " (extensions are case-sensitive, as in the reference: '" +
+                                                             folder.case_skipped[0] + "' is not read)"));
+  return folder;
 }
 
 }  // namespace
 
-std::vector<std::string> list_frame_files(const std::string& dir) {
-  std::error_code ec;
-  if (!fs::exists(dir, ec)) throw InputError("frame folder '" + dir + "' does not exist");
-  if (!fs::is_directory(dir, ec)) throw InputError("'" + dir + "' is not a folder");
-  std::vector<std::string> files;
-  for (const auto& entry : fs::directory_iterator(dir, ec)) {
-    const std::string name = entry.path().filename().string();
-    if (is_frame_file_name(name) && entry.is_regular_file(ec)) files.push_back(dir + "/" + name);
-  }
-  if (ec) throw InputError("cannot list frame folder '" + dir + "': " + ec.message());
-  // std::string compares bytes as unsigned char: the order of Python's str sort for UTF-8.
-  std::sort(files.begin(), files.end());
-  if (files.empty()) {
-    const auto skipped = frame_files_skipped_for_case(dir);
-    throw InputError("no .png/.jpg/.jpeg frames in '" + dir + "'" +
-                     (skipped.empty() ? "" : " (extensions are case-sensitive, as in the reference: '" + skipped[0] +
-                                                 "' is not read)"));
-  }
-  return files;
-}
+std::vector<std::string> list_frame_files(const std::string& dir) { return scan_frame_folder(dir).files; }
 
 // ---------------------------------------------------------------- loading
 
@@ -159,8 +156,9 @@ FrameSource FrameSource::open(const std::string& path) {
   std::error_code ec;
   if (!fs::exists(path, ec)) throw InputError("frames path '" + path + "' does not exist");
   if (fs::is_directory(path, ec)) {
-    s->files = list_frame_files(path);
-    s->case_skipped = frame_files_skipped_for_case(path);
+    FrameFolder folder = scan_frame_folder(path);
+    s->files = std::move(folder.files);
+    s->case_skipped = std::move(folder.case_skipped);
   } else {
     s->is_video = true;
     if (!s->video.open(path)) throw InputError("cannot open video '" + path + "'");

@@ -1,6 +1,5 @@
 #include "dytanvo/nets/vcn_net.h"
 
-#include <algorithm>
 #include <limits>
 
 #include "dytanvo/nn/layer_weights.h"
@@ -9,9 +8,8 @@
 #include "runtime/ops/displacement_resize.h"
 #include "runtime/ops/eltwise.h"
 #include "runtime/ops/flow_regression.h"
-#include "runtime/ops/l2_normalize.h"
 #include "runtime/ops/pool.h"
-#include "runtime/ops/resize.h"
+#include "runtime/ops/l2_normalize.h"
 #include "runtime/ops/softmax.h"
 #include "runtime/ops/warp.h"
 

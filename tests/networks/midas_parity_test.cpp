@@ -32,11 +32,7 @@ struct MidasFixture {
   weights::SafetensorsFile input = weights::SafetensorsFile::open(dir / "input.safetensors");
   weights::SafetensorsFile ref = weights::SafetensorsFile::open(dir / "intermediates_midas.safetensors");
   std::vector<float> floats(const weights::SafetensorsFile& f, const std::string& name) const {
-    const auto* t = f.find(name);
-    if (!t || t->dtype != weights::DType::F32) throw std::runtime_error("MiDaS fixture has no F32 tensor '" + name + "'");
-    std::vector<float> out(size_t(t->numel()));
-    std::memcpy(out.data(), t->bytes.data(), out.size() * 4);
-    return out;
+    return f32_tensor(f, name, "MiDaS fixture");
   }
 };
 

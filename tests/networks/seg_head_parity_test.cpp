@@ -21,11 +21,7 @@ namespace fs = std::filesystem;
 constexpr double kRtol = 1e-5;
 
 std::vector<float> fixture_floats(const weights::SafetensorsFile& f, const std::string& name) {
-  const auto* t = f.find(name);
-  if (!t || t->dtype != weights::DType::F32) throw std::runtime_error("head fixture has no F32 tensor '" + name + "'");
-  std::vector<float> out(size_t(t->numel()));
-  std::memcpy(out.data(), t->bytes.data(), out.size() * 4);
-  return out;
+  return f32_tensor(f, name, "head fixture");
 }
 
 TEST_F(GpuTest, SegHeadMatchesPyTorch) {

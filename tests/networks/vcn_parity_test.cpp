@@ -37,13 +37,7 @@ struct VcnFixture {
   explicit VcnFixture(const std::string& name = "vcn256") : dir(fs::path(NETWORK_FIXTURE_DIR) / name) {}
   fs::path dir;
   weights::SafetensorsFile ref = weights::SafetensorsFile::open(dir / "vcn.safetensors");
-  std::vector<float> floats(const std::string& name) const {
-    const auto* t = ref.find(name);
-    if (!t || t->dtype != weights::DType::F32) throw std::runtime_error("VCN fixture has no F32 tensor '" + name + "'");
-    std::vector<float> out(size_t(t->numel()));
-    std::memcpy(out.data(), t->bytes.data(), out.size() * 4);
-    return out;
-  }
+  std::vector<float> floats(const std::string& name) const { return f32_tensor(ref, name, "VCN fixture"); }
   bool has_tensor(const std::string& name) const { return ref.find(name) != nullptr; }
   int h() const { return int(ref.find("input")->shape[2]); }
   int w() const { return int(ref.find("input")->shape[3]); }

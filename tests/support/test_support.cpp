@@ -31,13 +31,17 @@ void GpuTest::TearDown() {
   EXPECT_EQ(context().validation_messages(), messages_before_) << "the Vulkan validation layer reported messages";
 }
 
-std::vector<float> FixtureCase::floats(const std::string& tensor) const {
-  const auto* t = file.find(tensor);
-  if (!t) throw std::runtime_error("fixture " + name + " has no tensor '" + tensor + "'");
-  if (t->dtype != weights::DType::F32) throw std::runtime_error("fixture tensor '" + tensor + "' is not F32");
-  std::vector<float> out(t->numel());
+std::vector<float> f32_tensor(const weights::SafetensorsFile& file, const std::string& name, const std::string& what) {
+  const auto* t = file.find(name);
+  if (!t) throw std::runtime_error(what + " has no tensor '" + name + "'");
+  if (t->dtype != weights::DType::F32) throw std::runtime_error(what + " tensor '" + name + "' is not F32");
+  std::vector<float> out(size_t(t->numel()));
   std::memcpy(out.data(), t->bytes.data(), out.size() * 4);
   return out;
+}
+
+std::vector<float> FixtureCase::floats(const std::string& tensor) const {
+  return f32_tensor(file, tensor, "fixture " + name);
 }
 
 rt::Shape FixtureCase::shape(const std::string& tensor) const {

@@ -32,6 +32,10 @@ class GpuTest : public ::testing::Test {
 // A fixture's "act" parameter: "relu", "leaky" or anything else for none.
 rt::ops::Activation fixture_activation(const std::string& name);
 
+// The float32 tensor `name` of a safetensors file; throws naming `what` (the fixture) and the
+// tensor when it is missing or not F32.
+std::vector<float> f32_tensor(const weights::SafetensorsFile& file, const std::string& name, const std::string& what);
+
 struct FixtureCase {
   std::string name;
   nlohmann::json params;
