@@ -1,5 +1,7 @@
 #include "dytanvo/odometry.h"
 
+#include <cmath>
+
 #include "runtime/error.h"
 
 namespace dytanvo {
@@ -24,8 +26,7 @@ Odometry::Odometry(rt::Context& ctx, const weights::WeightStore& flow_weights, c
   if (config.iterations < 1) throw rt::RuntimeError("--iterations must be at least 1");
   if (config.iterations > 1 && !segmentation_)
     throw rt::RuntimeError("--iterations " + std::to_string(config.iterations) +
-                           " needs the motion segmentation network, which this build does not provide yet; "
-                           "use --iterations 1");
+                           " needs the motion segmentation network (--seg-weights and --midas-weights)");
   record();
   program_.finalize(config.profile);
 }
@@ -47,15 +48,19 @@ void Odometry::record() {
     pwc_.pyramid(frame_, newer, "pyramid");
     pwc_.decode(older, newer, flow_);
   }
+  if (segmentation_) {
+    pair_inputs_segment_ = program_.begin_segment("segmentation inputs");
+    segmentation_->record_pair(program_);
+  }
 
   const auto thresholds = threshold_schedule(config_.seg_thresh, config_.iterations);
   for (int k = 0; k < config_.iterations; ++k) {
     const std::string tag = "pose" + std::to_string(k + 1);
-    program_.begin_segment(tag);
+    pose_segments_.push_back(program_.begin_segment(tag));
     pose_.record(flow_, mask_, raw_, tag);
     if (k + 1 < config_.iterations) {
-      program_.begin_segment("segmentation" + std::to_string(k + 1));
-      segmentation_->record(program_, k, raw_, thresholds[k], mask_);
+      segmentation_segments_.push_back(program_.begin_segment("segmentation" + std::to_string(k + 1)));
+      segmentation_->record(program_, k, thresholds[k], mask_);
     }
   }
 }
@@ -73,10 +78,16 @@ PairResult Odometry::step(std::span<const float> frame, std::span<const float> i
   if (!begun_) throw rt::RuntimeError("Odometry::step before begin(): the first frame was not given");
   program_.write(frame_, frame);
   program_.write(mask_, initial_mask);
-  program_.run(segments_of_pair(pairs_));  // one submission
-  ++pairs_;
   PairResult r;
-  r.motion = PoseNet::scale_motion(program_.read(raw_));
+  if (segmentation_) {
+    run_passes(r);
+  } else {
+    last_segments_ = segments_of_pair(pairs_);
+    program_.run(last_segments_);  // one submission
+    r.pass_motions = {PoseNet::scale_motion(program_.read(raw_))};
+  }
+  ++pairs_;
+  r.motion = r.pass_motions.back();
   if (config_.keep_flow) {
     r.flow = program_.read(pose_.input().channels(0, 2));
   }
@@ -89,13 +100,33 @@ std::vector<int> Odometry::segments_of_pair(int pair) const {
   return segments;
 }
 
-std::vector<int> Odometry::last_pair_segments() const {
-  return pairs_ > 0 ? segments_of_pair(pairs_ - 1) : std::vector<int>{};
+void Odometry::run_passes(PairResult& r) {
+  last_segments_ = {matching_segments_[pairs_ % 2], pair_inputs_segment_, pose_segments_[0]};
+  program_.run(last_segments_);
+  r.pass_motions = {PoseNet::scale_motion(program_.read(raw_))};
+  for (int k = 0; k + 1 < config_.iterations; ++k) {
+    segmentation_->set_motion(program_, k, r.pass_motions.back());
+    const std::vector<int> next{segmentation_segments_[k], pose_segments_[k + 1]};
+    program_.run(next);
+    last_segments_.insert(last_segments_.end(), next.begin(), next.end());
+    r.pass_motions.push_back(PoseNet::scale_motion(program_.read(raw_)));
+    if (converged(r.pass_motions[k], r.pass_motions[k + 1])) break;
+  }
+}
+
+bool Odometry::converged(const std::vector<float>& a, const std::vector<float>& b) const {
+  if (config_.stop_eps <= 0) return false;
+  double dt = 0, dr = 0;
+  for (int i = 0; i < 3; ++i) {
+    dt += (double(a[i]) - b[i]) * (double(a[i]) - b[i]);
+    dr += (double(a[i + 3]) - b[i + 3]) * (double(a[i + 3]) - b[i + 3]);
+  }
+  return std::sqrt(dt) < config_.stop_eps && std::sqrt(dr) < config_.stop_eps;
 }
 
 std::vector<rt::DispatchTiming> Odometry::dispatch_times() const {
   std::vector<rt::DispatchTiming> out;
-  for (int s : last_pair_segments()) {
+  for (int s : last_segments_) {
     auto t = program_.timings(s);
     out.insert(out.end(), t.begin(), t.end());
   }
@@ -104,7 +135,7 @@ std::vector<rt::DispatchTiming> Odometry::dispatch_times() const {
 
 std::vector<StageTimes> Odometry::stage_times() const {
   std::vector<StageTimes> out;
-  for (int s : last_pair_segments()) out.push_back({program_.segment_name(s), program_.segment_ms(s)});
+  for (int s : last_segments_) out.push_back({program_.segment_name(s), program_.segment_ms(s)});
   return out;
 }
 

@@ -20,15 +20,19 @@
 
 namespace dytanvo {
 
-// Turns the pose of pass k into the mask of pass k+1 on the device. Filled in by the
-// segmentation network; absent until then.
+// Turns the pose of pass k into the mask of pass k+1 on the device (the segmentation network,
+// segnet_stage.h).
 class SegmentationStage {
  public:
   virtual ~SegmentationStage() = default;
-  // Records, into the current segment of `program`, the computation of `mask_out` [1,1,h,w]
-  // from pass `pass`'s raw pose output [1,6,1,1], using threshold `threshold`.
-  virtual void record(rt::Program& program, int pass, const rt::Tensor& raw_motion, float threshold,
-                      const rt::Tensor& mask_out) = 0;
+  // Records, into the current segment, what a pair computes once before its segmentation passes.
+  virtual void record_pair(rt::Program& program) = 0;
+  // Records, into the current segment, the computation of `mask_out` [1,1,h,w] after pose pass
+  // `pass`, binarised at `threshold`.
+  virtual void record(rt::Program& program, int pass, float threshold, const rt::Tensor& mask_out) = 0;
+  // On the host, before segmentation pass `pass` runs: that pass's motion (pose output times
+  // pose_norm).
+  virtual void set_motion(rt::Program& program, int pass, std::span<const float> motion) = 0;
 };
 
 struct OdometryConfig {
@@ -38,11 +42,16 @@ struct OdometryConfig {
   bool profile = false;           // per-dispatch device timestamps
   bool keep_flow = false;         // read back the flow of every pair
   bool fp16 = false;              // fp16 storage of every tensor (arithmetic stays fp32; see rt::Program)
+  // Stop a pair's passes early once the motion changes by less than this between two passes
+  // (both the translation and the rotation vector, Euclidean norm); 0: always all passes.
+  double stop_eps = 0;
 };
 
 struct PairResult {
   std::vector<float> motion;  // tx ty tz rx ry rz: the last pass's output times pose_norm
   std::vector<float> flow;    // [2, h, w] masked flow of the last pass, px/20 (keep_flow only)
+  std::vector<std::vector<float>> pass_motions;  // every pass's motion, in order (the last is `motion`)
+  int passes() const { return int(pass_motions.size()); }
 };
 
 struct StageTimes {
@@ -81,10 +90,13 @@ class Odometry {
 
  private:
   void record();
-  // The segments pair `pair` (counted from begin()) runs: its turn's matching, then pose and
-  // segmentation.
+  // The segments pair `pair` (counted from begin()) runs without segmentation: its turn's
+  // matching, then the pose pass.
   std::vector<int> segments_of_pair(int pair) const;
-  std::vector<int> last_pair_segments() const;  // none before the first step
+  // With segmentation: one submission per pose pass, the host turning each motion into the next
+  // segmentation pass's geometry in between.
+  void run_passes(PairResult& r);
+  bool converged(const std::vector<float>& a, const std::vector<float>& b) const;
 
   OdometryConfig config_;
   rt::Program program_;
@@ -98,6 +110,9 @@ class Odometry {
   std::array<PwcNet::Pyramid, 2> pyramids_;
   int pyramid0_segment_ = 0;
   std::array<int, 2> matching_segments_{};
+  int pair_inputs_segment_ = -1;
+  std::vector<int> pose_segments_, segmentation_segments_;
+  std::vector<int> last_segments_;  // what the last step ran
   int pairs_ = 0;  // pairs run since begin()
   bool begun_ = false;
 };

@@ -1,8 +1,10 @@
 #!/usr/bin/env bash
 # The main job on a fresh Debian 12 machine: sets up (scripts/setup.sh), writes random-weight
-# stand-ins for the released checkpoints, and runs `dytanvo run` on the first frames of
-# OpenCV's vtest.avi (from Debian's opencv-doc), saving motions, trajectory and flow.
-# With random weights the motion is meaningless: this shows the pipeline working and its speed.
+# stand-ins for the four released checkpoints, and runs the full DytanVO loop (matching, VCN and
+# MiDaS once per pair, then pose -> segmentation -> pose, 2 passes) on the first frames of
+# OpenCV's vtest.avi (from Debian's opencv-doc), saving motions, trajectory, flow and the masks
+# with their overlays. With random weights the motion and masks are meaningless: this shows the
+# pipeline working and its speed.
 # DEMO_FRAMES (default 4) sets how many frames are processed.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -14,13 +16,18 @@ if [ ! -f "$video" ]; then
   DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -q --no-install-recommends opencv-doc
 fi
 out=build/demo
-[ -f "$out/weights/posenet.pkl" ] || /usr/bin/python3 scripts/make_random_weights.py "$out/weights"
-build/bin/weights_tool verify "$out/weights/flownet.pkl" --model pwc
-build/bin/weights_tool verify "$out/weights/posenet.pkl" --model pose
+w="$out/weights"
+[ -f "$w/midas_v21_384.pt" ] || /usr/bin/python3 scripts/make_random_weights.py "$w"
+build/bin/weights_tool verify "$w/flownet.pkl" --model pwc
+build/bin/weights_tool verify "$w/posenet.pkl" --model pose
+build/bin/weights_tool verify "$w/segnet-sf.pth" --model segnet
+build/bin/weights_tool verify "$w/midas_v21_384.pt" --model midas
 build/bin/dytanvo run --images "$video" --max-frames "${DEMO_FRAMES:-4}" --intrinsics 600,600,384,288 \
-  --flow-weights "$out/weights/flownet.pkl" --pose-weights "$out/weights/posenet.pkl" \
-  --iterations 1 --seed 1 --out "$out/run" --save-flow --save-mask --profile --verbose
+  --flow-weights "$w/flownet.pkl" --pose-weights "$w/posenet.pkl" \
+  --seg-weights "$w/segnet-sf.pth" --midas-weights "$w/midas_v21_384.pt" --iterations 2 \
+  --seed 1 --out "$out/run" --save-flow --save-mask --profile --verbose
 echo
 echo "motions (tx ty tz rx ry rz per frame pair; random weights, so meaningless):"
 cat "$out/run/motions.txt"
-echo "outputs in $out/run: motions.txt trajectory.txt trajectory_tum.txt flow/ mask/"
+echo "outputs in $out/run: motions.txt trajectory.txt trajectory_tum.txt flow/ mask/ (the masks and their"
+echo "overlays: mask/NNNNNN_overlay.png, the frame with the pixels the segmentation masked tinted red)"

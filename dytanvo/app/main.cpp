@@ -11,6 +11,16 @@ namespace {
 
 using dytanvo::app::RunOptions;
 
+// "> 0", said with the option's name (CLI::PositiveNumber prints its internal range).
+CLI::Validator positive(const std::string& option) {
+  return CLI::Validator(
+      [option](std::string& value) -> std::string {
+        double v = 0;
+        return CLI::detail::lexical_cast(value, v) && v > 0 ? "" : option + " must be a number > 0, got '" + value + "'";
+      },
+      "> 0");
+}
+
 void add_run_options(CLI::App& run, RunOptions& o) {
   run.add_option("--images", o.images, "folder of .png/.jpg frames (sorted by name) or a video file")->required();
   run.add_option("--size", o.size, "network input HxW: height 320/384/448/512, width 576/640/704/768")
@@ -29,9 +39,14 @@ void add_run_options(CLI::App& run, RunOptions& o) {
                  "--seg-weights path contains 'kitti', as the reference decides")
       ->check(CLI::IsMember({"sf", "kitti"}));
   run.add_option("--midas-weights", o.midas_weights, "MiDaS v2.1 weights (midas_v21_384.pt)");
-  run.add_option("--iterations", o.iterations, "pose passes per frame pair (more than 1 needs segmentation)")
-      ->capture_default_str()
-      ->check(CLI::PositiveNumber);
+  run.add_option("--iterations", o.iterations,
+                 "pose passes per frame pair, with the segmentation network between them (default: 2 with "
+                 "--seg-weights and --midas-weights, as the reference; 1 without them)")
+      ->check(positive("--iterations"));
+  run.add_option("--stop-eps", o.stop_eps,
+                 "stop a pair's passes once the motion changes by less than E between two passes (translation and "
+                 "rotation vector norms); the passes used go to passes.txt")
+      ->check(positive("--stop-eps"));
   run.add_option("--seg-thresh", o.seg_thresh, "final foreground threshold")->capture_default_str()->check(CLI::Range(0.0, 1.0));
   run.add_option("--init-mask", o.init_mask, "mask of the first pass: cow (random, as the reference) or none (all static)")
       ->capture_default_str()
@@ -39,7 +54,10 @@ void add_run_options(CLI::App& run, RunOptions& o) {
   run.add_option("--seed", o.seed, "seed of the cow masks (reproducible runs)")->capture_default_str();
   run.add_option("--out", o.out, "output folder (created)")->required();
   run.add_flag("--save-flow", o.save_flow, "write flow/NNNNNN.npy (h x w x 2, x20) and a colour PNG per pair");
-  run.add_flag("--save-mask", o.save_mask, "write mask/NNNNNN.png (the mask of the last pass) per pair");
+  run.add_flag("--save-mask", o.save_mask,
+               "per pair: with segmentation, mask/NNNNNN_iterK_prob.npy (the probabilities of segmentation pass K at "
+               "the raw size), mask/NNNNNN.png (the final binary mask, raw size) and mask/NNNNNN_overlay.png; at one "
+               "pass, mask/NNNNNN.png (the pose network's mask, flow-grid size)");
   run.add_flag("--save-depth", o.save_depth,
                "write depth/NNNNNN.npy (MiDaS inverse depth of frame t, 448 x Wm float32) and a colour PNG per pair "
                "(needs --midas-weights)");
@@ -82,7 +100,13 @@ int main(int argc, char** argv) {
   auto* run = app.add_subcommand("run", "estimate the trajectory of an image sequence");
   add_run_options(*run, options);
   auto* devices = app.add_subcommand("devices", "show the Vulkan device that would be used");
-  CLI11_PARSE(app, argc, argv);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    // --help and --version are successes; every other parse failure is a usage error (2).
+    const int code = app.exit(e);
+    return code == 0 ? 0 : 2;
+  }
   if (devices->parsed()) return list_devices();
   return dytanvo::app::run(options);
 }

@@ -24,6 +24,10 @@
 #include "dytanvo/input/cow_mask.h"
 #include "dytanvo/input/frames.h"
 #include "dytanvo/odometry.h"
+#include "dytanvo/output/depth_io.h"
+#include "dytanvo/output/flow_io.h"
+#include "dytanvo/output/mask_io.h"
+#include "dytanvo/segnet_stage.h"
 
 namespace dytanvo::app {
 namespace {
@@ -148,24 +152,64 @@ void evaluate(const RunOptions& o, GroundTruth gt, const fs::path& dir, const st
               ev.result.kitti.rotation_deg_per_m);
 }
 
-int run_sequence(const RunOptions& o) {
-  const NetworkSize size = parse_size_option(o.size);
-  if (o.iterations > 1 && o.seg_weights.empty())
-    throw UsageError("--iterations " + std::to_string(o.iterations) + " needs --seg-weights and --midas-weights");
+// The options' combinations, checked before anything is opened; returns the pose passes per pair.
+int check_option_combinations(const RunOptions& o) {
+  const bool loop_weights = !o.seg_weights.empty() && !o.midas_weights.empty();
+  const int iterations = o.iterations > 0 ? o.iterations : loop_weights ? 2 : 1;
+  if (iterations > 1 && !loop_weights) {
+    std::string missing = o.seg_weights.empty() ? "--seg-weights" : "";
+    if (o.midas_weights.empty()) missing += std::string(missing.empty() ? "" : " and ") + "--midas-weights";
+    throw UsageError("--iterations " + std::to_string(iterations) + " runs the motion segmentation network between "
+                     "the pose passes; it needs " + missing + " FILE");
+  }
+  if (iterations > 1 && o.fp16)
+    throw UsageError("--fp16 with --iterations " + std::to_string(iterations) + ": the segmentation loop runs in fp32 "
+                     "only (fp16 cost volumes move the flow by tenths of a pixel); drop --fp16");
+  if (o.stop_eps > 0 && iterations == 1) throw UsageError("--stop-eps needs more than one pass (--iterations N > 1)");
   if (o.save_depth && o.midas_weights.empty()) throw UsageError("--save-depth needs --midas-weights FILE");
   if (o.intrinsics_given && o.intrinsics.empty()) throw UsageError("--intrinsics is empty; expected fx,fy,cx,cy");
   if (o.gt_format_given && o.gt.empty()) throw UsageError("--gt-format " + o.gt_format + " is given without --gt FILE");
   if (o.save_vcn && o.seg_weights.empty()) throw UsageError("--save-vcn needs --seg-weights FILE");
   if (!o.seg_variant.empty() && o.seg_weights.empty())
     throw UsageError("--seg-variant " + o.seg_variant + " is given without --seg-weights FILE");
-  if (!o.seg_weights.empty() && o.iterations == 1 && !o.save_vcn)
+  if (!o.seg_weights.empty() && iterations == 1 && !o.save_vcn)
     std::fprintf(stderr, "dytanvo: warning: --seg-weights is unused at --iterations 1 without --save-vcn (one pose pass, "
                          "no segmentation)\n");
-  if (!o.midas_weights.empty() && !o.save_depth && o.seg_weights.empty())
-    std::fprintf(stderr, "dytanvo: warning: --midas-weights is unused without --save-depth or --seg-weights\n");
+  if (!o.midas_weights.empty() && !o.save_depth && iterations == 1)
+    std::fprintf(stderr, "dytanvo: warning: --midas-weights is unused at --iterations 1 without --save-depth\n");
+  return iterations;
+}
+
+manifests::SegnetVariant segnet_variant(const RunOptions& o) {
+  if (o.seg_variant.empty()) return segnet_variant_from_name(o.seg_weights);
+  return o.seg_variant == "kitti" ? manifests::SegnetVariant::Kitti : manifests::SegnetVariant::SceneFlow;
+}
+
+// --save-mask with segmentation: every segmentation pass's probabilities, the final binary mask
+// and the overlay, at the raw size.
+void save_segmentation_masks(const Outputs& out, size_t pair, const SegNetStage& seg, const PairResult& r,
+                             const std::vector<float>& thresholds, const cv::Mat& frame_t) {
+  const std::string stem = flow_file_stem(pair);
+  const cv::Size raw = frame_t.size();
+  std::vector<float> probs;
+  for (int k = 0; k + 1 < r.passes(); ++k) {
+    probs = seg.probabilities(k);
+    write_depth_npy((out.dir / "mask" / (stem + "_iter" + std::to_string(k + 1) + "_prob.npy")).string(), probs.data(),
+                    raw.height, raw.width);
+  }
+  if (probs.empty()) return;
+  const cv::Mat binary = binary_mask_from_probabilities(probs.data(), raw, thresholds[r.passes() - 2]);
+  write_mask_png((out.dir / "mask" / (stem + ".png")).string(), binary);
+  write_mask_overlay_png((out.dir / "mask" / (stem + "_overlay.png")).string(), frame_t, binary);
+}
+
+int run_sequence(const RunOptions& o) {
+  const NetworkSize size = parse_size_option(o.size);
+  const int iterations = check_option_combinations(o);
+  const bool loop = iterations > 1;
   std::optional<weights::WeightStore> midas_weights, seg_weights;
-  if (o.save_depth) midas_weights = weights::WeightStore::open(o.midas_weights);
-  if (o.save_vcn) seg_weights = weights::WeightStore::open(o.seg_weights);
+  if (o.save_depth || loop) midas_weights = weights::WeightStore::open(o.midas_weights);
+  if (o.save_vcn || loop) seg_weights = weights::WeightStore::open(o.seg_weights);
   Weights w = open_weights(o);
   const Intrinsics intrinsics = choose_intrinsics(o);
   FrameSource frames = FrameSource::open(o.images);
@@ -187,21 +231,27 @@ int run_sequence(const RunOptions& o) {
   OdometryConfig config;
   config.height = size.height;
   config.width = size.width;
-  config.iterations = o.iterations;
+  config.iterations = iterations;
+  config.stop_eps = o.stop_eps;
   config.seg_thresh = o.seg_thresh;
   config.profile = o.profile;
   config.keep_flow = o.save_flow;
   config.fp16 = o.fp16;
-  Odometry vo(ctx, w.flow, w.pose, config);
+  std::unique_ptr<SegNetStage> stage;
+  if (loop) stage = std::make_unique<SegNetStage>(*seg_weights, *midas_weights,
+                                                  SegNetStage::Config{geometry, intrinsics, segnet_variant(o)});
+  SegNetStage* seg = stage.get();
+  Odometry vo(ctx, w.flow, w.pose, config, std::move(stage));
+  const std::vector<float> thresholds = threshold_schedule(o.seg_thresh, iterations);
+  // Without the loop, --save-depth and --save-vcn run MiDaS and the VCN on their own.
   std::optional<DepthEstimator> depth;
-  if (midas_weights) depth.emplace(ctx, *midas_weights, frame.bgr.size(), o.fp16);
+  if (midas_weights && !loop) depth.emplace(ctx, *midas_weights, frame.bgr.size(), o.fp16);
   std::optional<VcnEstimator> vcn;
-  if (seg_weights) {
-    const auto variant = o.seg_variant.empty() ? segnet_variant_from_name(o.seg_weights)
-                         : o.seg_variant == "kitti" ? manifests::SegnetVariant::Kitti
-                                                    : manifests::SegnetVariant::SceneFlow;
-    vcn.emplace(ctx, *seg_weights, variant, frame.bgr.size());
-  }
+  if (seg_weights && !loop) vcn.emplace(ctx, *seg_weights, segnet_variant(o), frame.bgr.size());
+  if (seg && o.verbose)
+    std::fprintf(stderr, "dytanvo: segmentation at %dx%d: %.2f GMAC VCN + %.2f GMAC MiDaS per pair, %.2f GMAC head per "
+                         "pass\n", seg->segnet_size().height, seg->segnet_size().width, seg->vcn_macs() * 1e-9,
+                 seg->midas_macs() * 1e-9, seg->head_macs() * 1e-9);
   if (vcn && o.verbose)
     std::fprintf(stderr, "dytanvo: VCN at %dx%d: weights %.1f MiB, arena %.1f MiB, %.2f GMAC per pair\n", vcn->size().height,
                  vcn->size().width, vcn->weight_bytes() / 1048576.0, vcn->arena_bytes() / 1048576.0, vcn->macs() * 1e-9);
@@ -234,6 +284,7 @@ int run_sequence(const RunOptions& o) {
       const cv::Mat mask = o.init_mask == "cow" ? cow_mask(h, wd, rng) : cv::Mat::zeros(h, wd, CV_32F);
       const std::vector<float> mask_plane(mask.ptr<float>(), mask.ptr<float>() + size_t(h) * wd);
       profile.add("host: decode + preprocess", ms_since(t0));
+      if (seg) seg->set_frames(frame_t, frame.bgr);
       t0 = Clock::now();
       const PairResult r = vo.step(input, mask_plane);
       profile.add("device pair (wall)", ms_since(t0));
@@ -245,7 +296,12 @@ int run_sequence(const RunOptions& o) {
                                    "not written");
       motions.push_back(Motion(Eigen::Map<const Eigen::Matrix<float, 6, 1>>(r.motion.data())));
       write_motion_line(out.motions, r.motion);
-      save_pair_files(out, motions.size() - 1, r, mask, h, wd);
+      const size_t pair = motions.size() - 1;
+      save_pair_files(out, pair, r, mask, h, wd, /*mask_png=*/!seg);
+      if (seg && o.save_mask) save_segmentation_masks(out, pair, *seg, r, thresholds, frame_t);
+      if (seg && o.save_vcn) save_vcn_file(out, pair, seg->vcn_result(), seg->segnet_size());
+      if (seg && o.save_depth) save_depth_files(out, pair, seg->depth(), kMidasHeight, seg->depth_width());
+      if (out.passes) write_passes_line(*out.passes, r.passes());
       if (vcn) {
         t0 = Clock::now();
         vcn->run(frame_t, frame.bgr);

@@ -12,7 +12,8 @@ struct RunOptions {
   std::string size = "448x640";
   std::string intrinsics, dataset = "tartanair", kitti_calib;
   std::string flow_weights, pose_weights, vo_weights, seg_weights, midas_weights;
-  int iterations = 1;
+  int iterations = 0;  // 0: not given (2 with the segmentation weights, else 1)
+  double stop_eps = 0;
   float seg_thresh = 0.7f;
   std::string init_mask = "cow";
   uint32_t seed = 0;

@@ -26,7 +26,7 @@ bool is_pair_file(const fs::path& p) {
 // reused --out never mixes them with the new ones.
 void remove_earlier_results(const fs::path& dir) {
   for (const char* file : {"motions.txt", "trajectory.txt", "trajectory_tum.txt", "trajectory_aligned.txt",
-                           "trajectory.png", "metrics.json"})
+                           "trajectory.png", "metrics.json", "passes.txt"})
     fs::remove(dir / file);
   for (const char* sub : {"flow", "mask", "depth", "vcn"}) {
     std::error_code ec;
@@ -59,7 +59,16 @@ Outputs open_outputs(const RunOptions& o) {
   out.mask = o.save_mask;
   out.motions.open(out.dir / "motions.txt", std::ios::trunc);
   if (!out.motions) throw UsageError("--out " + o.out + ": cannot write motions.txt");
+  if (o.stop_eps > 0) {
+    out.passes.emplace(out.dir / "passes.txt", std::ios::trunc);
+    if (!*out.passes) throw UsageError("--out " + o.out + ": cannot write passes.txt");
+  }
   return out;
+}
+
+void write_passes_line(std::ofstream& out, int passes) {
+  out << passes << "\n";
+  out.flush();
 }
 
 void write_motion_line(std::ofstream& out, const std::vector<float>& m) {
@@ -69,14 +78,15 @@ void write_motion_line(std::ofstream& out, const std::vector<float>& m) {
   out.flush();  // a later failure must not lose this pair
 }
 
-void save_pair_files(const Outputs& out, size_t pair, const PairResult& r, const cv::Mat& mask, int h, int w) {
+void save_pair_files(const Outputs& out, size_t pair, const PairResult& r, const cv::Mat& mask, int h, int w,
+                     bool mask_png) {
   const std::string stem = flow_file_stem(pair);
   if (out.flow) {
     const cv::Mat flow = flow_from_network_planes(r.flow.data(), h, w);
     write_flow_npy((out.dir / "flow" / (stem + ".npy")).string(), flow);
     write_flow_png((out.dir / "flow" / (stem + ".png")).string(), flow);
   }
-  if (out.mask) write_mask_png((out.dir / "mask" / (stem + ".png")).string(), mask);
+  if (out.mask && mask_png) write_mask_png((out.dir / "mask" / (stem + ".png")).string(), mask);
 }
 
 void save_depth_files(const Outputs& out, size_t pair, const std::vector<float>& depth, int h, int w) {

@@ -4,6 +4,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <optional>
 #include <vector>
 
 #include <opencv2/core.hpp>
@@ -18,6 +19,7 @@ namespace dytanvo::app {
 struct Outputs {
   std::filesystem::path dir;
   std::ofstream motions;
+  std::optional<std::ofstream> passes;  // passes.txt (--stop-eps): the pose passes each pair used
   bool flow = false, mask = false, depth = false, vcn = false;
 };
 
@@ -26,8 +28,11 @@ struct Outputs {
 Outputs open_outputs(const RunOptions& o);
 // One "tx ty tz rx ry rz" line, flushed.
 void write_motion_line(std::ofstream& out, const std::vector<float>& m);
-// flow/NNNNNN.npy and .png, mask/NNNNNN.png, where asked.
-void save_pair_files(const Outputs& out, size_t pair, const PairResult& r, const cv::Mat& mask, int h, int w);
+// One pass count per line, flushed.
+void write_passes_line(std::ofstream& out, int passes);
+// flow/NNNNNN.npy and .png, and (`mask_png`) mask/NNNNNN.png of `mask`, where asked.
+void save_pair_files(const Outputs& out, size_t pair, const PairResult& r, const cv::Mat& mask, int h, int w,
+                     bool mask_png = true);
 // depth/NNNNNN.npy and .png (h x w inverse depth).
 void save_depth_files(const Outputs& out, size_t pair, const std::vector<float>& depth, int h, int w);
 // vcn/NNNNNN.npz: flow (2, h/4, w/4), oor (h/4, w/4), dchange and dc_unc (h, w).

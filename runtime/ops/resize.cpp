@@ -55,6 +55,22 @@ void resize_axis_table(std::vector<float>& t, ResizeMode mode, bool align_corner
   }
 }
 
+void opencv_linear_axis_table(std::vector<float>& t, int in, int out, double scale) {
+  const double ratio = 1.0 / (scale > 0 ? scale : double(out) / double(in));
+  for (int d = 0; d < out; ++d) {
+    float f = float((d + 0.5) * ratio - 0.5);
+    int s = int(std::floor(f));
+    f -= float(s);
+    if (s < 0) f = 0, s = 0;
+    if (s >= in - 1) f = 0, s = in - 1;
+    t.insert(t.end(), {float(s), float(std::min(s + 1, in - 1)), 1.0f - f, f});
+  }
+}
+
+// Adds `offset` to the source indices of the table entries in [first, last) (words).
+void shift_table_indices(std::vector<float>& t, size_t first, size_t last, int offset) {
+  for (size_t i = first; i < last; i += 4) t[i] += float(offset), t[i + 1] += float(offset);
+}
 
 Shape resize_output_shape(const Shape& in, double scale_h, double scale_w) {
   return {in.n, in.c, int(std::floor(double(in.h) * scale_h)), int(std::floor(double(in.w) * scale_w))};
@@ -67,7 +83,16 @@ void resize(Program& program, const std::string& name, const Tensor& x, const Te
                        "' " + out.shape().str() + " has an empty spatial size");
   if ((o.scale_h > 0) != (o.scale_w > 0) || o.scale_h < 0 || o.scale_w < 0)
     throw RuntimeError(name + ": give both scale factors (> 0) or neither");
-  const Shape want = o.scale_h > 0 ? resize_output_shape(x.shape(), o.scale_h, o.scale_w)
+  if (o.opencv && o.mode != ResizeMode::Bilinear) throw RuntimeError(name + ": OpenCV coordinates are bilinear only");
+  const bool windowed = o.window_h > 0 || o.window_w > 0;
+  const int in_h = windowed ? o.window_h : x.h(), in_w = windowed ? o.window_w : x.w();
+  if (windowed && (o.window_y < 0 || o.window_x < 0 || in_h <= 0 || in_w <= 0 || o.window_y + in_h > x.h() ||
+                   o.window_x + in_w > x.w()))
+    throw RuntimeError(name + ": window " + std::to_string(in_w) + "x" + std::to_string(in_h) + " at (" +
+                       std::to_string(o.window_x) + ", " + std::to_string(o.window_y) + ") is outside input '" +
+                       x.name() + "' " + x.shape().str());
+  const Shape source{x.n(), x.c(), in_h, in_w};
+  const Shape want = o.scale_h > 0 ? resize_output_shape(source, o.scale_h, o.scale_w)
                                    : Shape{x.n(), x.c(), out.h(), out.w()};
   expect_shape(name, "output", out, want);
   if (add) expect_shape(name, "add", *add, want);
@@ -76,8 +101,15 @@ void resize(Program& program, const std::string& name, const Tensor& x, const Te
 
   std::vector<float> table;
   table.reserve(size_t(want.w + want.h) * 4);
-  resize_axis_table(table, o.mode, o.align_corners, x.w(), want.w, o.scale_w);
-  resize_axis_table(table, o.mode, o.align_corners, x.h(), want.h, o.scale_h);
+  if (o.opencv) {
+    opencv_linear_axis_table(table, in_w, want.w, o.scale_w);
+    opencv_linear_axis_table(table, in_h, want.h, o.scale_h);
+  } else {
+    resize_axis_table(table, o.mode, o.align_corners, in_w, want.w, o.scale_w);
+    resize_axis_table(table, o.mode, o.align_corners, in_h, want.h, o.scale_h);
+  }
+  shift_table_indices(table, 0, size_t(want.w) * 4, o.window_x);
+  shift_table_indices(table, size_t(want.w) * 4, table.size(), o.window_y);
   // fp32 in every program: it holds source indices, exact only in fp32.
   const Tensor t = program.constant({1, 1, 1, int(table.size())}, name + ".table", std::move(table), Element::F32);
 

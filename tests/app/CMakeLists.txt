@@ -31,3 +31,17 @@ add_test(NAME dytanvo_run_vcn_matches_reference
                  ${CMAKE_BINARY_DIR}/fixtures/networks/n448 ${CMAKE_BINARY_DIR}/fixtures/networks/vcn256
                  ${CMAKE_CURRENT_BINARY_DIR}/vcn_work)
 set_tests_properties(dytanvo_run_vcn_matches_reference PROPERTIES LABELS gpu TIMEOUT 900)
+
+# DytanVO's refinement loop, `dytanvo run --iterations 2 and 3` with all four networks (segmentation
+# at 576x768 on the n448 frames), against the PyTorch pipeline with the fixtures' random weights.
+add_test(NAME dytanvo_run_loop_matches_reference
+         COMMAND ${DYTANVO_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/check_loop.py $<TARGET_FILE:dytanvo>
+                 ${CMAKE_BINARY_DIR}/fixtures/networks/n448 ${CMAKE_BINARY_DIR}/fixtures/networks/vcn256
+                 ${CMAKE_BINARY_DIR}/fixtures/networks/midas128 ${CMAKE_CURRENT_BINARY_DIR}/loop_work)
+set_tests_properties(dytanvo_run_loop_matches_reference PROPERTIES LABELS gpu TIMEOUT 900)
+
+# The PyTorch loop reference itself (tests/reference/dytanvo_ref.py): one pass reproduces the n448
+# fixture bit for bit; two and three passes are consistent (no device involved).
+add_test(NAME dytanvo_loop_reference_selfcheck
+         COMMAND ${DYTANVO_PYTHON} ${PROJECT_SOURCE_DIR}/tests/reference/test_dytanvo_ref.py ${CMAKE_BINARY_DIR}/fixtures/networks)
+set_tests_properties(dytanvo_loop_reference_selfcheck PROPERTIES TIMEOUT 600)

@@ -42,8 +42,8 @@ add_reference_fixture(head576 make_head_fixtures.py "576x768 SegNet head fixture
 add_custom_target(network_fixtures DEPENDS ${network_fixture_stamps})
 
 add_executable(network_tests network_parity_test.cpp conv_planner_test.cpp batchnorm_fold_test.cpp midas_parity_test.cpp vcn_parity_test.cpp
-               seg_head_parity_test.cpp)
-target_link_libraries(network_tests dytanvo_core dytanvo_test_support)
+               seg_head_parity_test.cpp seg_costs_parity_test.cpp)
+target_link_libraries(network_tests dytanvo_core dytanvo_test_support nlohmann_json::nlohmann_json)
 target_compile_definitions(network_tests PRIVATE NETWORK_FIXTURE_DIR="${NETWORK_FIXTURE_DIR}")
 add_dependencies(network_tests network_fixtures op_fixtures)
 gtest_discover_tests(network_tests DISCOVERY_TIMEOUT 120 PROPERTIES LABELS gpu)
