@@ -43,6 +43,7 @@ void SegNetStage::record(rt::Program& program, int pass, float threshold, const 
   maps_->record_pass(tag, head_->input());
   const Tensor logits = program.intermediate({1, 1, segnet_.height, segnet_.width}, tag + ".logits");
   head_->record(logits);
+  ++passes_;
   if (int(probabilities_.size()) <= pass) probabilities_.resize(pass + 1);
   const cv::Size raw = config_.geometry.raw;
   probabilities_[pass] = program.persistent({1, 1, raw.height, raw.width}, tag + ".probabilities");

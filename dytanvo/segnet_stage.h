@@ -52,7 +52,7 @@ class SegNetStage : public SegmentationStage {
 
   double vcn_macs() const { return vcn_ ? vcn_->macs() : 0; }
   double midas_macs() const { return midas_ ? midas_->macs() : 0; }
-  double head_macs() const { return head_ ? head_->macs() : 0; }
+  double head_macs() const { return passes_ ? head_->macs() / passes_ : 0; }  // per segmentation pass
 
  private:
   const weights::WeightStore& segnet_store_;
@@ -70,6 +70,7 @@ class SegNetStage : public SegmentationStage {
   VcnNet::Outputs vcn_out_;
   rt::Tensor midas_frame_, depth_;
   std::vector<rt::Tensor> probabilities_;  // per segmentation pass, raw size
+  int passes_ = 0;                         // segmentation passes recorded
 };
 
 }  // namespace dytanvo
