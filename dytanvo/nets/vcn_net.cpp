@@ -56,6 +56,21 @@ void VcnNet::check_size(int h, int w) {
                            ": expected multiples of 64, at least 128 each (segnet.md §1.2)");
 }
 
+void VcnNet::check_volume_fits(const rt::Context& ctx, int h, int w) {
+  // The finest level's 4-D cost volume is one tensor, bound whole by the ops that read it.
+  const uint64_t volume = uint64_t(2 * kMaxDisplacement + 1) * (2 * kMaxDisplacement + 1) * kCb[kLevels - 1] *
+                          uint64_t(h / 4) * (w / 4) * sizeof(float);
+  uint64_t limit = ctx.info().max_storage_buffer_range;
+  limit = std::min(limit, uint64_t(ctx.info().max_texel_buffer_elements) * sizeof(float));
+  if (volume <= limit) return;
+  const double pixels = double(limit) / volume * h * w;
+  throw rt::RuntimeError("segmentation input " + std::to_string(h) + "x" + std::to_string(w) + ": its finest 4-D cost "
+                         "volume takes " + std::to_string(volume >> 20) + " MiB, more than one binding of this device "
+                         "reaches (" + std::to_string(limit >> 20) + " MiB), and splitting it is not implemented yet: "
+                         "this device takes segmentation inputs of up to " + std::to_string(int64_t(pixels)) +
+                         " pixels, e.g. 576x768 (raw frames up to 640x480)");
+}
+
 // ---- loading ---------------------------------------------------------------------------
 
 VcnNet::Pspnet VcnNet::load_pspnet() {
@@ -146,6 +161,7 @@ VcnNet::VcnNet(rt::Program& program, const weights::WeightStore& store, manifest
       nn_(program, keep_intermediates),
       blocks_(nn_, store) {
   check_size(h, w);
+  check_volume_fits(program.context(), h, w);
   manifests::check_network(store, manifests::segnet(variant),
                            variant == manifests::SegnetVariant::Kitti ? "KITTI segmentation network (segnet-kitti.pth)"
                                                                       : "SceneFlow segmentation network (segnet-sf.pth)");

@@ -14,6 +14,7 @@
 #include "dytanvo/nn/network_builder.h"
 #include "runtime/ops/correlation4d.h"
 #include "runtime/ops/displacement_conv.h"
+#include "runtime/context.h"
 #include "runtime/program.h"
 #include "runtime/weights/weight_store.h"
 
@@ -49,6 +50,8 @@ class VcnNet {
   double macs() const { return nn_.macs(); }
 
   static void check_size(int h, int w);
+  // Throws unless the finest cost volume fits one binding of the device.
+  static void check_volume_fits(const rt::Context& ctx, int h, int w);
 
  private:
   using ResBlock = RigidmaskBlocks::ResBlock;
