@@ -12,7 +12,7 @@ target_link_libraries(dytanvo-conv-bench dytanvo_runtime dytanvo_bench_util)
 target_compile_definitions(dytanvo-conv-bench PRIVATE DYTANVO_BENCH_DIR="${CMAKE_CURRENT_SOURCE_DIR}"
                                                       DYTANVO_PYTHON_PATH="${DYTANVO_PYTHON}")
 
-add_executable(dytanvo-bench dytanvo_bench.cpp network_stage.cpp random_weights.cpp)
+add_executable(dytanvo-bench dytanvo_bench.cpp network_stage.cpp loop_stage.cpp random_weights.cpp)
 target_link_libraries(dytanvo-bench dytanvo_core dytanvo_input dytanvo_bench_util)
 target_compile_definitions(dytanvo-bench PRIVATE DYTANVO_BENCH_DIR="${CMAKE_CURRENT_SOURCE_DIR}"
                                                  DYTANVO_PYTHON_PATH="${DYTANVO_PYTHON}")

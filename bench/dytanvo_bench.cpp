@@ -22,6 +22,7 @@
 
 #include "bench_util.h"
 #include "network_stage.h"
+#include "loop_stage.h"
 #include "random_weights.h"
 #include "dytanvo/nets/midas_net.h"
 #include "dytanvo/nets/vcn_net.h"
@@ -151,6 +152,36 @@ void print_paired_speedups(const nlohmann::json& rounds, nlohmann::json& out) {
 
 }  // namespace
 
+// --loop: the whole pair per pass count, per stage, with the PyTorch pipeline's times.
+nlohmann::json print_loop(rt::Context& ctx, const weights::WeightStore& flow, const weights::WeightStore& pose,
+                          const std::string& raw, const NetworkSize& network, const std::vector<int>& iterations,
+                          int warmup, int pairs, int threads, bool peers, const std::string& python) {
+  bench::LoopOptions o;
+  const auto x = raw.find('x');
+  if (x == std::string::npos) throw std::runtime_error("--loop-raw " + raw + ": expected WxH");
+  o.raw_width = std::stoi(raw.substr(0, x)), o.raw_height = std::stoi(raw.substr(x + 1));
+  o.height = network.height, o.width = network.width;
+  o.iterations = iterations, o.warmup = warmup, o.pairs = pairs, o.threads = threads, o.peer = peers, o.python = python;
+  const nlohmann::json result = bench::time_loop(ctx, flow, pose, o);
+  std::printf("\nthe whole pair, raw %s (segmentation at ceil64(1.2x)), %d pairs (+%d warm-up), median ms:\n", raw.c_str(),
+              pairs, warmup);
+  for (const auto& r : result) {
+    const double pair = r["pair_ms"].get<double>();
+    std::printf("%d pass%s: pair %.1f ms, device memory %.1f MiB", r["iterations"].get<int>(),
+                r["iterations"].get<int>() == 1 ? "" : "es", pair, r["device_bytes"].get<double>() / 1048576.0);
+    if (r.contains("torch"))
+      std::printf("; PyTorch pipeline %.1f ms (%.2fx)", r["torch"]["pair_ms"].get<double>(),
+                  r["torch"]["pair_ms"].get<double>() / pair);
+    std::printf("\n");
+    for (const auto& [name, ms] : r["stages"].items()) std::printf("    %-28s %10.2f\n", name.c_str(), ms.get<double>());
+    if (r.contains("torch"))
+      std::printf("    PyTorch: matching %.1f, VCN %.1f, MiDaS %.1f, loop %.1f\n", r["torch"]["matching_ms"].get<double>(),
+                  r["torch"]["vcn_ms"].get<double>(), r["torch"]["midas_ms"].get<double>(),
+                  r["torch"]["loop_ms"].get<double>());
+  }
+  return result;
+}
+
 int main(int argc, char** argv) {
   CLI::App app{"DytanVO frame-pair latency on a Vulkan device, with PyTorch CPU side by side"};
   std::string size = "448x640", flow_path, pose_path, json_path, python = DYTANVO_PYTHON_PATH;
@@ -177,6 +208,15 @@ int main(int argc, char** argv) {
   std::string vcn_size = "576x768";
   app.add_flag("--vcn", vcn, "also time SegNet's forward_VCN (random weights) at --vcn-size, with PyTorch's with --peers");
   app.add_option("--vcn-size", vcn_size, "VCN input HxW (the segmentation size: multiples of 64)")->capture_default_str();
+  bool loop = false;
+  std::string loop_raw = "640x480";
+  std::vector<int> loop_iterations{1, 2, 3};
+  app.add_flag("--loop", loop,
+               "also time the whole DytanVO pair (all four networks, random weights) at --loop-iterations passes, "
+               "with PyTorch's pipeline from the spec with --peers");
+  app.add_option("--loop-raw", loop_raw, "raw frame size WxH for --loop (segmentation at ceil64(1.2x))")
+      ->capture_default_str();
+  app.add_option("--loop-iterations", loop_iterations, "pass counts for --loop")->capture_default_str()->delimiter(',');
   app.add_option("--json", json_path, "write the results as JSON");
   app.add_option("--python", python, "Python with torch, for --peers");
   CLI11_PARSE(app, argc, argv);
@@ -294,7 +334,8 @@ int main(int argc, char** argv) {
           matching ? "matching_ms" : pose_pass ? "pose_ms" : nullptr);
     }
     row("end to end, 1 iteration (wall)", wall_ms, vo.matcher_macs() + vo.pose_macs(), "pair_ms");
-    std::printf("end to end, 2 and 3 iterations: n/a (the segmentation network is not implemented yet)\n");
+    if (loop) out["loop"] = print_loop(ctx, flow, pose, loop_raw, network, loop_iterations, warmup, pairs, threads, peers,
+                                       python);
     if (midas) out["midas"] = print_stage(ctx, "midas", midas_size, warmup, pairs, fp16, threads, peers, python);
     if (vcn) out["vcn"] = print_stage(ctx, "vcn", vcn_size, warmup, pairs, fp16, threads, peers, python);
     if (peers && rounds > 1) print_paired_speedups(round_log, out);

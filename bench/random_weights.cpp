@@ -10,7 +10,8 @@
 namespace dytanvo::bench {
 
 std::filesystem::path write_random_weights(const std::vector<weights::ExpectedTensor>& manifest,
-                                           const std::filesystem::path& path, uint32_t seed) {
+                                           const std::filesystem::path& path, uint32_t seed,
+                                           const std::vector<FixedTensor>& extra) {
   std::set<std::string> batchnorms;  // key prefixes of the BatchNorm layers
   for (const auto& t : manifest)
     if (t.name.ends_with(".running_var")) batchnorms.insert(t.name.substr(0, t.name.size() - 12));
@@ -35,6 +36,8 @@ std::filesystem::path write_random_weights(const std::vector<weights::ExpectedTe
   for (size_t i = 0; i < manifest.size(); ++i)
     tensors.push_back({manifest[i].name, weights::DType::F32, manifest[i].shape,
                        std::as_bytes(std::span<const float>(data[i]))});
+  for (const auto& t : extra)
+    tensors.push_back({t.name, weights::DType::F32, t.shape, std::as_bytes(std::span<const float>(t.values))});
   weights::write_safetensors(path, tensors, {{"content", "random weights for dytanvo-bench"}});
   return path;
 }

@@ -95,6 +95,18 @@ Tensor Program::intermediate(Shape shape, std::string name) { return make_tensor
 Tensor Program::persistent(Shape shape, std::string name) { return make_tensor(Storage::Persistent, shape, std::move(name)); }
 Tensor Program::dedicated(Shape shape, std::string name) { return make_tensor(Storage::Dedicated, shape, std::move(name)); }
 
+Tensor Program::shared_scratch(Shape shape, const std::string& name) {
+  for (auto& [n, slot] : shared_scratch_)
+    if (n == name) {
+      if (finalized()) throw RuntimeError("program '" + name_ + "': tensor '" + name + "' declared after finalize()");
+      slot->elements = std::max<uint64_t>(slot->elements, uint64_t(shape.numel()));
+      return Tensor(slot, 0, shape, uint64_t(shape.c) * shape.plane());
+    }
+  Tensor t = make_tensor(Storage::Dedicated, shape, name);
+  shared_scratch_.push_back({name, t.slot()});
+  return t;
+}
+
 uint64_t Program::dedicated_bytes() const {
   uint64_t n = 0;
   for (const auto& b : dedicated_) n += b->bytes();

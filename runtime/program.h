@@ -55,6 +55,10 @@ class Program {
   Tensor persistent(Shape shape, std::string name);
   // A buffer of its own, alive for the whole program (big scratch shared by many dispatches).
   Tensor dedicated(Shape shape, std::string name);
+  // A dedicated buffer shared by every request under `name`, as large as the largest: scratch
+  // whose contents matter only within one sequence of dispatches (each network's Winograd
+  // transforms), so that the networks of one program do not each keep their own.
+  Tensor shared_scratch(Shape shape, const std::string& name);
   // The same three of any rank (1-6), dense row-major (named apart: a braced list would fit both).
   Tensor intermediate_nd(const Dims& dims, std::string name);
   Tensor persistent_nd(const Dims& dims, std::string name);
@@ -118,6 +122,7 @@ class Program {
   std::string name_;
   Element storage_;
   std::deque<TensorSlot> slots_;  // stable addresses
+  std::vector<std::pair<std::string, TensorSlot*>> shared_scratch_;
   std::vector<std::vector<float>> constant_data_;
   struct Segment {
     std::string name;

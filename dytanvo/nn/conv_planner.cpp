@@ -128,7 +128,10 @@ void ConvPlanner::record(const std::string& name, const rt::Tensor& x, const Con
     direct_layout.output = layout.output;
     return rt::ops::conv2d(program_, name, x, *layer.direct, out, epilogue, residual, direct_layout);
   }
-  if (!scratch_) scratch_ = rt::ops::make_winograd_scratch(program_, scratch_size_, position_group_);
+  // One scratch for all the program's networks: each planner keeps nothing in it between the
+  // dispatch sequences it records (segments end with a global barrier; within one, the hazard
+  // tracker orders the networks' uses).
+  if (!scratch_) scratch_ = rt::ops::shared_winograd_scratch(program_, scratch_size_, position_group_);
   if (sharing_ && layout.input == ChannelLayout::Planar) {  // the shared source is planar
     if (record_shared(name, x, *layer.winograd, out, epilogue, residual, layout.output)) return;
     sharing_->input.reset();  // the scratch is about to hold another transform

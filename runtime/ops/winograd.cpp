@@ -154,12 +154,24 @@ WinogradScratch make_winograd_scratch(Program& program, const WinogradScratchSiz
   return make_winograd_scratch(program, size, winograd_position_group(program.context()));
 }
 
-WinogradScratch make_winograd_scratch(Program& program, const WinogradScratchSize& size, int position_group) {
+namespace {
+void check_position_group(int position_group) {
   if (!(position_group == 1 || position_group == 2 || position_group == 4))
     throw RuntimeError("Winograd scratch: positions in sets of " + std::to_string(position_group) +
                        ", not 1, 2 or 4");
+}
+}  // namespace
+
+WinogradScratch make_winograd_scratch(Program& program, const WinogradScratchSize& size, int position_group) {
+  check_position_group(position_group);
   return {program.dedicated({1, 1, 1, int(size.v)}, "winograd.V"), program.dedicated({1, 1, 1, int(size.m)}, "winograd.M"),
           position_group};
+}
+
+WinogradScratch shared_winograd_scratch(Program& program, const WinogradScratchSize& size, int position_group) {
+  check_position_group(position_group);
+  return {program.shared_scratch({1, 1, 1, int(size.v)}, "winograd.V"),
+          program.shared_scratch({1, 1, 1, int(size.m)}, "winograd.M"), position_group};
 }
 
 namespace {

@@ -78,6 +78,10 @@ int winograd_position_group(const Context& context);
 WinogradScratch make_winograd_scratch(Program& program, const WinogradScratchSize& size);
 // With the sets given (1, 2 or 4), for a caller that chose its tiles for them.
 WinogradScratch make_winograd_scratch(Program& program, const WinogradScratchSize& size, int position_group);
+// The same in the program's shared scratch (Program::shared_scratch): one pair of buffers for every
+// caller, e.g. every network of a program, each of which keeps nothing in it between its own
+// dispatch sequences.
+WinogradScratch shared_winograd_scratch(Program& program, const WinogradScratchSize& size, int position_group);
 
 // How a Winograd convolution's input and output are ordered. Channel quads (channel counts a
 // multiple of 4) let a chain of Winograd convolutions hand over their tensors as RGBA texels: the

@@ -1,6 +1,7 @@
 """Smoke check of `dytanvo-bench --peers --rounds`: it runs at a small size with the validation
 layer on, exits 0 with no validation message, and its JSON holds each round's medians for our
-runtime and PyTorch and, per network, the median of the per-round speedups (recomputed here).
+runtime and PyTorch and, per network, the median of the per-round speedups (recomputed here);
+then --midas, --vcn and --loop (the whole pair at 2 passes) with their PyTorch peers.
 Times are never asserted: only that they were measured.
 
 Usage: check_bench.py DYTANVO_BENCH_BINARY WORK_DIR"""
@@ -45,6 +46,7 @@ def main():
         check(result["stages"].get(stage, {}).get("torch_ms", 0) > 0, stage + ": PyTorch's time beside ours")
     check_midas(binary, work, env)
     check_vcn(binary, work, env)
+    check_loop(binary, work, env)
 
 
 def check_stage(binary, work, env, network, size, spec_macs, spec_size, min_weight_bytes, macs_rtol):
@@ -76,6 +78,33 @@ def check_midas(binary, work, env):
 # proportion to the area; 9.8 M used parameters.
 def check_vcn(binary, work, env):
     check_stage(binary, work, env, "vcn", "128x192", 116.2e9, (576, 768), 4 * 9.8e6, 0.02)
+
+
+def check_loop(binary, work, env):
+    """dytanvo-bench --loop at 2 passes on small raw frames: the pair's stages (VCN and MiDaS once,
+    a segmentation pass between the pose passes), its memory and the PyTorch pipeline's times."""
+    out = os.path.join(work, "bench_loop.json")
+    p = subprocess.run([binary, "--threads", "2", "--size", "320x576", "--pairs", "1", "--warmup", "0", "--peers",
+                        "--loop", "--loop-raw", "160x120", "--loop-iterations", "2", "--json", out],
+                       capture_output=True, text=True, env=env)
+    print(p.stdout)
+    check(p.returncode == 0, "dytanvo-bench --loop exits 0 (stderr: %s)" % p.stderr.strip()[-400:])
+    if p.returncode != 0:
+        return
+    loop = json.load(open(out)).get("loop", [])
+    check(len(loop) == 1 and loop[0].get("iterations") == 2, "one entry, 2 passes")
+    if len(loop) != 1:
+        return
+    r = loop[0]
+    stages = r.get("stages", {})
+    check(all(stages.get(k, 0) > 0 for k in ("matching", "segmentation inputs", "pose1", "segmentation1", "pose2")),
+          "--loop: matching, segmentation inputs, pose1, segmentation1, pose2 timed: %s" % sorted(stages))
+    check(r.get("pair_ms", 0) > 0 and r.get("device_bytes", 0) > r.get("weight_bytes", 0) > 0,
+          "--loop: the pair's time and device memory")
+    torch = r.get("torch", {})
+    check(all(torch.get(k, 0) > 0 for k in ("pair_ms", "matching_ms", "vcn_ms", "midas_ms", "loop_ms")),
+          "--loop: the PyTorch pipeline's pair, matching, VCN, MiDaS and loop times")
+    check("2 passes: pair" in p.stdout, "--loop row in the output")
 
 
 if __name__ == "__main__":

@@ -308,8 +308,9 @@ def check_stop_eps(binary, args, work, want3):
 
 
 def run(binary, args):
+    """The command with the Khronos validation layer on (a validation message fails the check)."""
     return subprocess.Popen([binary, "run", "--quiet"] + args, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                            text=True)
+                            text=True, env=dict(os.environ, DYTANVO_VALIDATION="1"))
 
 
 def main():
@@ -350,6 +351,7 @@ def main():
         if n != first:
             proc = run(binary, common + seg + midas + ["--iterations", str(n), "--out", outs[n]] + saves)
         log = proc.communicate()[0]
+        check("[vulkan validation]" not in log, "--iterations %d: no validation message" % n)
         check(proc.returncode == 0, "dytanvo run --iterations %d --seg-weights --midas-weights %s exits 0%s"
               % (n, " ".join(saves), "" if proc.returncode == 0 else " (exit %d)\n%s" % (proc.returncode,
                                                                                        log.strip()[-2000:])))
