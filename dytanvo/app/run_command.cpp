@@ -24,7 +24,6 @@
 #include "dytanvo/input/cow_mask.h"
 #include "dytanvo/input/frames.h"
 #include "dytanvo/odometry.h"
-#include "dytanvo/output/depth_io.h"
 #include "dytanvo/output/flow_io.h"
 #include "dytanvo/output/mask_io.h"
 #include "dytanvo/segnet_stage.h"
@@ -194,8 +193,8 @@ void save_segmentation_masks(const Outputs& out, size_t pair, const SegNetStage&
   std::vector<float> probs;
   for (int k = 0; k + 1 < r.passes(); ++k) {
     probs = seg.probabilities(k);
-    write_depth_npy((out.dir / "mask" / (stem + "_iter" + std::to_string(k + 1) + "_prob.npy")).string(), probs.data(),
-                    raw.height, raw.width);
+    write_npy_float32((out.dir / "mask" / (stem + "_iter" + std::to_string(k + 1) + "_prob.npy")).string(),
+                      probs.data(), {raw.height, raw.width});
   }
   if (probs.empty()) return;
   const cv::Mat binary = binary_mask_from_probabilities(probs.data(), raw, thresholds[r.passes() - 2]);

@@ -46,6 +46,31 @@ TEST_F(GpuTest, ProgramChainsReuseArenaAndPlaceBarriers) {
   for (size_t i = 0; i < in.size(); ++i) ASSERT_EQ(out[i], in[i] * 16.0f) << i;
 }
 
+// Shared scratch: one buffer per name, as large as the largest request; the uses are ordered by
+// barriers like any other tensor's (here: a write through the small view, then a read through the
+// large one that covers it).
+TEST_F(GpuTest, SharedScratchIsOneBufferPerNameSizedForTheLargest) {
+  rt::Program p(context(), "shared");
+  const rt::Shape small{1, 2, 8, 8}, large{1, 4, 8, 8};
+  rt::Tensor x = p.persistent(small, "x"), y = p.persistent(large, "y");
+  rt::Tensor a = p.shared_scratch(small, "scratch"), b = p.shared_scratch(large, "scratch");
+  rt::Tensor other = p.shared_scratch(small, "other");
+  EXPECT_EQ(a.slot(), b.slot());
+  EXPECT_NE(a.slot(), other.slot());
+  auto w2 = scaling(p, "x2", 2, 2.0f), w1 = scaling(p, "x1", 4, 1.0f);
+  rt::ops::conv2d(p, "to_scratch", x, w2, a);
+  rt::ops::conv2d(p, "from_scratch", b, w1, y);
+  p.finalize();
+  const uint64_t slot_bytes = ((small.numel() * 4 + 63) / 64) * 64, large_bytes = ((large.numel() * 4 + 63) / 64) * 64;
+  EXPECT_EQ(p.dedicated_bytes(), large_bytes + slot_bytes);
+  EXPECT_EQ(p.barrier_count(), 1u);
+  const auto in = iota(small.numel());
+  p.write(x, in);
+  p.run();
+  const auto out = p.read(y);
+  for (size_t i = 0; i < in.size(); ++i) ASSERT_EQ(out[i], in[i] * 2.0f) << i;
+}
+
 TEST_F(GpuTest, IndependentDispatchesShareNoBarrier) {
   rt::Program p(context(), "fanout");
   const rt::Shape s{1, 4, 8, 8};
