@@ -29,6 +29,14 @@ def check(condition, message):
         failures.append(message)
 
 
+def run(command):
+    """The command with the Khronos validation layer on: a validation message fails the check."""
+    p = subprocess.run(command, capture_output=True, text=True, env=dict(os.environ, DYTANVO_VALIDATION="1"))
+    if "[vulkan validation]" in p.stderr:
+        check(False, "%s: no validation message: %s" % (command[-1], p.stderr[p.stderr.index("[vulkan validation]"):][:400]))
+    return p
+
+
 def ceil64(v):
     down = math.floor(v / 64) * 64
     return down + 64 if down < v else down
@@ -62,8 +70,7 @@ def main():
     common = ["--images", frames, "--intrinsics", intr, "--flow-weights", os.path.join(fixture, "flownet.pkl"),
               "--pose-weights", os.path.join(fixture, "posenet.pkl"), "--init-mask", "none"]
     out = os.path.join(work, "depth_run")
-    p = subprocess.run([binary, "run", "--quiet"] + common + ["--out", out, "--midas-weights", midas, "--save-depth"],
-                       capture_output=True, text=True)
+    p = run([binary, "run", "--quiet"] + common + ["--out", out, "--midas-weights", midas, "--save-depth"])
     check(p.returncode == 0, "dytanvo run --save-depth exits 0\n" + p.stderr)
     if p.returncode == 0:
         got = np.load(os.path.join(out, "depth", "000000.npy"))
@@ -80,13 +87,11 @@ def main():
         check(png is not None and png.shape == (shape[0], shape[1], 3), "depth/000000.png is a %dx%d colour image"
               % shape)
         check(os.path.getsize(os.path.join(out, "motions.txt")) > 0, "motions.txt written beside the depth")
-    p = subprocess.run([binary, "run", "--quiet"] + common + ["--out", os.path.join(work, "no_midas"), "--save-depth"],
-                       capture_output=True, text=True)
+    p = run([binary, "run", "--quiet"] + common + ["--out", os.path.join(work, "no_midas"), "--save-depth"])
     check(p.returncode == 2 and "--save-depth needs --midas-weights" in p.stderr,
           "--save-depth without --midas-weights is a usage error (exit %d): %s" % (p.returncode, p.stderr.strip()))
-    p = subprocess.run([binary, "run", "--quiet"] + common + ["--out", os.path.join(work, "wrong_file"), "--save-depth",
-                                                             "--midas-weights", os.path.join(fixture, "posenet.pkl")],
-                       capture_output=True, text=True)
+    p = run([binary, "run", "--quiet"] + common + ["--out", os.path.join(work, "wrong_file"), "--save-depth",
+                                                  "--midas-weights", os.path.join(fixture, "posenet.pkl")])
     check(p.returncode != 0 and "MiDaS" in p.stderr, "a pose-network file as --midas-weights is refused naming MiDaS: "
           + p.stderr.strip()[:200])
     print("%d failed" % len(failures))

@@ -29,13 +29,21 @@ def check(condition, message):
     (passes if condition else failures).append(message)
 
 
+def no_validation_message(log, what):
+    """Every run has the Khronos validation layer on (main sets DYTANVO_VALIDATION): a message fails."""
+    if "[vulkan validation]" in log:
+        check(False, "%s: no validation message: %s" % (what, log[log.index("[vulkan validation]"):][:400]))
+
+
 def run(binary, args):
     p = subprocess.run([binary, "run", "--quiet"] + args, capture_output=True, text=True)
+    no_validation_message(p.stdout + p.stderr, " ".join(args)[:120])
     return p.returncode, p.stdout + p.stderr
 
 
 def main():
     binary, fixture, work = sys.argv[1:4]
+    os.environ["DYTANVO_VALIDATION"] = "1"  # inherited by every run
     meta = json.load(open(os.path.join(fixture, "fixture.json")))
     ref = load_file(os.path.join(fixture, "intermediates_pose.safetensors"))
     want_motion = np.asarray(meta["motion"], dtype=np.float64)
@@ -248,6 +256,7 @@ def check_interrupt(binary, fixture, frames, intr, work, sig, name):
         time.sleep(0.05)
     p.send_signal(sig)
     _, err = p.communicate(timeout=300)
+    no_validation_message(err, name + " run")
     lines = open(motions).read().count("\n") if os.path.exists(motions) else 0
     check(p.returncode == 128 + sig, "%s: exit %d (want %d)" % (name, p.returncode, 128 + sig))
     check(("interrupted by " + name) in err, "%s: the message says so: %s" % (name, err.strip()[:300]))

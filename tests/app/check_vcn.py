@@ -56,7 +56,12 @@ def compare(got, want):
 
 
 def run(binary, common, out, extra):
-    return subprocess.run([binary, "run", "--quiet"] + common + ["--out", out] + extra, capture_output=True, text=True)
+    """The command with the Khronos validation layer on: a validation message fails the check."""
+    p = subprocess.run([binary, "run", "--quiet"] + common + ["--out", out] + extra, capture_output=True, text=True,
+                       env=dict(os.environ, DYTANVO_VALIDATION="1"))
+    if "[vulkan validation]" in p.stderr:
+        check(False, "%s: no validation message: %s" % (out, p.stderr[p.stderr.index("[vulkan validation]"):][:400]))
+    return p
 
 
 def main():
