@@ -16,9 +16,7 @@ void depth_points(Program& program, const std::string& name, const Tensor& point
   expect_shape(name, "medians", medians, {1, 3, 1, 1});
   expect_shape(name, "log_ratio", log_ratio, {1, 1, h, w});
   expect_shape(name, "xs", xs, {1, 6, h, w});
-  if (geometry.shape().numel() < RigidityGeometry::kWords || geometry.element() != Element::F32)
-    throw RuntimeError(name + ": geometry '" + geometry.name() + "' must hold " +
-                       std::to_string(RigidityGeometry::kWords) + " fp32 words");
+  expect_rigidity_geometry(name, geometry);
   const uint32_t n = uint32_t(h) * uint32_t(w);
   Dispatch d;
   d.name = name;

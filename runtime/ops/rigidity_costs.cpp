@@ -31,6 +31,12 @@ std::vector<float> RigidityGeometry::pack() const {
   return w;
 }
 
+void expect_rigidity_geometry(const std::string& op, const Tensor& geometry) {
+  if (geometry.shape().numel() < RigidityGeometry::kWords || geometry.element() != Element::F32)
+    throw RuntimeError(op + ": geometry '" + geometry.name() + "' must hold " +
+                       std::to_string(RigidityGeometry::kWords) + " fp32 words");
+}
+
 std::vector<int> nearest_scale_indices(int n, double scale) {
   const int m = int(std::floor(double(n) * scale));
   const float sigma = float(1.0 / scale);
@@ -51,9 +57,7 @@ void rigidity_costs(Program& program, const std::string& name, const RigidityInp
   expect_shape(name, "disp", in.disp, {1, 1, h, w});
   expect_shape(name, "costs", costs, {1, 7, h, w});
   expect_shape(name, "points", points, {1, kRigidityPointChannels, h, w});
-  if (geometry.shape().numel() < RigidityGeometry::kWords || geometry.element() != Element::F32)
-    throw RuntimeError(name + ": geometry '" + geometry.name() + "' must hold " +
-                       std::to_string(RigidityGeometry::kWords) + " fp32 words");
+  expect_rigidity_geometry(name, geometry);
   std::vector<float> table;
   for (int r : rows) table.push_back(float(r));
   for (int c : cols) table.push_back(float(c));

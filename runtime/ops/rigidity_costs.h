@@ -30,6 +30,9 @@ struct RigidityGeometry {
   std::vector<float> pack() const;
 };
 
+// Throws unless `geometry` is an fp32 tensor of at least RigidityGeometry::kWords elements.
+void expect_rigidity_geometry(const std::string& op, const Tensor& geometry);
+
 // The grid's per-point values rigidity_costs writes for depth_points: p0.x, p0.y, p1.x, p1.y,
 // tau, |P3|, disp, 1 / disp.
 inline constexpr int kRigidityPointChannels = 8;
