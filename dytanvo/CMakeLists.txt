@@ -17,4 +17,5 @@ add_library(dytanvo_core STATIC odometry.cpp depth.cpp vcn.cpp segnet_geometry.c
 target_include_directories(dytanvo_core PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(dytanvo_core PUBLIC dytanvo_nets dytanvo_input dytanvo_eval opencv_calib3d)
 
+add_subdirectory(api)
 add_subdirectory(app)

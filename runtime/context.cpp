@@ -133,8 +133,43 @@ uint32_t cpu_driver_threads() {
 Context::Context(const ContextOptions& options) {
   const bool validation = options.validation || env_or("DYTANVO_VALIDATION", "0") == "1";
   create_instance(validation);
-  choose_device(options.device.empty() ? env_or("DYTANVO_DEVICE", "") : options.device, options.verbose);
+  // Messages name where the choice came from: the caller's option, or the environment.
+  const std::string wanted = options.device.empty() ? env_or("DYTANVO_DEVICE", "") : options.device;
+  choose_device(wanted, (options.device.empty() ? "DYTANVO_DEVICE=" : "device ") + wanted, options.verbose);
   create_device();
+  load_pipeline_cache(options.cache_dir);
+  if (options.max_buffer_bytes > 0)
+    info_.max_storage_buffer_range = std::min<uint64_t>(info_.max_storage_buffer_range, options.max_buffer_bytes);
+}
+
+Context::Context(const ExternalDevice& device, const ContextOptions& options) {
+  if (!device.instance || !device.physical_device || !device.device || !device.queue)
+    throw RuntimeError("ExternalDevice: instance, physical_device, device and queue must all be given");
+  owns_device_ = false;
+  instance_ = device.instance;
+  physical_ = device.physical_device;
+  describe_device();
+  info_.fp16_storage = info_.fp16_storage && device.storage_buffer_16bit;
+  info_.shader_int64 = info_.shader_int64 && device.shader_int64;
+  info_.host_pointer_import = info_.host_pointer_import && device.external_memory_host;
+  resolve_tuning();  // from what the application enabled
+  if (options.verbose)
+    std::fprintf(stderr, "dytanvo: the application's device: %s (%s, %s), subgroup %u\ndytanvo: tuning (docs/tuning.md):\n%s",
+                 info_.name.c_str(), info_.type.c_str(), info_.driver.c_str(), info_.subgroup_size,
+                 indented(tuning_.describe()).c_str());
+  uint32_t n = 0;
+  vkGetPhysicalDeviceQueueFamilyProperties(physical_, &n, nullptr);
+  std::vector<VkQueueFamilyProperties> families(n);
+  vkGetPhysicalDeviceQueueFamilyProperties(physical_, &n, families.data());
+  if (device.queue_family >= n || !(families[device.queue_family].queueFlags & VK_QUEUE_COMPUTE_BIT))
+    throw RuntimeError("ExternalDevice: queue family " + std::to_string(device.queue_family) + " of " + info_.name +
+                       " has no compute support (" + std::to_string(n) + " families)");
+  queue_family_ = device.queue_family;
+  info_.timestamps = families[queue_family_].timestampValidBits > 0 && info_.timestamp_period_ns > 0;
+  device_ = device.device;
+  queue_ = device.queue;
+  if (info_.host_pointer_import) load_host_pointer_import();
+  create_command_pool();
   load_pipeline_cache(options.cache_dir);
   if (options.max_buffer_bytes > 0)
     info_.max_storage_buffer_range = std::min<uint64_t>(info_.max_storage_buffer_range, options.max_buffer_bytes);
@@ -142,13 +177,16 @@ Context::Context(const ContextOptions& options) {
 
 Context::~Context() {
   if (device_) {
-    vkDeviceWaitIdle(device_);
+    // On a shared device only this context's work is waited for (its queue), and only its objects go.
+    if (owns_device_) vkDeviceWaitIdle(device_);
+    else vkQueueWaitIdle(queue_);
     save_pipeline_cache();
     kernels_.clear();
     if (pipeline_cache_) vkDestroyPipelineCache(device_, pipeline_cache_, nullptr);
     if (command_pool_) vkDestroyCommandPool(device_, command_pool_, nullptr);
-    vkDestroyDevice(device_, nullptr);
+    if (owns_device_) vkDestroyDevice(device_, nullptr);
   }
+  if (!owns_device_) return;
   if (messenger_) {
     auto destroy = reinterpret_cast<PFN_vkDestroyDebugUtilsMessengerEXT>(
         vkGetInstanceProcAddr(instance_, "vkDestroyDebugUtilsMessengerEXT"));
@@ -208,7 +246,7 @@ void Context::create_instance(bool validation) {
   }
 }
 
-void Context::choose_device(const std::string& wanted, bool verbose) {
+void Context::choose_device(const std::string& wanted, const std::string& source, bool verbose) {
   uint32_t n = 0;
   vk_check(vkEnumeratePhysicalDevices(instance_, &n, nullptr), "vkEnumeratePhysicalDevices");
   if (n == 0)
@@ -226,7 +264,7 @@ void Context::choose_device(const std::string& wanted, bool verbose) {
     long index = std::strtol(wanted.c_str(), &end, 10);
     if (end && *end == '\0') {
       if (index < 0 || index >= static_cast<long>(n))
-        throw RuntimeError("DYTANVO_DEVICE=" + wanted + ": no device with that index (" + std::to_string(n) + " found)");
+        throw RuntimeError(source + ": no device with that index (" + std::to_string(n) + " found)");
       chosen = static_cast<int>(index);
     } else {
       for (uint32_t i = 0; i < n && chosen < 0; ++i)
@@ -234,7 +272,7 @@ void Context::choose_device(const std::string& wanted, bool verbose) {
       if (chosen < 0) {
         std::string names;
         for (uint32_t i = 0; i < n; ++i) names += "\n  " + std::to_string(i) + ": " + props[i].deviceName;
-        throw RuntimeError("DYTANVO_DEVICE=" + wanted + ": no device name contains it; devices:" + names);
+        throw RuntimeError(source + ": no device name contains it; devices:" + names);
       }
     }
   } else {
@@ -243,7 +281,17 @@ void Context::choose_device(const std::string& wanted, bool verbose) {
       if (preference(props[i].deviceType) < preference(props[chosen].deviceType)) chosen = static_cast<int>(i);
   }
   physical_ = devices[chosen];
-  const auto& p = props[chosen];
+  describe_device();
+  resolve_tuning();
+  if (verbose)
+    std::fprintf(stderr, "dytanvo: device %d of %u: %s (%s, %s), subgroup %u\n", chosen, n, info_.name.c_str(),
+                 info_.type.c_str(), info_.driver.c_str(), info_.subgroup_size);
+  if (verbose) std::fprintf(stderr, "dytanvo: tuning (docs/tuning.md):\n%s", indented(tuning_.describe()).c_str());
+}
+
+void Context::describe_device() {
+  VkPhysicalDeviceProperties p{};
+  vkGetPhysicalDeviceProperties(physical_, &p);
 
   VkPhysicalDeviceSubgroupProperties subgroup{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_SUBGROUP_PROPERTIES};
   VkPhysicalDeviceDriverProperties driver{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_DRIVER_PROPERTIES};
@@ -272,14 +320,13 @@ void Context::choose_device(const std::string& wanted, bool verbose) {
   VkPhysicalDeviceFeatures features{};
   vkGetPhysicalDeviceFeatures(physical_, &features);
   info_.shader_int64 = features.shaderInt64 == VK_TRUE;
-  tuning_ = Tuning::from_environment(info_);
-  info_.host_pointer_import =
-      tuning_.huge_pages && supports_host_pointer_import(physical_, p.deviceType, p.apiVersion);
+  info_.host_pointer_import = supports_host_pointer_import(physical_, p.deviceType, p.apiVersion);
   vkGetPhysicalDeviceMemoryProperties(physical_, &memory_);
-  if (verbose)
-    std::fprintf(stderr, "dytanvo: device %d of %u: %s (%s, %s), subgroup %u\n", chosen, n, info_.name.c_str(),
-                 info_.type.c_str(), info_.driver.c_str(), info_.subgroup_size);
-  if (verbose) std::fprintf(stderr, "dytanvo: tuning (README, \"Tuning\"):\n%s", indented(tuning_.describe()).c_str());
+}
+
+void Context::resolve_tuning() {
+  tuning_ = Tuning::from_environment(info_);
+  info_.host_pointer_import = info_.host_pointer_import && tuning_.huge_pages;
 }
 
 void Context::create_device() {
@@ -319,12 +366,17 @@ void Context::create_device() {
   }
   vk_check(vkCreateDevice(physical_, &di, nullptr, &device_), "vkCreateDevice(" + info_.name + ")");
   vkGetDeviceQueue(device_, queue_family_, 0, &queue_);
-  if (info_.host_pointer_import) {
-    get_host_pointer_properties_ = reinterpret_cast<PFN_vkGetMemoryHostPointerPropertiesEXT>(
-        vkGetDeviceProcAddr(device_, "vkGetMemoryHostPointerPropertiesEXT"));
-    if (!get_host_pointer_properties_) info_.host_pointer_import = false;
-  }
+  if (info_.host_pointer_import) load_host_pointer_import();
+  create_command_pool();
+}
 
+void Context::load_host_pointer_import() {
+  get_host_pointer_properties_ = reinterpret_cast<PFN_vkGetMemoryHostPointerPropertiesEXT>(
+      vkGetDeviceProcAddr(device_, "vkGetMemoryHostPointerPropertiesEXT"));
+  if (!get_host_pointer_properties_) info_.host_pointer_import = false;
+}
+
+void Context::create_command_pool() {
   VkCommandPoolCreateInfo pi{VK_STRUCTURE_TYPE_COMMAND_POOL_CREATE_INFO};
   pi.flags = VK_COMMAND_POOL_CREATE_RESET_COMMAND_BUFFER_BIT;
   pi.queueFamilyIndex = queue_family_;

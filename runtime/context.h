@@ -42,6 +42,20 @@ struct ContextOptions {
   uint64_t max_buffer_bytes = 0;
 };
 
+// A device the application created and keeps (a renderer or camera pipeline sharing its GPU): the
+// context uses it, never destroys it, and uses the optional features only where the application
+// says it enabled them. The application must not use `queue` while the context submits to it.
+struct ExternalDevice {
+  VkInstance instance = VK_NULL_HANDLE;
+  VkPhysicalDevice physical_device = VK_NULL_HANDLE;
+  VkDevice device = VK_NULL_HANDLE;
+  uint32_t queue_family = 0;  // must support compute
+  VkQueue queue = VK_NULL_HANDLE;
+  bool storage_buffer_16bit = false;  // VkPhysicalDevice16BitStorageFeatures::storageBuffer16BitAccess enabled
+  bool shader_int64 = false;          // VkPhysicalDeviceFeatures::shaderInt64 enabled
+  bool external_memory_host = false;  // VK_EXT_external_memory_host enabled (CPU drivers gain from it)
+};
+
 // The threads a CPU driver runs workgroups on: lavapipe's LP_NUM_THREADS (read at each call, as
 // lavapipe reads it when its device is created), else one per core. Programs use the count their
 // context's Tuning took when the device was chosen.
@@ -75,6 +89,8 @@ struct DeviceInfo {
 class Context {
  public:
   explicit Context(const ContextOptions& options = {});
+  // On the application's device (options.device and options.validation do not apply).
+  Context(const ExternalDevice& device, const ContextOptions& options);
   ~Context();
   Context(const Context&) = delete;
   Context& operator=(const Context&) = delete;
@@ -115,7 +131,13 @@ class Context {
 
  private:
   void create_instance(bool validation);
-  void choose_device(const std::string& wanted, bool verbose);
+  // `source` names where `wanted` came from, for messages.
+  void choose_device(const std::string& wanted, const std::string& source, bool verbose);
+  // info_ (what physical_ supports) and memory_; then tuning_ from info_.
+  void describe_device();
+  void resolve_tuning();
+  void create_command_pool();
+  void load_host_pointer_import();
   void create_device();
   void load_pipeline_cache(const std::string& cache_dir);
   VkCommandBuffer begin_one_shot();
@@ -129,6 +151,7 @@ class Context {
   VkDebugUtilsMessengerEXT messenger_ = VK_NULL_HANDLE;
   VkPhysicalDevice physical_ = VK_NULL_HANDLE;
   VkDevice device_ = VK_NULL_HANDLE;
+  bool owns_device_ = true;  // false on an ExternalDevice
   VkQueue queue_ = VK_NULL_HANDLE;
   uint32_t queue_family_ = 0;
   VkCommandPool command_pool_ = VK_NULL_HANDLE;

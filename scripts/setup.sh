@@ -8,7 +8,7 @@ packages=(
   build-essential cmake git pkg-config
   libvulkan-dev mesa-vulkan-drivers vulkan-validationlayers vulkan-tools glslang-tools spirv-tools
   libeigen3-dev libopencv-dev nlohmann-json3-dev libcli11-dev libgtest-dev libgmock-dev libssl-dev zlib1g-dev
-  python3-torch python3-torchvision python3-opencv python3-numpy python3-pil
+  python3-torch python3-torchvision python3-opencv python3-numpy python3-pil python3-dev pybind11-dev
   clang-14 libclang-rt-14-dev
 )
 missing=()

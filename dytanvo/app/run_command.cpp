@@ -14,14 +14,13 @@
 #include "dytanvo/app/run_options.h"
 #include "dytanvo/app/run_outputs.h"
 #include "dytanvo/app/run_profile.h"
-#include "dytanvo/depth.h"
+#include "dytanvo/api/tracker_internals.h"
 #include "dytanvo/vcn.h"
 #include "dytanvo/eval/evaluation.h"
 #include "dytanvo/eval/geometry.h"
 #include "dytanvo/eval/plot.h"
 #include "dytanvo/eval/trajectory_io.h"
 #include "dytanvo/input/camera.h"
-#include "dytanvo/input/cow_mask.h"
 #include "dytanvo/input/frames.h"
 #include "dytanvo/odometry.h"
 #include "dytanvo/output/flow_io.h"
@@ -64,55 +63,39 @@ class StopSignals {
 
 const char* signal_name(int s) { return s == SIGINT ? "SIGINT" : s == SIGTERM ? "SIGTERM" : "a signal"; }
 
-struct Weights {
-  weights::WeightStore flow, pose;
-};
+bool kitti_geometry(const RunOptions& o) { return o.dataset == "kitti" || !o.kitti_calib.empty(); }
 
-Weights open_weights(const RunOptions& o) {
-  if (!o.vo_weights.empty()) {
-    if (!o.flow_weights.empty() || !o.pose_weights.empty())
-      throw UsageError("--vo-weights replaces --flow-weights and --pose-weights; give one or the other");
-    auto vo = weights::WeightStore::open(o.vo_weights);
-    return {vo.prefixed("flowNet."), vo.prefixed("flowPoseNet.")};
-  }
-  if (o.flow_weights.empty() || o.pose_weights.empty())
-    throw UsageError("weights: give --flow-weights FILE and --pose-weights FILE, or --vo-weights FILE");
-  return {weights::WeightStore::open(o.flow_weights), weights::WeightStore::open(o.pose_weights)};
+// The library's configuration from the options; the intrinsics resolved as the reference does.
+Config tracker_config(const RunOptions& o) {
+  Config c;
+  c.vo_weights = o.vo_weights;
+  c.flow_weights = o.flow_weights;
+  c.pose_weights = o.pose_weights;
+  c.seg_weights = o.seg_weights;
+  c.midas_weights = o.midas_weights;
+  c.seg_variant = o.seg_variant;
+  const NetworkSize size = parse_size_option(o.size);
+  c.height = size.height;
+  c.width = size.width;
+  c.kitti_geometry = kitti_geometry(o);
+  c.iterations = o.iterations;
+  c.stop_eps = o.stop_eps;
+  c.seg_thresh = o.seg_thresh;
+  c.cow_initial_mask = o.init_mask == "cow";
+  c.seed = o.seed;
+  c.fp16 = o.fp16;
+  c.device = o.device;
+  c.verbose = o.verbose;
+  c.want_flow = o.save_flow;
+  c.want_mask = o.save_mask;
+  c.want_depth = o.save_depth;
+  return c;
 }
 
 Intrinsics choose_intrinsics(const RunOptions& o) {
   if (!o.intrinsics.empty()) return parse_intrinsics_option(o.intrinsics);
   if (!o.kitti_calib.empty()) return read_kitti_calibration(o.kitti_calib);
   return dataset_intrinsics(o.dataset, path_says_15mm(o.images));
-}
-
-bool kitti_geometry(const RunOptions& o) { return o.dataset == "kitti" || !o.kitti_calib.empty(); }
-
-std::vector<float> to_planes(const cv::Mat& hwc) {
-  std::vector<float> planes(size_t(hwc.total()) * hwc.channels());
-  hwc_to_chw(hwc, planes.data());
-  return planes;
-}
-
-std::vector<float> network_frame(const cv::Mat& bgr, const FrameGeometry& geometry) {
-  const cv::Mat net = apply_geometry(bgr, geometry);
-  std::vector<float> planes(size_t(3) * net.total());
-  bgr_to_network_planes(net, planes.data());
-  return planes;
-}
-
-// The camera must fit the frame, in the precision the networks use it in: focal lengths finite and
-// positive as floats, the principal point inside the raw frame (a calibration of another size, or
-// a preset for another camera, is caught here rather than as a wrong trajectory).
-void check_intrinsics_fit(const Intrinsics& k, cv::Size raw) {
-  const float fx = float(k.fx), fy = float(k.fy);
-  char what[160];
-  std::snprintf(what, sizeof what, "intrinsics fx=%g fy=%g cx=%g cy=%g", k.fx, k.fy, k.cx, k.cy);
-  if (!std::isfinite(fx) || !std::isfinite(fy) || fx <= 0 || fy <= 0)
-    throw UsageError(std::string(what) + ": focal lengths must be finite and > 0 in float32");
-  if (!(k.cx >= 0 && k.cx <= raw.width && k.cy >= 0 && k.cy <= raw.height))
-    throw UsageError(std::string(what) + ": the principal point is outside the " + std::to_string(raw.width) + "x" +
-                     std::to_string(raw.height) + " frame (are they for another image size?)");
 }
 
 // --gt read before any device work, its pose count checked against the frames where known.
@@ -151,26 +134,13 @@ void evaluate(const RunOptions& o, GroundTruth gt, const fs::path& dir, const st
               ev.result.kitti.rotation_deg_per_m);
 }
 
-// The options' combinations, checked before anything is opened; returns the pose passes per pair.
-int check_option_combinations(const RunOptions& o) {
-  const bool loop_weights = !o.seg_weights.empty() && !o.midas_weights.empty();
-  const int iterations = o.iterations > 0 ? o.iterations : loop_weights ? 2 : 1;
-  if (iterations > 1 && !loop_weights) {
-    std::string missing = o.seg_weights.empty() ? "--seg-weights" : "";
-    if (o.midas_weights.empty()) missing += std::string(missing.empty() ? "" : " and ") + "--midas-weights";
-    throw UsageError("--iterations " + std::to_string(iterations) + " runs the motion segmentation network between "
-                     "the pose passes; it needs " + missing + " FILE");
-  }
-  if (iterations > 1 && o.fp16)
-    throw UsageError("--fp16 with --iterations " + std::to_string(iterations) + ": the segmentation loop runs in fp32 "
-                     "only (fp16 cost volumes move the flow by tenths of a pixel); drop --fp16");
-  if (o.stop_eps > 0 && iterations == 1) throw UsageError("--stop-eps needs more than one pass (--iterations N > 1)");
-  if (o.save_depth && o.midas_weights.empty()) throw UsageError("--save-depth needs --midas-weights FILE");
+// The options' combinations, checked before anything is opened (the library checks the rest);
+// returns the pose passes per pair.
+int check_option_combinations(const RunOptions& o, const Config& config) {
+  const int iterations = resolve_iterations(config);
   if (o.intrinsics_given && o.intrinsics.empty()) throw UsageError("--intrinsics is empty; expected fx,fy,cx,cy");
   if (o.gt_format_given && o.gt.empty()) throw UsageError("--gt-format " + o.gt_format + " is given without --gt FILE");
   if (o.save_vcn && o.seg_weights.empty()) throw UsageError("--save-vcn needs --seg-weights FILE");
-  if (!o.seg_variant.empty() && o.seg_weights.empty())
-    throw UsageError("--seg-variant " + o.seg_variant + " is given without --seg-weights FILE");
   if (!o.seg_weights.empty() && iterations == 1 && !o.save_vcn)
     std::fprintf(stderr, "dytanvo: warning: --seg-weights is unused at --iterations 1 without --save-vcn (one pose pass, "
                          "no segmentation)\n");
@@ -184,33 +154,45 @@ manifests::SegnetVariant segnet_variant(const RunOptions& o) {
   return o.seg_variant == "kitti" ? manifests::SegnetVariant::Kitti : manifests::SegnetVariant::SceneFlow;
 }
 
-// --save-mask with segmentation: every segmentation pass's probabilities, the final binary mask
-// and the overlay, at the raw size.
-void save_segmentation_masks(const Outputs& out, size_t pair, const SegNetStage& seg, const PairResult& r,
-                             const std::vector<float>& thresholds, const cv::Mat& frame_t) {
-  const std::string stem = flow_file_stem(pair);
-  const cv::Size raw = frame_t.size();
-  std::vector<float> probs;
-  for (int k = 0; k + 1 < r.passes(); ++k) {
-    probs = seg.probabilities(k);
-    write_npy_float32((out.dir / "mask" / (stem + "_iter" + std::to_string(k + 1) + "_prob.npy")).string(),
-                      probs.data(), {raw.height, raw.width});
-  }
-  if (probs.empty()) return;
-  const cv::Mat binary = binary_mask_from_probabilities(probs.data(), raw, thresholds[r.passes() - 2]);
-  write_mask_png((out.dir / "mask" / (stem + ".png")).string(), binary);
-  write_mask_overlay_png((out.dir / "mask" / (stem + "_overlay.png")).string(), frame_t, binary);
+cv::Mat mat_of(const Array& a) {
+  return cv::Mat(int(a.shape[0]), int(a.shape[1]), CV_32FC(a.shape.size() > 2 ? int(a.shape[2]) : 1),
+                 const_cast<float*>(a.data.data()));
 }
 
+// --save-mask with segmentation: every segmentation pass's probabilities, the final binary mask
+// and the overlay, at the raw size.
+void save_segmentation_masks(const Outputs& out, size_t pair, const TrackResult& r, const cv::Mat& frame_t) {
+  const std::string stem = flow_file_stem(pair);
+  const auto& probs = r.mask_probabilities;
+  for (int64_t k = 0; k < probs.shape[0]; ++k)
+    write_npy_float32((out.dir / "mask" / (stem + "_iter" + std::to_string(k + 1) + "_prob.npy")).string(),
+                      probs.data.data() + k * probs.shape[1] * probs.shape[2], {probs.shape[1], probs.shape[2]});
+  write_mask_png((out.dir / "mask" / (stem + ".png")).string(), mat_of(r.mask));
+  write_mask_overlay_png((out.dir / "mask" / (stem + "_overlay.png")).string(), frame_t, mat_of(r.mask));
+}
+
+void print_memory_plan(Tracker& tracker, const std::optional<VcnEstimator>& vcn) {
+  Odometry& vo = TrackerInternals::odometry(tracker);
+  if (const SegNetStage* seg = TrackerInternals::segmentation(tracker))
+    std::fprintf(stderr, "dytanvo: segmentation at %dx%d: %.2f GMAC VCN + %.2f GMAC MiDaS per pair, %.2f GMAC head per "
+                         "pass\n", seg->segnet_size().height, seg->segnet_size().width, seg->vcn_macs() * 1e-9,
+                 seg->midas_macs() * 1e-9, seg->head_macs() * 1e-9);
+  if (vcn)
+    std::fprintf(stderr, "dytanvo: VCN at %dx%d: weights %.1f MiB, arena %.1f MiB, %.2f GMAC per pair\n", vcn->size().height,
+                 vcn->size().width, vcn->weight_bytes() / 1048576.0, vcn->arena_bytes() / 1048576.0, vcn->macs() * 1e-9);
+  std::fprintf(stderr,
+               "dytanvo: arena %.1f MiB, scratch %.1f MiB, weights %.1f MiB, %.2f GMAC matching + %.2f GMAC per pose pass\n",
+               vo.arena_bytes() / 1048576.0, vo.scratch_bytes() / 1048576.0, vo.weight_bytes() / 1048576.0,
+               vo.matcher_macs() * 1e-9, vo.pose_macs() * 1e-9);
+}
+
+ImageView view_of(const cv::Mat& bgr) { return {bgr.data, bgr.cols, bgr.rows, bgr.step}; }
+
 int run_sequence(const RunOptions& o) {
-  const NetworkSize size = parse_size_option(o.size);
-  const int iterations = check_option_combinations(o);
+  Config config = tracker_config(o);
+  const int iterations = check_option_combinations(o, config);
   const bool loop = iterations > 1;
-  std::optional<weights::WeightStore> midas_weights, seg_weights;
-  if (o.save_depth || loop) midas_weights = weights::WeightStore::open(o.midas_weights);
-  if (o.save_vcn || loop) seg_weights = weights::WeightStore::open(o.seg_weights);
-  Weights w = open_weights(o);
-  const Intrinsics intrinsics = choose_intrinsics(o);
+  config.intrinsics = choose_intrinsics(o);
   FrameSource frames = FrameSource::open(o.images);
   if (!frames.case_skipped().empty())
     std::fprintf(stderr, "dytanvo: warning: %zu file(s) in --images %s skipped for an upper-case extension (as the "
@@ -218,59 +200,28 @@ int run_sequence(const RunOptions& o) {
                  frames.case_skipped()[0].c_str());
   Frame frame;
   if (!frames.next(frame)) throw UsageError("--images " + o.images + ": no frames");
-  const FrameGeometry geometry = plan_geometry(frame.bgr.size(), size, kitti_geometry(o));
-  check_intrinsics_fit(intrinsics, frame.bgr.size());
+  check_intrinsics_fit(config.intrinsics, frame.bgr.size());
   const std::optional<GroundTruth> gt = read_gt_up_front(o, frames.frame_count());
-  Outputs out = open_outputs(o);  // created and writable before any device work
-
-  rt::ContextOptions co;
-  co.device = o.device;
-  co.verbose = o.verbose;
-  rt::Context ctx(co);
-  OdometryConfig config;
-  config.height = size.height;
-  config.width = size.width;
-  config.iterations = iterations;
-  config.stop_eps = o.stop_eps;
-  config.seg_thresh = o.seg_thresh;
+  // --save-vcn at one pass runs the VCN on its own: its checkpoint is read up front too.
+  std::optional<weights::WeightStore> vcn_weights;
+  if (o.save_vcn && !loop) vcn_weights = weights::WeightStore::open(o.seg_weights);
+  config.frame_width = frame.bgr.cols;
+  config.frame_height = frame.bgr.rows;
   config.profile = o.profile;
-  config.keep_flow = o.save_flow;
-  config.fp16 = o.fp16;
-  std::unique_ptr<SegNetStage> stage;
-  if (loop) stage = std::make_unique<SegNetStage>(*seg_weights, *midas_weights,
-                                                  SegNetStage::Config{geometry, intrinsics, segnet_variant(o)});
-  SegNetStage* seg = stage.get();
-  Odometry vo(ctx, w.flow, w.pose, config, std::move(stage));
-  const std::vector<float> thresholds = threshold_schedule(o.seg_thresh, iterations);
-  // Without the loop, --save-depth and --save-vcn run MiDaS and the VCN on their own.
-  std::optional<DepthEstimator> depth;
-  if (midas_weights && !loop) depth.emplace(ctx, *midas_weights, frame.bgr.size(), o.fp16);
-  std::optional<VcnEstimator> vcn;
-  if (seg_weights && !loop) vcn.emplace(ctx, *seg_weights, segnet_variant(o), frame.bgr.size());
-  if (seg && o.verbose)
-    std::fprintf(stderr, "dytanvo: segmentation at %dx%d: %.2f GMAC VCN + %.2f GMAC MiDaS per pair, %.2f GMAC head per "
-                         "pass\n", seg->segnet_size().height, seg->segnet_size().width, seg->vcn_macs() * 1e-9,
-                 seg->midas_macs() * 1e-9, seg->head_macs() * 1e-9);
-  if (vcn && o.verbose)
-    std::fprintf(stderr, "dytanvo: VCN at %dx%d: weights %.1f MiB, arena %.1f MiB, %.2f GMAC per pair\n", vcn->size().height,
-                 vcn->size().width, vcn->weight_bytes() / 1048576.0, vcn->arena_bytes() / 1048576.0, vcn->macs() * 1e-9);
-  if (depth && o.verbose)
-    std::fprintf(stderr, "dytanvo: MiDaS at %dx%d: weights %.1f MiB, arena %.1f MiB, %.2f GMAC per frame\n", depth->height(),
-                 depth->width(), depth->weight_bytes() / 1048576.0, depth->arena_bytes() / 1048576.0, depth->macs() * 1e-9);
-  if (o.verbose)
-    std::fprintf(stderr,
-                 "dytanvo: arena %.1f MiB, scratch %.1f MiB, weights %.1f MiB, %.2f GMAC matching + %.2f GMAC per pose pass\n",
-                 vo.arena_bytes() / 1048576.0, vo.scratch_bytes() / 1048576.0, vo.weight_bytes() / 1048576.0, vo.matcher_macs() * 1e-9,
-                 vo.pose_macs() * 1e-9);
-  vo.set_intrinsics(to_planes(network_intrinsics_layer(intrinsics, geometry)));
+  Tracker tracker(config);  // checkpoints read, device programs planned
+  Outputs out = open_outputs(o);
 
-  const int h = vo.flow_height(), wd = vo.flow_width();
-  LegacyRandomState rng(o.seed);
+  std::optional<VcnEstimator> vcn;
+  if (vcn_weights) vcn.emplace(TrackerInternals::context(tracker), *vcn_weights, segnet_variant(o), frame.bgr.size());
+  if (o.verbose) print_memory_plan(tracker, vcn);
+  Odometry& vo = TrackerInternals::odometry(tracker);
+  const SegNetStage* seg = TrackerInternals::segmentation(tracker);
+
   RunProfile profile;
   Progress progress(!o.quiet, frames.frame_count());
   std::vector<Motion> motions;
   auto t0 = Clock::now();
-  vo.begin(network_frame(frame.bgr, geometry));
+  tracker.track(view_of(frame.bgr));
   cv::Mat frame_t = frame.bgr;  // the first frame of the next pair
   profile.add("first frame (host + device)", ms_since(t0));
   int status = 0;
@@ -279,38 +230,25 @@ int run_sequence(const RunOptions& o) {
     while ((o.max_frames == 0 || motions.size() + 1 < size_t(o.max_frames)) && !StopSignals::received() &&
            frames.next(frame)) {
       t0 = Clock::now();
-      const auto input = network_frame(frame.bgr, geometry);
-      const cv::Mat mask = o.init_mask == "cow" ? cow_mask(h, wd, rng) : cv::Mat::zeros(h, wd, CV_32F);
-      const std::vector<float> mask_plane(mask.ptr<float>(), mask.ptr<float>() + size_t(h) * wd);
-      profile.add("host: decode + preprocess", ms_since(t0));
-      if (seg) seg->set_frames(frame_t, frame.bgr);
-      t0 = Clock::now();
-      const PairResult r = vo.step(input, mask_plane);
-      profile.add("device pair (wall)", ms_since(t0));
+      const TrackResult r = tracker.track(view_of(frame.bgr));
+      profile.add("pair (wall: host + device)", ms_since(t0));
       for (const auto& s : vo.stage_times()) profile.add("device: " + s.name, s.ms);
       profile.add_pair_dispatches(vo.dispatch_times());
-      for (float v : r.motion)
-        if (!std::isfinite(v))
-          throw std::runtime_error("pair " + std::to_string(motions.size()) + " gave a non-finite motion (NaN or Inf); "
-                                   "not written");
       motions.push_back(Motion(Eigen::Map<const Eigen::Matrix<float, 6, 1>>(r.motion.data())));
-      write_motion_line(out.motions, r.motion);
+      write_motion_line(out.motions, {r.motion.begin(), r.motion.end()});
       const size_t pair = motions.size() - 1;
-      save_pair_files(out, pair, r, mask, h, wd, /*mask_png=*/!seg);
-      if (seg && o.save_mask) save_segmentation_masks(out, pair, *seg, r, thresholds, frame_t);
+      const PairResult& pr = TrackerInternals::last_pair(tracker);
+      save_pair_files(out, pair, pr, r.mask.empty() || seg ? cv::Mat() : mat_of(r.mask), vo.flow_height(),
+                      vo.flow_width(), /*mask_png=*/!seg);
+      if (seg && o.save_mask) save_segmentation_masks(out, pair, r, frame_t);
       if (seg && o.save_vcn) save_vcn_file(out, pair, seg->vcn_result(), seg->segnet_size());
-      if (seg && o.save_depth) save_depth_files(out, pair, seg->depth(), kMidasHeight, seg->depth_width());
-      if (out.passes) write_passes_line(*out.passes, r.passes());
+      if (o.save_depth) save_depth_files(out, pair, r.depth.data, int(r.depth.shape[0]), int(r.depth.shape[1]));
+      if (out.passes) write_passes_line(*out.passes, pr.passes());
       if (vcn) {
         t0 = Clock::now();
         vcn->run(frame_t, frame.bgr);
-        save_vcn_file(out, motions.size() - 1, vcn->read(), vcn->size());
+        save_vcn_file(out, pair, vcn->read(), vcn->size());
         profile.add("VCN (device + write)", ms_since(t0));
-      }
-      if (depth) {
-        t0 = Clock::now();
-        save_depth_files(out, motions.size() - 1, depth->estimate(frame_t), depth->height(), depth->width());
-        profile.add("depth (MiDaS, device + write)", ms_since(t0));
       }
       frame_t = frame.bgr;
       progress.update(motions.size());
@@ -350,6 +288,9 @@ int run_sequence(const RunOptions& o) {
 int run(const RunOptions& options) {
   try {
     return run_sequence(options);
+  } catch (const Error& e) {
+    std::fprintf(stderr, "dytanvo: %s\n", e.what());
+    return e.kind() == Error::Kind::Configuration ? 2 : 1;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "dytanvo: %s\n", e.what());
     return dynamic_cast<const UsageError*>(&e) ? 2 : 1;

@@ -7,3 +7,5 @@ add_library(dytanvo_input STATIC camera.cpp cow_mask.cpp frame_geometry.cpp fram
 target_include_directories(dytanvo_input PUBLIC ${PROJECT_SOURCE_DIR})
 target_include_directories(dytanvo_input SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})
 target_link_libraries(dytanvo_input PUBLIC opencv_core opencv_imgproc opencv_imgcodecs opencv_videoio)
+# Intrinsics is the public API's type (include/dytanvo/dytanvo.h).
+target_include_directories(dytanvo_input PUBLIC ${PROJECT_SOURCE_DIR}/include)

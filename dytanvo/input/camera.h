@@ -9,17 +9,13 @@
 
 #include <opencv2/core.hpp>
 
+#include "dytanvo/dytanvo.h"
 #include "dytanvo/input/frame_geometry.h"
 
 namespace dytanvo {
 
 
-struct Intrinsics {
-  double fx = 0, fy = 0, cx = 0, cy = 0;
-  // Stereo baseline (metres): only the segmentation network reads it. The KITTI preset has
-  // none; it must then come from a calib file.
-  std::optional<double> baseline;
-};
+// Intrinsics (fx, fy, cx, cy, optional stereo baseline) is the public API's type.
 
 // Preset names accepted on the command line, in the reference's precedence order.
 const std::vector<std::string>& dataset_preset_names();  // kitti airdos tartanair ...

@@ -279,7 +279,7 @@ def check_profile(binary, fixture, frames, intr, work):
                              os.path.join(fixture, "vonet.safetensors"), "--init-mask", "none", "--profile",
                              "--out", os.path.join(work, "run_profile")])
     check(code == 0, "dytanvo run --profile exits 0\n" + log)
-    wall = re.search(r"^device pair \(wall\)\s+([\d.]+)\s+[\d.]+\s+[\d.]+\s+(\d+)$", log, re.M)
+    wall = re.search(r"^pair \(wall: host \+ device\)\s+([\d.]+)\s+[\d.]+\s+[\d.]+\s+(\d+)$", log, re.M)
     timed = wall is not None and wall.group(2) == "3"
     check(timed, "--profile times 3 pairs" + ("" if timed else ":\n" + log[-2000:]))
     check("(median device time per frame pair)" in log, "--profile's dispatch table is per frame pair")

@@ -1,0 +1,36 @@
+// What the `dytanvo` command reaches beside the public API (include/dytanvo/dytanvo.h): the
+// device programs of a Tracker for --profile, --verbose and --save-vcn. Not installed.
+#pragma once
+
+#include <opencv2/core.hpp>
+
+#include "dytanvo/dytanvo.h"
+#include "dytanvo/input/camera.h"
+#include "dytanvo/input/frame_geometry.h"
+#include "dytanvo/odometry.h"
+#include "dytanvo/segnet_stage.h"
+#include "runtime/context.h"
+#include "runtime/weights/weight_store.h"
+
+namespace dytanvo {
+
+// The configuration checks that do not need a frame, in the command's words; returns the pose
+// passes per pair. Throws Error(Configuration).
+int resolve_iterations(const Config& config);
+// The camera must fit the frame in the precision the networks use: focal lengths finite and
+// positive as floats, the principal point inside the raw frame. Throws Error(Configuration).
+void check_intrinsics_fit(const Intrinsics& k, cv::Size raw);
+
+struct TrackerInternals {
+  // The programs are planned for frames of `raw` size (a no-op when they already are).
+  static void plan(Tracker& t, cv::Size raw);
+  static rt::Context& context(Tracker& t);
+  static Odometry& odometry(Tracker& t);         // after plan()
+  static SegNetStage* segmentation(Tracker& t);  // null without the loop
+  static const weights::WeightStore* seg_weights(Tracker& t);  // null when not given
+  static const FrameGeometry& geometry(Tracker& t);
+  static const PairResult& last_pair(Tracker& t);
+  static const std::vector<float>& thresholds(Tracker& t);
+};
+
+}  // namespace dytanvo
