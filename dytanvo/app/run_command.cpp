@@ -221,6 +221,7 @@ int run_sequence(const RunOptions& o) {
   const FrameGeometry geometry = plan_geometry(frame.bgr.size(), size, kitti_geometry(o));
   check_intrinsics_fit(intrinsics, frame.bgr.size());
   const std::optional<GroundTruth> gt = read_gt_up_front(o, frames.frame_count());
+  const FrameTimes times = FrameTimes::choose(o, frames);
   Outputs out = open_outputs(o);  // created and writable before any device work
 
   rt::ContextOptions co;
@@ -334,7 +335,7 @@ int run_sequence(const RunOptions& o) {
                  signal_name(stopped_by), motions.size(), o.gt.empty() ? "" : " and metrics", out.dir.c_str());
     status = 128 + stopped_by;
   }
-  write_trajectories(out.dir, motions);
+  write_trajectories(out.dir, motions, times, o.camera_frame);
   if ((status == 0 || stopped_by) && gt && !motions.empty()) evaluate(o, *gt, out.dir, motions, stopped_by != 0);
   if (o.profile) {
     profile.print();

@@ -21,12 +21,14 @@ struct RunOptions {
   bool save_flow = false, save_mask = false, save_depth = false, save_vcn = false;
   std::string seg_variant;  // "sf" or "kitti"; empty: from the --seg-weights path, as the reference
   std::string gt, gt_format = "tartanair";
+  std::string timestamps, timestamps_unit = "s";  // per-frame times of the TUM files; unit s, ms, us or ns
+  bool camera_frame = false;  // also the trajectories in the camera frame (x right, y down, z forward)
   bool profile = false, verbose = false, quiet = false;
   bool fp16 = false;  // fp16 storage of every tensor
   std::string device;
   int max_frames = 0;  // 0: all
   // Options the user typed (a default or an empty value is not the same as no option).
-  bool intrinsics_given = false, gt_format_given = false;
+  bool intrinsics_given = false, gt_format_given = false, timestamps_unit_given = false;
 };
 
 // A mistake in the options (exit code 2), as opposed to a failure while running (1).

@@ -25,7 +25,8 @@ bool is_pair_file(const fs::path& p) {
 // An earlier run's results in `dir` (the files this command writes, nothing else), so that a
 // reused --out never mixes them with the new ones.
 void remove_earlier_results(const fs::path& dir) {
-  for (const char* file : {"motions.txt", "trajectory.txt", "trajectory_tum.txt", "trajectory_aligned.txt",
+  for (const char* file : {"motions.txt", "trajectory.txt", "trajectory_tum.txt", "trajectory_kitti.txt",
+                           "trajectory_camera.txt", "trajectory_camera_tum.txt", "trajectory_aligned.txt",
                            "trajectory.png", "metrics.json", "passes.txt"})
     fs::remove(dir / file);
   for (const char* sub : {"flow", "mask", "depth", "vcn"}) {
@@ -104,10 +105,16 @@ void save_vcn_file(const Outputs& out, size_t pair, const VcnEstimator::Result& 
                      {"dc_unc", {h, w}, r.dc_unc.data()}});
 }
 
-void write_trajectories(const fs::path& dir, const std::vector<Motion>& motions) {
-  const auto poses = compose_trajectory(motions);
+void write_trajectories(const fs::path& dir, const std::vector<Motion>& motions, const FrameTimes& times,
+                        bool camera_frame) {
+  const std::vector<PoseQuat> poses = compose_trajectory(motions);
+  const std::vector<Eigen::Matrix4d> camera_poses = camera_frame_transforms(poses);
   write_tartan_air_poses(dir / "trajectory.txt", poses);
-  write_tum_poses(dir / "trajectory_tum.txt", poses);
+  write_kitti_poses(dir / "trajectory_kitti.txt", camera_poses);
+  if (camera_frame) write_tartan_air_poses(dir / "trajectory_camera.txt", transforms_to_poses(camera_poses));
+  const std::vector<double> seconds = times.first(poses.size());
+  write_tum_poses(dir / "trajectory_tum.txt", poses, seconds);
+  if (camera_frame) write_tum_poses(dir / "trajectory_camera_tum.txt", transforms_to_poses(camera_poses), seconds);
 }
 
 }  // namespace dytanvo::app

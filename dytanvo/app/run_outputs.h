@@ -9,6 +9,7 @@
 
 #include <opencv2/core.hpp>
 
+#include "dytanvo/app/frame_times.h"
 #include "dytanvo/app/run_options.h"
 #include "dytanvo/eval/geometry.h"
 #include "dytanvo/odometry.h"
@@ -37,7 +38,10 @@ void save_pair_files(const Outputs& out, size_t pair, const PairResult& r, const
 void save_depth_files(const Outputs& out, size_t pair, const std::vector<float>& depth, int h, int w);
 // vcn/NNNNNN.npz: flow (2, h/4, w/4), oor (h/4, w/4), dchange and dc_unc (h, w).
 void save_vcn_file(const Outputs& out, size_t pair, const VcnEstimator::Result& r, cv::Size size);
-// trajectory.txt (TartanAir) and trajectory_tum.txt.
-void write_trajectories(const std::filesystem::path& dir, const std::vector<Motion>& motions);
+// trajectory.txt (TartanAir, NED), trajectory_kitti.txt (3x4 camera-frame matrices) and
+// trajectory_tum.txt; with `camera_frame` also trajectory_camera.txt and trajectory_camera_tum.txt.
+// The TUM files' times come from `times`; UsageError (after the other files) when it has too few.
+void write_trajectories(const std::filesystem::path& dir, const std::vector<Motion>& motions, const FrameTimes& times,
+                        bool camera_frame);
 
 }  // namespace dytanvo::app

@@ -136,6 +136,13 @@ Eigen::Matrix4d ned_to_camera(const Eigen::Matrix4d& ned_pose) {
   return Q.transpose() * ned_pose * Q;
 }
 
+std::vector<Eigen::Matrix4d> camera_frame_transforms(const std::vector<PoseQuat>& ned_poses) {
+  std::vector<Eigen::Matrix4d> transforms;
+  transforms.reserve(ned_poses.size());
+  for (const PoseQuat& pose : ned_poses) transforms.push_back(ned_to_camera(pose_to_transform(pose)));
+  return transforms;
+}
+
 std::vector<PoseQuat> compose_trajectory(const std::vector<Motion>& motions) {
   std::vector<Eigen::Matrix4d> poses{Eigen::Matrix4d::Identity()};
   poses.reserve(motions.size() + 1);

@@ -59,6 +59,8 @@ Eigen::Matrix4d camera_frame_change();
 // the NED body convention (x forward, y right, z down) the pose network predicts, and back.
 Eigen::Matrix4d camera_to_ned(const Eigen::Matrix4d& camera_pose);
 Eigen::Matrix4d ned_to_camera(const Eigen::Matrix4d& ned_pose);
+// ned_to_camera of every pose: the camera-to-world matrices KITTI's pose files hold.
+std::vector<Eigen::Matrix4d> camera_frame_transforms(const std::vector<PoseQuat>& ned_poses);
 
 // §10 motion_ses2pose_quats: P_0 = I, P_{i+1} = P_i·se2SE(m_i); M motions give M+1 poses.
 std::vector<PoseQuat> compose_trajectory(const std::vector<Motion>& motions);

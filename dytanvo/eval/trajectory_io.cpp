@@ -1,6 +1,7 @@
 #include "dytanvo/eval/trajectory_io.h"
 
 #include <charconv>
+#include <cmath>
 #include <cstdio>
 #include <fstream>
 #include <sstream>
@@ -39,6 +40,23 @@ std::vector<std::string_view> split_whitespace(std::string_view text) {
 }
 
 std::string_view strip_comment(std::string_view line) { return line.substr(0, line.find('#')); }
+
+// Calls `on_line(tokens, line_number)` for every data line of `file` (numpy.loadtxt's conventions:
+// '#' comments and blank lines skipped); a missing file or one without data lines is an error.
+template <typename OnLine>
+void for_each_data_line(const std::filesystem::path& file, std::string_view expected_what, OnLine on_line) {
+  std::ifstream in(file, std::ios::binary);
+  if (!in) throw TrajectoryFileError(file, 0, "cannot open file (expected " + std::string(expected_what) + ")");
+  std::string line;
+  bool any = false;
+  for (std::size_t line_number = 1; std::getline(in, line); ++line_number) {
+    const std::vector<std::string_view> tokens = split_whitespace(strip_comment(line));
+    if (tokens.empty()) continue;
+    on_line(tokens, line_number);
+    any = true;
+  }
+  if (!any) throw TrajectoryFileError(file, 0, "no data lines (expected " + std::string(expected_what) + ")");
+}
 
 std::ofstream open_for_writing(const std::filesystem::path& file) {
   std::ofstream out(file, std::ios::binary);
@@ -117,13 +135,8 @@ TrajectoryFileError::TrajectoryFileError(const std::filesystem::path& file, std:
 
 NumericTable read_numeric_table(const std::filesystem::path& file, std::optional<std::size_t> expected_columns,
                               std::string_view expected_what) {
-  std::ifstream in(file, std::ios::binary);
-  if (!in) throw TrajectoryFileError(file, 0, "cannot open file (expected " + std::string(expected_what) + ")");
   NumericTable table;
-  std::string line;
-  for (std::size_t line_number = 1; std::getline(in, line); ++line_number) {
-    const std::vector<std::string_view> tokens = split_whitespace(strip_comment(line));
-    if (tokens.empty()) continue;
+  for_each_data_line(file, expected_what, [&](const std::vector<std::string_view>& tokens, std::size_t line_number) {
     if (!expected_columns) expected_columns = tokens.size();
     if (tokens.size() != *expected_columns)
       throw TrajectoryFileError(file, line_number,
@@ -140,8 +153,7 @@ NumericTable read_numeric_table(const std::filesystem::path& file, std::optional
     }
     table.rows.push_back(std::move(row));
     table.line_numbers.push_back(line_number);
-  }
-  if (table.rows.empty()) throw TrajectoryFileError(file, 0, "no data lines (expected " + std::string(expected_what) + ")");
+  });
   return table;
 }
 
@@ -188,6 +200,27 @@ std::vector<Motion> read_motions(const std::filesystem::path& file) {
     motions.push_back(m);
   }
   return motions;
+}
+
+std::vector<double> read_timestamps(const std::filesystem::path& file, double units_per_second) {
+  std::vector<double> seconds;
+  for_each_data_line(file, "a timestamp in the first column",
+                     [&](const std::vector<std::string_view>& tokens, std::size_t line_number) {
+    // Up to a comma too: EuRoC's cam0/data.csv is `timestamp [ns],filename`.
+    const std::string first(tokens[0].substr(0, tokens[0].find(',')));
+    const std::optional<double> value = parse_number(first);
+    if (!value)
+      throw TrajectoryFileError(file, line_number, "'" + first + "' is not a number (expected a timestamp in the "
+                                                   "first column)");
+    if (!std::isfinite(*value)) throw TrajectoryFileError(file, line_number, "timestamp '" + first + "' is not finite");
+    const double t = *value / units_per_second;
+    // Compared after the conversion: two times that round to one double would be one time in the output.
+    if (!seconds.empty() && !(t > seconds.back()))
+      throw TrajectoryFileError(file, line_number, "timestamp " + first + " is not later than the one before it; "
+                                                   "timestamps must increase strictly");
+    seconds.push_back(t);
+  });
+  return seconds;
 }
 
 GroundTruth read_ground_truth(const std::filesystem::path& file, GtFormat format) {

@@ -60,6 +60,11 @@ GroundTruth read_ground_truth(const std::filesystem::path& file, GtFormat format
 std::vector<PoseQuat> read_tartan_air_poses(const std::filesystem::path& file);
 std::vector<Eigen::Matrix4d> read_kitti_poses(const std::filesystem::path& file);  // as stored, no frame change
 std::vector<Motion> read_motions(const std::filesystem::path& file);              // `tx ty tz rx ry rz`
+// One timestamp per data line, its first column up to a blank or a comma (KITTI times.txt, TUM
+// rgb.txt, EuRoC's data.csv; the columns after it, such as file names, are ignored), divided by
+// `units_per_second` (1e9 for EuRoC's nanoseconds). Every time must be finite and later than the
+// one before.
+std::vector<double> read_timestamps(const std::filesystem::path& file, double units_per_second = 1);
 
 // `tx ty tz qx qy qz qw` per line.
 void write_tartan_air_poses(const std::filesystem::path& file, const std::vector<PoseQuat>& poses);

@@ -174,6 +174,13 @@ std::optional<std::size_t> FrameSource::frame_count() const {
   return state_->files.size();
 }
 
+std::optional<double> FrameSource::frames_per_second() const {
+  if (!state_->is_video) return std::nullopt;
+  const double fps = state_->video.get(cv::CAP_PROP_FPS);
+  if (!std::isfinite(fps) || fps <= 0) return std::nullopt;
+  return fps;
+}
+
 bool FrameSource::next(Frame& out) {
   State& s = *state_;
   cv::Mat img;

@@ -44,6 +44,9 @@ class FrameSource {
   // Next frame in order; false at the end. Every frame must have the first frame's size.
   bool next(Frame& out);
   std::optional<std::size_t> frame_count() const;  // known for folders only
+  // A video's frame rate as its container states it (CAP_PROP_FPS); none for a folder, or a video
+  // that states none.
+  std::optional<double> frames_per_second() const;
   // A folder's files skipped only for the case of their extension (a.PNG, b.Jpg): the reference's
   // loaders skip them too, so they are left out, but the user should hear of it.
   const std::vector<std::string>& case_skipped() const;

@@ -133,6 +133,19 @@ TEST(Motion, CameraToNedAndBack) {
   EXPECT_LT((ned_to_camera(N) - A).cwiseAbs().maxCoeff(), 1e-15);
 }
 
+TEST(Trajectory, CameraFrameTransformsReexpressEveryPose) {
+  std::vector<Motion> motions(2);
+  motions[0] << 2, 0, 0, 0, 0, 0;  // NED x: forward
+  motions[1] << 0, 1, 0.5, 0.1, -0.2, 0.3;
+  const std::vector<PoseQuat> poses = compose_trajectory(motions);
+  const std::vector<Eigen::Matrix4d> camera = camera_frame_transforms(poses);
+  ASSERT_EQ(camera.size(), 3u);
+  EXPECT_EQ(camera[0], Eigen::Matrix4d::Identity());
+  EXPECT_EQ(Eigen::Vector3d(camera[1].topRightCorner<3, 1>()), Eigen::Vector3d(0, 0, 2));  // camera z: forward
+  for (std::size_t i = 0; i < poses.size(); ++i)
+    EXPECT_LT((camera_to_ned(camera[i]) - pose_to_transform(poses[i])).cwiseAbs().maxCoeff(), 1e-15) << "pose " << i;
+}
+
 TEST(Trajectory, ComposeStartsAtIdentityAndMultipliesOnTheRight) {
   std::vector<Motion> motions(3);
   motions[0] << 1, 0, 0, 0, 0, static_cast<float>(kPi / 2);

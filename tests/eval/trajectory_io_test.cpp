@@ -170,6 +170,68 @@ TEST(Writers, KittiRoundTrip) {
   EXPECT_EQ(read_kitti_poses(dir / "00.txt"), poses);
 }
 
+TEST(Writers, KittiFileOfTheCameraFrameReadsBackAsTheNedTrajectory) {
+  const auto dir = scratchDir();
+  const std::vector<PoseQuat> ned = read_tartan_air_poses(fixture("circle_gt.txt"));
+  write_kitti_poses(dir / "trajectory_kitti.txt", camera_frame_transforms(ned));
+  const GroundTruth back = read_ground_truth(dir / "trajectory_kitti.txt", GtFormat::Kitti);
+  ASSERT_EQ(back.poses.size(), ned.size());
+  for (std::size_t i = 0; i < ned.size(); ++i)
+    EXPECT_LT((pose_to_transform(back.poses[i]) - pose_to_transform(ned[i])).cwiseAbs().maxCoeff(), 1e-12) << i;
+}
+
+TEST(Timestamps, FirstColumnOnlySkippingCommentsAndBlankLines) {
+  const auto dir = scratchDir();
+  // TUM's rgb.txt: a header, then `timestamp filename`.
+  writeText(dir / "rgb.txt", "# color images\n# timestamp filename\n\n1305031102.175304 rgb/1305031102.175304.png\n"
+                             "  1305031102.211214\trgb/1305031102.211214.png  # late\r\n+1305031102.243211\n");
+  EXPECT_EQ(read_timestamps(dir / "rgb.txt"), (std::vector<double>{1305031102.175304, 1305031102.211214, 1305031102.243211}));
+}
+
+TEST(Timestamps, DividedByTheUnitsPerSecond) {
+  const auto dir = scratchDir();
+  writeText(dir / "data.csv", "#timestamp [ns],filename\n1403636579758555392,1403636579758555392.png\n"
+                              "1403636579808555520,1403636579808555520.png\n");
+  const std::vector<double> ns = read_timestamps(dir / "data.csv", 1e9);
+  ASSERT_EQ(ns.size(), 2u);
+  EXPECT_EQ(ns[0], 1403636579758555392.0 / 1e9);
+  EXPECT_NEAR(ns[1] - ns[0], 0.05, 1e-6);
+  writeText(dir / "ms.txt", "0\n33\n66.5\n");
+  EXPECT_EQ(read_timestamps(dir / "ms.txt", 1e3), (std::vector<double>{0, 0.033, 0.0665}));
+}
+
+TEST(Timestamps, NonNumberNamesTheLine) {
+  const auto dir = scratchDir();
+  writeText(dir / "times.txt", "0.0\n# comment\nrgb/1.png 0.1\n");
+  const auto e = expectFileError([&] { read_timestamps(dir / "times.txt"); });
+  EXPECT_EQ(e.line(), 3u);
+  EXPECT_THAT(e.what(), HasSubstr("times.txt:3"));
+  EXPECT_THAT(e.what(), HasSubstr("'rgb/1.png' is not a number"));
+}
+
+TEST(Timestamps, MustIncreaseStrictly) {
+  const auto dir = scratchDir();
+  writeText(dir / "same.txt", "0\n1\n1\n");
+  const auto same = expectFileError([&] { read_timestamps(dir / "same.txt"); });
+  EXPECT_EQ(same.line(), 3u);
+  EXPECT_THAT(same.what(), HasSubstr("increase strictly"));
+  writeText(dir / "back.txt", "5\n4\n");
+  EXPECT_EQ(expectFileError([&] { read_timestamps(dir / "back.txt"); }).line(), 2u);
+}
+
+TEST(Timestamps, NanInfAndEmptyFilesAreErrors) {
+  const auto dir = scratchDir();
+  for (const char* bad : {"nan", "inf", "-inf"}) {
+    writeText(dir / "t.txt", std::string("0\n") + bad + "\n");
+    const auto e = expectFileError([&] { read_timestamps(dir / "t.txt"); });
+    EXPECT_EQ(e.line(), 2u) << bad;
+    EXPECT_THAT(e.what(), HasSubstr("is not finite")) << bad;
+  }
+  writeText(dir / "empty.txt", "# no frames\n\n");
+  EXPECT_THAT(expectFileError([&] { read_timestamps(dir / "empty.txt"); }).what(), HasSubstr("no data lines"));
+  EXPECT_THAT(expectFileError([] { read_timestamps("/nonexistent/times.txt"); }).what(), HasSubstr("cannot open"));
+}
+
 TEST(Writers, UnwritablePathIsAnError) {
   EXPECT_THROW(write_motions("/nonexistent/dir/motions.txt", {}), TrajectoryFileError);
 }

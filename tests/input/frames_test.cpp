@@ -263,6 +263,19 @@ TEST(FramePairs, ReadsAVideo) {
   EXPECT_EQ(count, 4);
 }
 
+TEST(FrameSource, FrameRateOfAVideoOnly) {
+  const auto dir = test::scratch_dir("video_fps");
+  const std::string path = (dir / "clip.avi").string();
+  // FFmpeg's writer keeps a fractional rate (OpenCV's own MJPEG writer rounds it to 8).
+  cv::VideoWriter writer(path, cv::CAP_FFMPEG, cv::VideoWriter::fourcc('M', 'J', 'P', 'G'), 7.5, {64, 48});
+  if (!writer.isOpened()) GTEST_SKIP() << "no FFmpeg MJPEG writer in this OpenCV build";
+  for (int i = 0; i < 3; ++i) writer.write(test_frame(64, 48, i));
+  writer.release();
+  EXPECT_EQ(FrameSource::open(path).frames_per_second(), 7.5);
+  cv::imwrite((dir / "0.png").string(), test_frame(24, 16, 0));
+  EXPECT_FALSE(FrameSource::open(dir.string()).frames_per_second().has_value());
+}
+
 TEST(FramePairs, UnopenableVideoIsAnError) {
   const auto dir = test::scratch_dir("badvideo");
   std::ofstream(dir / "clip.mp4") << "garbage";
