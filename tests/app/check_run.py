@@ -3,7 +3,8 @@ network fixtures: the legacy-format bare-key flownet.pkl and the zip-format `mod
 must reproduce the reference motion and flow; the combined vonet file must give the same result;
 --fp16 must stay within fp16's accuracy; --profile must report per-pair medians;
 bad input must fail with a clear message and a non-zero exit; SIGINT / SIGTERM must stop the run
-after the pair in progress with everything computed so far written.
+after the pair in progress with everything computed so far written; the KITTI, camera-frame and
+timestamped trajectory files must hold the NED trajectory re-expressed and the frames' times.
 
 Usage: check_run.py DYTANVO_BINARY FIXTURE_DIR WORK_DIR"""
 import json
@@ -140,6 +141,7 @@ def check_refusals(binary, fixture, frames, intr, work):
     check(code == 0 and "--seg-weights is unused at --iterations 1" in log, "--seg-weights at one iteration is a named "
           "warning: " + log.strip()[:200])
     check_up_front(binary, fixture, frames, intr, work, vo)
+    check_trajectory_files(binary, frames, intr, work, vo)
     # A reused --out: the earlier run's results go, the user's own files stay.
     reused = os.path.join(work, "reused_out")
     three = os.path.join(work, "three_frames")
@@ -147,17 +149,20 @@ def check_refusals(binary, fixture, frames, intr, work):
     for i, f in enumerate([0, 1, 0]):
         shutil.copy(os.path.join(frames, "%06d.png" % f), os.path.join(three, "%06d.png" % i))
     first = run(binary, ["--images", three, "--intrinsics", intr, "--out", reused, "--save-flow", "--save-mask",
-                         "--init-mask", "none"] + vo)[0]
+                         "--init-mask", "none", "--camera-frame"] + vo)[0]
     with open(os.path.join(reused, "notes.txt"), "w") as f:
         f.write("mine\n")
     second = run(binary, ["--images", frames, "--intrinsics", intr, "--out", reused, "--save-flow",
                           "--init-mask", "none"] + vo)[0]
     left = sorted(os.listdir(os.path.join(reused, "flow"))) + sorted(os.listdir(os.path.join(reused, "mask")))
     lines = open(os.path.join(reused, "motions.txt")).read().splitlines()
-    check(first == 0 and second == 0 and left == ["000000.npy", "000000.png"] and len(lines) == 1
-          and os.path.exists(os.path.join(reused, "notes.txt")),
-          "a reused --out holds only the new run's results beside the user's files: %s, %d motion lines"
-          % (left, len(lines)))
+    stale = [f for f in ("trajectory_camera.txt", "trajectory_camera_tum.txt") if os.path.exists(os.path.join(reused, f))]
+    kitti = os.path.join(reused, "trajectory_kitti.txt")
+    kitti_lines = open(kitti).read().count("\n") if os.path.exists(kitti) else 0
+    check(first == 0 and second == 0 and left == ["000000.npy", "000000.png"] and len(lines) == 1 and not stale
+          and kitti_lines == 2 and os.path.exists(os.path.join(reused, "notes.txt")),
+          "a reused --out holds only the new run's results beside the user's files: %s, %d motion lines, %d KITTI "
+          "poses, stale %s" % (left, len(lines), kitti_lines, stale))
     # Pose weights scaled until the activations overflow: the motion is not finite.
     tensors = load_file(os.path.join(fixture, "posenet.safetensors"))
     huge = {k: v * np.float32(1e12) if v.ndim > 1 else v for k, v in tensors.items()}
@@ -203,6 +208,128 @@ def check_up_front(binary, fixture, frames, intr, work, vo):
     shutil.copy(os.path.join(frames, "000000.png"), os.path.join(single, "000000.png"))
     code, log = run(binary, ["--images", single, "--intrinsics", intr, "--out", out] + vo)
     check(code == 1 and "no frame pair" in log, "one frame is an error, not exit 0 (exit %d): %s" % (code, log.strip()[:200]))
+
+
+# The NED (TartanAir) body axes from the camera's: x forward = camera z, y right = camera x,
+# z down = camera y (kitti2tartan conjugates with it).
+CAMERA_TO_NED = np.array([[0, 0, 1, 0], [1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 0, 1]], dtype=np.float64)
+
+
+def quat_to_matrix(q):
+    x, y, z, w = np.asarray(q, dtype=np.float64) / np.linalg.norm(q)
+    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+                     [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+                     [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
+
+
+def pose_matrices(rows):
+    """4x4 matrices of `tx ty tz qx qy qz qw` rows."""
+    out = []
+    for r in rows:
+        T = np.eye(4)
+        T[:3, :3] = quat_to_matrix(r[3:7])
+        T[:3, 3] = r[:3]
+        out.append(T)
+    return np.array(out)
+
+
+def check_trajectory_files(binary, frames, intr, work, vo):
+    """trajectory_kitti.txt read back with kitti2tartan gives trajectory.txt; the --camera-frame files
+    are NumPy's tartan2kitti of it; --timestamps (first column, comments, extra columns, a unit) are
+    the TUM files' times, cut to the frames a --max-frames run has; a video's frame rate times its
+    frames; wrong counts and a unit alone are refused up front (exit 2, --out not created)."""
+    three = os.path.join(work, "timed_frames")
+    os.makedirs(three, exist_ok=True)
+    for i, f in enumerate([0, 1, 0]):
+        shutil.copy(os.path.join(frames, "%06d.png" % f), os.path.join(three, "%06d.png" % i))
+    times_ms = ["1305031102175.304", "1305031102211.5", "1305031102243"]
+    times = os.path.join(work, "rgb_ms.txt")
+    with open(times, "w") as f:
+        f.write("# timestamp filename\n\n" + "".join("%s rgb/%d.png\n" % (t, i) for i, t in enumerate(times_ms)))
+    want_t = np.array([float(t) / 1e3 for t in times_ms])
+    out = os.path.join(work, "timed")
+    code, log = run(binary, ["--images", three, "--intrinsics", intr, "--out", out, "--init-mask", "none",
+                             "--camera-frame", "--timestamps", times, "--timestamps-unit", "ms"] + vo)
+    check(code == 0, "--camera-frame --timestamps rgb.txt --timestamps-unit ms exits 0\n" + log)
+    if code != 0:
+        return
+    def load(name):  # an empty table for a missing file, so that the checks below fail instead
+        path = os.path.join(out, name)
+        return np.loadtxt(path, ndmin=2) if os.path.exists(path) else np.zeros((0, 0))
+    ned, kitti = pose_matrices(load("trajectory.txt")), load("trajectory_kitti.txt")
+    check(kitti.shape == (3, 12), "trajectory_kitti.txt has 3 poses of 12 values: %s" % (kitti.shape,))
+    if kitti.shape == (3, 12):
+        camera = np.array([np.vstack([k.reshape(3, 4), [0, 0, 0, 1]]) for k in kitti])
+        back = CAMERA_TO_NED @ camera @ CAMERA_TO_NED.T
+        check(np.abs(back - ned).max() < 1e-9 and np.abs(ned[1, :3, 3]).max() > 1e-3,
+              "trajectory_kitti.txt through kitti2tartan is trajectory.txt: max error %.1e" % np.abs(back - ned).max())
+    want_camera = CAMERA_TO_NED.T @ ned @ CAMERA_TO_NED
+    cam, cam_tum = load("trajectory_camera.txt"), load("trajectory_camera_tum.txt")
+    err = np.abs(pose_matrices(cam) - want_camera).max() if cam.shape == (3, 7) else np.inf
+    check(err < 1e-9, "trajectory_camera.txt is NumPy's tartan2kitti of trajectory.txt: max error %.1e" % err)
+    check(cam_tum.shape == (3, 8) and np.array_equal(cam_tum[:, 1:], cam),
+          "trajectory_camera_tum.txt holds trajectory_camera.txt's poses")
+    tum = load("trajectory_tum.txt")
+    check(tum.shape == (3, 8) and np.array_equal(tum[:, 0], want_t) and np.array_equal(cam_tum[:, 0], want_t),
+          "both TUM files carry the --timestamps in seconds: %s" % " ".join("%.6f" % t for t in tum[:, :1].ravel()))
+    plain = os.path.join(work, "run_reuse_010", "trajectory.txt")  # check_feature_reuse's run of these frames
+    check(os.path.exists(plain) and open(os.path.join(out, "trajectory.txt")).read() == open(plain).read(),
+          "trajectory.txt is the same with the new options as without them")
+
+    short = os.path.join(work, "timed_short")
+    code, log = run(binary, ["--images", three, "--intrinsics", intr, "--out", short, "--init-mask", "none",
+                             "--max-frames", "2", "--timestamps", times, "--timestamps-unit", "ms"] + vo)
+    got = np.loadtxt(os.path.join(short, "trajectory_tum.txt"), ndmin=2)[:, 0] if code == 0 else None
+    check(code == 0 and got is not None and np.array_equal(got, want_t[:2]),
+          "--max-frames 2 writes the first 2 timestamps: %s\n%s" % (got, log.strip()[:300]))
+    check_timestamps_refused(binary, three, intr, work, vo)
+    check_video_times(binary, frames, intr, work, vo)
+
+
+def check_timestamps_refused(binary, three, intr, work, vo):
+    out = os.path.join(work, "timed_refused")
+    five = os.path.join(work, "times_five.txt")
+    with open(five, "w") as f:
+        f.write("".join("%d\n" % i for i in range(5)))
+    bad = os.path.join(work, "times_bad.txt")
+    with open(bad, "w") as f:
+        f.write("# t\n0.0\n0.1 a.png\nrgb/2.png 0.2\n")
+    cases = ((["--timestamps", five], "--timestamps %s: has 5 timestamps, but the run has 3 frames" % five),
+             (["--timestamps", bad], "times_bad.txt:4: 'rgb/2.png' is not a number"),
+             (["--timestamps-unit", "ms"], "--timestamps-unit ms is given without --timestamps FILE"))
+    for extra, needle in cases:
+        shutil.rmtree(out, ignore_errors=True)
+        code, log = run(binary, ["--images", three, "--intrinsics", intr, "--out", out] + extra + vo)
+        check(code == 2 and needle in log and not os.path.exists(out),
+              "%s is refused before any work (exit %d): %s" % (" ".join(extra), code, log.strip()[:300]))
+
+
+def check_video_times(binary, frames, intr, work, vo):
+    """A video's TUM times are frame index / its frame rate (7.5 fps: no integer rounding)."""
+    import cv2
+    video = os.path.join(work, "clip.avi")
+    pictures = [cv2.imread(os.path.join(frames, "%06d.png" % f)) for f in (0, 1, 0)]
+    writer = cv2.VideoWriter(video, cv2.CAP_FFMPEG, cv2.VideoWriter_fourcc(*"MJPG"), 7.5,
+                             (pictures[0].shape[1], pictures[0].shape[0]))
+    check(writer.isOpened(), "OpenCV writes an MJPEG video through FFmpeg")
+    for picture in pictures:
+        writer.write(picture)
+    writer.release()
+    out = os.path.join(work, "video_times")
+    code, log = run(binary, ["--images", video, "--intrinsics", intr, "--out", out, "--init-mask", "none"] + vo)
+    got = np.loadtxt(os.path.join(out, "trajectory_tum.txt"), ndmin=2)[:, 0] if code == 0 else None
+    check(code == 0 and got is not None and np.array_equal(got, np.arange(3) / 7.5),
+          "a video's TUM times are index / 7.5 fps: %s\n%s" % (got, log.strip()[:300]))
+    two = os.path.join(work, "times_two.txt")
+    with open(two, "w") as f:
+        f.write("0\n1\n")
+    code, log = run(binary, ["--images", video, "--intrinsics", intr, "--out", out, "--init-mask", "none",
+                             "--timestamps", two] + vo)
+    kitti = os.path.join(out, "trajectory_kitti.txt")
+    check(code == 2 and "has 2 timestamps, but the run has 3 frames" in log and os.path.exists(kitti)
+          and not os.path.exists(os.path.join(out, "trajectory_tum.txt")),
+          "a video longer than its --timestamps: the other trajectories written, the TUM ones refused (exit %d): %s"
+          % (code, log.strip()[:300]))
 
 
 def check_feature_reuse(binary, fixture, frames, intr, work):
@@ -261,9 +388,10 @@ def check_interrupt(binary, fixture, frames, intr, work, sig, name):
     check(p.returncode == 128 + sig, "%s: exit %d (want %d)" % (name, p.returncode, 128 + sig))
     check(("interrupted by " + name) in err, "%s: the message says so: %s" % (name, err.strip()[:300]))
     check(3 <= lines < 39, "%s: stopped part-way with the pairs done kept (%d motions)" % (name, lines))
-    traj = os.path.join(out, "trajectory.txt")
-    check(os.path.exists(traj) and open(traj).read().count("\n") == lines + 1,
-          "%s: trajectory.txt holds the %d frames of those pairs" % (name, lines + 1))
+    for written in ("trajectory.txt", "trajectory_tum.txt", "trajectory_kitti.txt"):
+        path = os.path.join(out, written)
+        check(os.path.exists(path) and open(path).read().count("\n") == lines + 1,
+              "%s: %s holds the %d frames of those pairs" % (name, written, lines + 1))
     check(os.path.exists(os.path.join(out, "metrics.json")), "%s: metrics against the ground truth's first %d poses"
           % (name, lines + 1))
 
