@@ -71,15 +71,16 @@ void add_run_options(CLI::App& run, RunOptions& o) {
       ->check(CLI::IsMember({"tartanair", "kitti", "airdos", "tum"}))
       ->each([&o](const std::string&) { o.gt_format_given = true; });
   run.add_option("--timestamps", o.timestamps,
-                 "one time per frame in the first column of each line ('#' comments skipped; EuRoC/TUM/KITTI times "
-                 "files) for the TUM files; default: a video's frame rate, else the frame index");
+                 "times of the TUM files, one per frame: the first column of each line, up to a blank or comma ('#' "
+                 "comments skipped; KITTI times.txt, TUM rgb.txt, EuRoC data.csv); default: a video's frame rate, "
+                 "else the frame index");
   run.add_option("--timestamps-unit", o.timestamps_unit, "unit of --timestamps: s, ms, us or ns (EuRoC); written in s")
       ->capture_default_str()
       ->check(CLI::IsMember({"s", "ms", "us", "ns"}))
       ->each([&o](const std::string&) { o.timestamps_unit_given = true; });
   run.add_flag("--camera-frame", o.camera_frame,
                "also write trajectory_camera.txt and trajectory_camera_tum.txt: the poses in the camera frame (x "
-               "right, y down, z forward) instead of NED");
+               "right, y down, z forward) beside the NED ones");
   run.add_option("--max-frames", o.max_frames, "stop after this many frames (0: all)")->check(CLI::NonNegativeNumber);
   run.add_flag("--profile", o.profile, "per-stage device timings, the costliest dispatches and the time per shader");
   run.add_flag("--fp16", o.fp16,

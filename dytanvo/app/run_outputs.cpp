@@ -111,10 +111,12 @@ void write_trajectories(const fs::path& dir, const std::vector<Motion>& motions,
   const std::vector<Eigen::Matrix4d> camera_poses = camera_frame_transforms(poses);
   write_tartan_air_poses(dir / "trajectory.txt", poses);
   write_kitti_poses(dir / "trajectory_kitti.txt", camera_poses);
-  if (camera_frame) write_tartan_air_poses(dir / "trajectory_camera.txt", transforms_to_poses(camera_poses));
+  const std::vector<PoseQuat> camera_quats = camera_frame ? transforms_to_poses(camera_poses) : std::vector<PoseQuat>{};
+  if (camera_frame) write_tartan_air_poses(dir / "trajectory_camera.txt", camera_quats);
+  // Last: a video longer than its --timestamps is only found out here, and should keep the rest.
   const std::vector<double> seconds = times.first(poses.size());
   write_tum_poses(dir / "trajectory_tum.txt", poses, seconds);
-  if (camera_frame) write_tum_poses(dir / "trajectory_camera_tum.txt", transforms_to_poses(camera_poses), seconds);
+  if (camera_frame) write_tum_poses(dir / "trajectory_camera_tum.txt", camera_quats, seconds);
 }
 
 }  // namespace dytanvo::app
