@@ -87,6 +87,10 @@ class Odometry {
   double matcher_macs() const { return pwc_.macs_per_pair(); }
   double pose_macs() const { return pose_.macs_per_pass(); }
   rt::Program& program() { return program_; }
+  // The matcher's flow [1, 2, h, w] (network units: pixels / 20) and the last pose pass's mask
+  // [1, 1, h, w], kept on the device.
+  const rt::Tensor& flow_tensor() const { return flow_; }
+  const rt::Tensor& mask_tensor() const { return mask_; }
 
  private:
   void record();

@@ -504,6 +504,14 @@ std::vector<float> Program::read(const Tensor& t) const {
   return out;
 }
 
+Program::DeviceRegion Program::device_region(const Tensor& t) const {
+  require_finalized("device_region()");
+  if (!t.contiguous() || t.layout() != ChannelLayout::Planar)
+    throw RuntimeError("device_region(" + t.name() + "): the tensor is not one dense planar block");
+  const uint64_t eb = element_bytes(t.element());
+  return {buffer_of(t).handle(), t.element_offset() * eb, t.dims().numel() * eb};
+}
+
 void Program::fill_slot(const Tensor& t, float value) {
   require_finalized("fill_slot()");
   const TensorSlot& s = *t.slot();

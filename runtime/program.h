@@ -85,6 +85,13 @@ class Program {
   // Host transfers of persistent (or, between runs, any) tensors; views may be strided.
   void write(const Tensor& t, std::span<const float> data);
   std::vector<float> read(const Tensor& t) const;
+  // Where a contiguous tensor lives on the device, for an application reading it without a copy
+  // (valid while the program lives; the arena's other tensors share its buffer).
+  struct DeviceRegion {
+    VkBuffer buffer = VK_NULL_HANDLE;
+    uint64_t offset = 0, bytes = 0;  // in bytes
+  };
+  DeviceRegion device_region(const Tensor& t) const;
   // Fills a whole slot with one value (used by tests to plant sentinels).
   void fill_slot(const Tensor& t, float value);
 

@@ -22,7 +22,7 @@ target_compile_features(dytanvo_shared INTERFACE cxx_std_17)
 install(TARGETS dytanvo_shared EXPORT DytanVOTargets
         LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR} COMPONENT library NAMELINK_COMPONENT development
         INCLUDES DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
-install(FILES ${PROJECT_SOURCE_DIR}/include/dytanvo/dytanvo.h DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/dytanvo
+install(FILES ${PROJECT_SOURCE_DIR}/include/dytanvo/dytanvo.h ${PROJECT_SOURCE_DIR}/include/dytanvo/vulkan.h DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/dytanvo
         COMPONENT development)
 set(package_dir ${CMAKE_INSTALL_LIBDIR}/cmake/DytanVO)
 install(EXPORT DytanVOTargets NAMESPACE DytanVO:: DESTINATION ${package_dir} COMPONENT development)

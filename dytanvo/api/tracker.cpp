@@ -9,6 +9,7 @@
 #include <Eigen/Geometry>
 
 #include "dytanvo/api/tracker_internals.h"
+#include "dytanvo/vulkan.h"
 #include "dytanvo/depth.h"
 #include "dytanvo/eval/geometry.h"
 #include "dytanvo/input/cow_mask.h"
@@ -309,12 +310,30 @@ int Tracker::iterations() const { return impl_->iterations; }
 std::string Tracker::device_name() const { return impl_->ctx->info().name; }
 std::uint64_t Tracker::validation_messages() const { return impl_->ctx->validation_messages(); }
 
+DeviceArray TrackerInternals::device_array(Tracker& t, bool flow) {
+  return guarded([&] {
+    if (t.frames() < 2)
+      throw configuration_error(std::string(flow ? "device_flow" : "device_mask") +
+                                "(): no frame pair has been tracked yet");
+    const Odometry& vo = *t.impl_->vo;
+    const rt::Tensor& tensor = flow ? vo.flow_tensor() : vo.mask_tensor();
+    const auto region = t.impl_->vo->program().device_region(tensor);
+    std::vector<int64_t> shape{vo.flow_height(), vo.flow_width()};
+    if (flow) shape.insert(shape.begin(), 2);
+    return DeviceArray{region.buffer, region.offset, region.bytes, shape, tensor.element() == rt::Element::F16};
+  });
+}
+
+DeviceArray device_flow(Tracker& tracker) { return TrackerInternals::device_array(tracker, true); }
+DeviceArray device_mask(Tracker& tracker) { return TrackerInternals::device_array(tracker, false); }
+
 void TrackerInternals::plan(Tracker& t, cv::Size raw) {
   guarded([&] { t.impl_->plan(raw); });
 }
 rt::Context& TrackerInternals::context(Tracker& t) { return *t.impl_->ctx; }
 Odometry& TrackerInternals::odometry(Tracker& t) { return *t.impl_->vo; }
 SegNetStage* TrackerInternals::segmentation(Tracker& t) { return t.impl_->segmentation; }
+const DepthEstimator* TrackerInternals::depth(Tracker& t) { return t.impl_->depth ? &*t.impl_->depth : nullptr; }
 const weights::WeightStore* TrackerInternals::seg_weights(Tracker& t) {
   return t.impl_->seg_weights ? &*t.impl_->seg_weights : nullptr;
 }

@@ -4,7 +4,9 @@
 
 #include <opencv2/core.hpp>
 
+#include "dytanvo/depth.h"
 #include "dytanvo/dytanvo.h"
+#include "dytanvo/vulkan.h"
 #include "dytanvo/input/camera.h"
 #include "dytanvo/input/frame_geometry.h"
 #include "dytanvo/odometry.h"
@@ -27,10 +29,12 @@ struct TrackerInternals {
   static rt::Context& context(Tracker& t);
   static Odometry& odometry(Tracker& t);         // after plan()
   static SegNetStage* segmentation(Tracker& t);  // null without the loop
+  static const DepthEstimator* depth(Tracker& t);  // MiDaS alone (want_depth at one pass), else null
   static const weights::WeightStore* seg_weights(Tracker& t);  // null when not given
   static const FrameGeometry& geometry(Tracker& t);
   static const PairResult& last_pair(Tracker& t);
   static const std::vector<float>& thresholds(Tracker& t);
+  static DeviceArray device_array(Tracker& t, bool flow);  // device_flow / device_mask
 };
 
 }  // namespace dytanvo

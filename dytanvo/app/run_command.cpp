@@ -180,6 +180,10 @@ void print_memory_plan(Tracker& tracker, const std::optional<VcnEstimator>& vcn)
   if (vcn)
     std::fprintf(stderr, "dytanvo: VCN at %dx%d: weights %.1f MiB, arena %.1f MiB, %.2f GMAC per pair\n", vcn->size().height,
                  vcn->size().width, vcn->weight_bytes() / 1048576.0, vcn->arena_bytes() / 1048576.0, vcn->macs() * 1e-9);
+  if (const DepthEstimator* depth = TrackerInternals::depth(tracker))
+    std::fprintf(stderr, "dytanvo: MiDaS at %dx%d: weights %.1f MiB, arena %.1f MiB, %.2f GMAC per frame\n",
+                 depth->height(), depth->width(), depth->weight_bytes() / 1048576.0, depth->arena_bytes() / 1048576.0,
+                 depth->macs() * 1e-9);
   std::fprintf(stderr,
                "dytanvo: arena %.1f MiB, scratch %.1f MiB, weights %.1f MiB, %.2f GMAC matching + %.2f GMAC per pose pass\n",
                vo.arena_bytes() / 1048576.0, vo.scratch_bytes() / 1048576.0, vo.weight_bytes() / 1048576.0,
@@ -202,6 +206,7 @@ int run_sequence(const RunOptions& o) {
   if (!frames.next(frame)) throw UsageError("--images " + o.images + ": no frames");
   check_intrinsics_fit(config.intrinsics, frame.bgr.size());
   const std::optional<GroundTruth> gt = read_gt_up_front(o, frames.frame_count());
+  const FrameTimes times = FrameTimes::choose(o, frames);
   // --save-vcn at one pass runs the VCN on its own: its checkpoint is read up front too.
   std::optional<weights::WeightStore> vcn_weights;
   if (o.save_vcn && !loop) vcn_weights = weights::WeightStore::open(o.seg_weights);
@@ -272,7 +277,7 @@ int run_sequence(const RunOptions& o) {
                  signal_name(stopped_by), motions.size(), o.gt.empty() ? "" : " and metrics", out.dir.c_str());
     status = 128 + stopped_by;
   }
-  write_trajectories(out.dir, motions);
+  write_trajectories(out.dir, motions, times, o.camera_frame);
   if ((status == 0 || stopped_by) && gt && !motions.empty()) evaluate(o, *gt, out.dir, motions, stopped_by != 0);
   if (o.profile) {
     profile.print();

@@ -16,6 +16,7 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include <dytanvo/dytanvo.h>
+#include <dytanvo/vulkan.h>
 
 #include "dytanvo/eval/geometry.h"
 
@@ -157,6 +158,95 @@ TEST(Tracker, OnTheApplicationsDeviceGivesTheMotionsOfItsOwnDevice) {
     vkDestroyBuffer(app.device, buffer, nullptr);
     EXPECT_EQ(app.messages, 0);
   }
+}
+
+// The application's copy of a DeviceArray: its own host-visible buffer, one vkCmdCopyBuffer.
+std::vector<float> read_device_array(const ApplicationDevice& app, const dytanvo::DeviceArray& a) {
+  VkBufferCreateInfo bi{VK_STRUCTURE_TYPE_BUFFER_CREATE_INFO};
+  bi.size = a.bytes;
+  bi.usage = VK_BUFFER_USAGE_TRANSFER_DST_BIT;
+  VkBuffer dst = VK_NULL_HANDLE;
+  EXPECT_EQ(vkCreateBuffer(app.device, &bi, nullptr, &dst), VK_SUCCESS);
+  VkMemoryRequirements req;
+  vkGetBufferMemoryRequirements(app.device, dst, &req);
+  VkPhysicalDeviceMemoryProperties props;
+  vkGetPhysicalDeviceMemoryProperties(app.physical, &props);
+  const VkMemoryPropertyFlags want = VK_MEMORY_PROPERTY_HOST_VISIBLE_BIT | VK_MEMORY_PROPERTY_HOST_COHERENT_BIT;
+  uint32_t type = 0;
+  while (type < props.memoryTypeCount &&
+         !((req.memoryTypeBits >> type & 1) && (props.memoryTypes[type].propertyFlags & want) == want))
+    ++type;
+  VkMemoryAllocateInfo ai{VK_STRUCTURE_TYPE_MEMORY_ALLOCATE_INFO};
+  ai.allocationSize = req.size;
+  ai.memoryTypeIndex = type;
+  VkDeviceMemory memory = VK_NULL_HANDLE;
+  EXPECT_EQ(vkAllocateMemory(app.device, &ai, nullptr, &memory), VK_SUCCESS);
+  vkBindBufferMemory(app.device, dst, memory, 0);
+  VkCommandPoolCreateInfo pi{VK_STRUCTURE_TYPE_COMMAND_POOL_CREATE_INFO};
+  pi.queueFamilyIndex = app.family;
+  VkCommandPool pool = VK_NULL_HANDLE;
+  vkCreateCommandPool(app.device, &pi, nullptr, &pool);
+  VkCommandBufferAllocateInfo cai{VK_STRUCTURE_TYPE_COMMAND_BUFFER_ALLOCATE_INFO};
+  cai.commandPool = pool;
+  cai.level = VK_COMMAND_BUFFER_LEVEL_PRIMARY;
+  cai.commandBufferCount = 1;
+  VkCommandBuffer cb = VK_NULL_HANDLE;
+  vkAllocateCommandBuffers(app.device, &cai, &cb);
+  VkCommandBufferBeginInfo begin{VK_STRUCTURE_TYPE_COMMAND_BUFFER_BEGIN_INFO};
+  vkBeginCommandBuffer(cb, &begin);
+  const VkBufferCopy region{a.offset, 0, a.bytes};
+  vkCmdCopyBuffer(cb, a.buffer, dst, 1, &region);
+  VkMemoryBarrier barrier{VK_STRUCTURE_TYPE_MEMORY_BARRIER};
+  barrier.srcAccessMask = VK_ACCESS_TRANSFER_WRITE_BIT;
+  barrier.dstAccessMask = VK_ACCESS_HOST_READ_BIT;
+  vkCmdPipelineBarrier(cb, VK_PIPELINE_STAGE_TRANSFER_BIT, VK_PIPELINE_STAGE_HOST_BIT, 0, 1, &barrier, 0, nullptr, 0,
+                       nullptr);
+  vkEndCommandBuffer(cb);
+  VkSubmitInfo si{VK_STRUCTURE_TYPE_SUBMIT_INFO};
+  si.commandBufferCount = 1;
+  si.pCommandBuffers = &cb;
+  EXPECT_EQ(vkQueueSubmit(app.queue, 1, &si, VK_NULL_HANDLE), VK_SUCCESS);
+  vkQueueWaitIdle(app.queue);
+  void* mapped = nullptr;
+  vkMapMemory(app.device, memory, 0, a.bytes, 0, &mapped);
+  std::vector<float> out(a.bytes / sizeof(float));
+  std::memcpy(out.data(), mapped, a.bytes);
+  vkUnmapMemory(app.device, memory);
+  vkDestroyCommandPool(app.device, pool, nullptr);
+  vkDestroyBuffer(app.device, dst, nullptr);
+  vkFreeMemory(app.device, memory, nullptr);
+  return out;
+}
+
+TEST(Tracker, TheApplicationReadsFlowAndMaskInTheTrackersDeviceBuffers) {
+  const auto frames = fixture_frames();
+  ApplicationDevice app;
+  auto config = fixture_config();
+  config.want_flow = config.want_mask = true;
+  dytanvo::Tracker tracker(config, app.shared());
+  EXPECT_THROW(dytanvo::device_flow(tracker), dytanvo::Error);  // no pair yet
+  tracker.track(view(frames[0]));
+  const dytanvo::TrackResult r = tracker.track(view(frames[1]));
+  const dytanvo::DeviceArray flow = dytanvo::device_flow(tracker), mask = dytanvo::device_mask(tracker);
+  const int64_t h = r.mask.shape[0], w = r.mask.shape[1];
+  ASSERT_EQ(flow.shape, (std::vector<int64_t>{2, h, w}));
+  ASSERT_EQ(mask.shape, (std::vector<int64_t>{h, w}));
+  ASSERT_FALSE(flow.fp16);
+  const auto device_flow = read_device_array(app, flow), device_mask = read_device_array(app, mask);
+  ASSERT_EQ(device_flow.size(), size_t(2 * h * w));
+  EXPECT_EQ(device_mask, r.mask.data);  // the cow mask the pose pass read
+  size_t masked = 0;
+  for (int64_t y = 0; y < h; ++y)
+    for (int64_t x = 0; x < w; ++x)
+      for (int c = 0; c < 2; ++c) {
+        // The host copy is the pose network's input: the flow x 20 where the mask is 0, else 0.
+        const float m = device_mask[y * w + x];
+        masked += m > 0;
+        ASSERT_EQ(r.flow.data[(y * w + x) * 2 + c], device_flow[(c * h + y) * w + x] * 20.0f * (1.0f - m))
+            << "at " << y << "," << x << "," << c;
+      }
+  EXPECT_GT(masked, 0u);
+  EXPECT_LT(masked, size_t(2 * h * w));
 }
 
 TEST(Tracker, PosesAccumulateTheMotionsAndResetStartsOver) {

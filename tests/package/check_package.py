@@ -33,13 +33,14 @@ def main():
     code, log = sh(["cmake", "--install", build, "--prefix", prefix])
     check(code == 0, "cmake --install into a fresh prefix\n" + log[-2000:])
     installed = {os.path.relpath(p, prefix) for p in glob.glob(prefix + "/**", recursive=True) if os.path.isfile(p)}
-    for want in ("include/dytanvo/dytanvo.h", "lib/cmake/DytanVO/DytanVOConfig.cmake",
+    for want in ("include/dytanvo/dytanvo.h", "include/dytanvo/vulkan.h", "lib/cmake/DytanVO/DytanVOConfig.cmake",
                  "lib/cmake/DytanVO/DytanVOConfigVersion.cmake", "lib/cmake/DytanVO/DytanVOTargets.cmake",
                  "bin/dytanvo", "bin/weights_tool"):
         check(want in installed, "installed: " + want)
     libs = [p for p in installed if os.path.basename(p).startswith("libdytanvo.so")]
     check(libs, "installed: libdytanvo.so (%s)" % libs)
-    internal = [p for p in installed if p.startswith("include/") and p != "include/dytanvo/dytanvo.h"]
+    internal = [p for p in installed if p.startswith("include/") and p not in ("include/dytanvo/dytanvo.h",
+                                                                               "include/dytanvo/vulkan.h")]
     check(not internal, "no internal header installed: %s" % internal)
 
     # The library exports the public API and nothing of the internals it links statically.
@@ -47,7 +48,8 @@ def main():
     exported = [l.split(" ", 2)[2] for l in symbols.splitlines() if l.split(" ")[1:2] and l.split(" ")[1] in "TDB"]
     leaked = [s for s in exported if s.startswith("dytanvo::") and not (
         s.startswith("dytanvo::Tracker::") or s.split("(")[0] in
-        ("dytanvo::preset_intrinsics", "dytanvo::kitti_intrinsics", "dytanvo::ned_to_camera"))]
+        ("dytanvo::preset_intrinsics", "dytanvo::kitti_intrinsics", "dytanvo::ned_to_camera",
+                              "dytanvo::device_flow", "dytanvo::device_mask"))]
     check(code == 0 and any("dytanvo::Tracker::track" in s for s in exported),
           "libdytanvo.so exports dytanvo::Tracker::track")
     check(not leaked, "libdytanvo.so exports no internal dytanvo:: symbol: %s" % leaked[:5])
