@@ -1,10 +1,21 @@
 #include "runtime/buffer.h"
 
+#include <cstdio>
+
 #include "runtime/context.h"
 #include "runtime/error.h"
 #include "runtime/host_memory.h"
 
 namespace dytanvo::rt {
+namespace {
+
+std::string mib(uint64_t bytes) {
+  char text[32];
+  std::snprintf(text, sizeof text, "%.1f MiB", bytes / 1048576.0);
+  return text;
+}
+
+}  // namespace
 
 Buffer::Buffer(const Context& ctx, uint64_t bytes, Kind kind, std::string name)
     : device_(ctx.device()), bytes_(bytes), name_(std::move(name)) {
@@ -33,7 +44,12 @@ Buffer::Buffer(const Context& ctx, uint64_t bytes, Kind kind, std::string name)
       ai.memoryTypeIndex = kind == Kind::Device
                                ? ctx.memory_type(req.memoryTypeBits, VK_MEMORY_PROPERTY_DEVICE_LOCAL_BIT, 0)
                                : ctx.memory_type(req.memoryTypeBits, host | VK_MEMORY_PROPERTY_HOST_CACHED_BIT, host);
-      vk_check(vkAllocateMemory(device_, &ai, nullptr, &memory_), "vkAllocateMemory" + what);
+      const VkResult r = vkAllocateMemory(device_, &ai, nullptr, &memory_);
+      if (r == VK_ERROR_OUT_OF_DEVICE_MEMORY || r == VK_ERROR_OUT_OF_HOST_MEMORY)
+        throw VulkanError(r, "allocating " + mib(req.size) + " for buffer '" + name_ + "' (the device's memory heap is " +
+                                 mib(ctx.heap_bytes(ai.memoryTypeIndex)) +
+                                 "; a smaller network size or frame, or fewer networks, need less)");
+      vk_check(r, "vkAllocateMemory" + what);
     }
   } catch (...) {
     vkDestroyBuffer(device_, buffer_, nullptr);

@@ -108,6 +108,8 @@ class Context {
   // process (host memory already chosen stays as it is).
   void set_tuning(Tuning tuning) { tuning_ = std::move(tuning); }
   uint32_t memory_type(uint32_t type_bits, VkMemoryPropertyFlags wanted, VkMemoryPropertyFlags fallback) const;
+  // The size of the heap memory type `type` is allocated from.
+  uint64_t heap_bytes(uint32_t type) const { return memory_.memoryHeaps[memory_.memoryTypes[type].heapIndex].size; }
   // The memory types a host allocation at `pointer` can be imported as (host_pointer_import only).
   uint32_t host_pointer_memory_types(void* pointer) const;
 

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Sets up (scripts/setup.sh), then runs the PyTorch reference self-checks, a bounded fuzz run of
-# the checkpoint readers, and the whole ctest suite on the chosen Vulkan device (lavapipe on a
-# machine without a GPU) with the validation layer on.
+# the checkpoint readers, the host-side unit tests under ASan + UBSan, and the whole ctest suite
+# on the chosen Vulkan device (lavapipe on a machine without a GPU) with the validation layer on.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/setup.sh
@@ -15,6 +15,9 @@ echo "== PyTorch reference model self-checks"
 
 echo "== fuzzing the checkpoint readers"
 scripts/fuzz.sh "${DYTANVO_FUZZ_SECONDS:-60}"
+
+echo "== AddressSanitizer + UndefinedBehaviorSanitizer: the host-side unit tests"
+scripts/sanitize.sh
 
 echo "== ctest"
 ctest --test-dir build --output-on-failure -j"$(nproc)" --timeout 900

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdio>
 #include <exception>
+#include <filesystem>
 
 #include <Eigen/Geometry>
 
@@ -49,6 +50,19 @@ manifests::SegnetVariant segnet_variant(const Config& c) {
   return c.seg_variant == "kitti" ? manifests::SegnetVariant::Kitti : manifests::SegnetVariant::SceneFlow;
 }
 
+// A checkpoint named by `option`: a folder is refused as such, and every error names the option.
+weights::WeightStore open_checkpoint(const char* option, const std::string& path) {
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec))
+    throw configuration_error(std::string(option) + " " + path +
+                              " is a folder; expected a checkpoint file (.pkl, .pth, .pt or .safetensors)");
+  try {
+    return weights::WeightStore::open(path);
+  } catch (const std::exception& e) {
+    throw Error(Error::Kind::Runtime, std::string(option) + ": " + e.what());
+  }
+}
+
 struct NetworkWeights {
   weights::WeightStore flow, pose;
 };
@@ -57,12 +71,12 @@ NetworkWeights open_network_weights(const Config& c) {
   if (!c.vo_weights.empty()) {
     if (!c.flow_weights.empty() || !c.pose_weights.empty())
       throw configuration_error("--vo-weights replaces --flow-weights and --pose-weights; give one or the other");
-    auto vo = weights::WeightStore::open(c.vo_weights);
+    auto vo = open_checkpoint("--vo-weights", c.vo_weights);
     return {vo.prefixed("flowNet."), vo.prefixed("flowPoseNet.")};
   }
   if (c.flow_weights.empty() || c.pose_weights.empty())
     throw configuration_error("weights: give --flow-weights FILE and --pose-weights FILE, or --vo-weights FILE");
-  return {weights::WeightStore::open(c.flow_weights), weights::WeightStore::open(c.pose_weights)};
+  return {open_checkpoint("--flow-weights", c.flow_weights), open_checkpoint("--pose-weights", c.pose_weights)};
 }
 
 std::vector<float> network_frame(const cv::Mat& bgr, const FrameGeometry& geometry) {
@@ -181,8 +195,8 @@ struct Tracker::Impl {
   Impl(const Config& c, const SharedDevice* shared)
       : config(c), iterations(resolve_iterations(c)), weights(open_network_weights(c)) {
     check_network_size(c);
-    if (iterations > 1 || c.want_depth) midas_weights = weights::WeightStore::open(c.midas_weights);
-    if (iterations > 1) seg_weights = weights::WeightStore::open(c.seg_weights);
+    if (iterations > 1 || c.want_depth) midas_weights = open_checkpoint("--midas-weights", c.midas_weights);
+    if (iterations > 1) seg_weights = open_checkpoint("--seg-weights", c.seg_weights);
     thresholds = threshold_schedule(c.seg_thresh, iterations);
     rt::ContextOptions co;
     co.device = c.device;

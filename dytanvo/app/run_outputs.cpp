@@ -1,6 +1,9 @@
 #include "dytanvo/app/run_outputs.h"
 
+#include <cerrno>
 #include <cstdio>
+#include <cstring>
+#include <stdexcept>
 
 #include "dytanvo/eval/trajectory_io.h"
 #include "dytanvo/output/depth_io.h"
@@ -67,16 +70,26 @@ Outputs open_outputs(const RunOptions& o) {
   return out;
 }
 
+namespace {
+
+// A line that did not reach the file (a full disk, a file-size limit) stops the run, naming it.
+void flush_or_throw(std::ofstream& out, const char* file) {
+  out.flush();
+  if (!out) throw std::runtime_error(std::string("cannot write ") + file + " in --out: " + std::strerror(errno));
+}
+
+}  // namespace
+
 void write_passes_line(std::ofstream& out, int passes) {
   out << passes << "\n";
-  out.flush();
+  flush_or_throw(out, "passes.txt");
 }
 
 void write_motion_line(std::ofstream& out, const std::vector<float>& m) {
   char line[256];
   std::snprintf(line, sizeof line, "%.9g %.9g %.9g %.9g %.9g %.9g\n", m[0], m[1], m[2], m[3], m[4], m[5]);
   out << line;
-  out.flush();  // a later failure must not lose this pair
+  flush_or_throw(out, "motions.txt");  // a later failure must not lose this pair
 }
 
 void save_pair_files(const Outputs& out, size_t pair, const PairResult& r, const cv::Mat& mask, int h, int w,

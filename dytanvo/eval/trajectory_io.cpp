@@ -1,5 +1,8 @@
 #include "dytanvo/eval/trajectory_io.h"
 
+#include <cerrno>
+#include <cstring>
+
 #include <charconv>
 #include <cmath>
 #include <cstdio>
@@ -45,6 +48,9 @@ std::string_view strip_comment(std::string_view line) { return line.substr(0, li
 // '#' comments and blank lines skipped); a missing file or one without data lines is an error.
 template <typename OnLine>
 void for_each_data_line(const std::filesystem::path& file, std::string_view expected_what, OnLine on_line) {
+  std::error_code ec;
+  if (std::filesystem::is_directory(file, ec))
+    throw TrajectoryFileError(file, 0, "is a folder; expected a text file of " + std::string(expected_what));
   std::ifstream in(file, std::ios::binary);
   if (!in) throw TrajectoryFileError(file, 0, "cannot open file (expected " + std::string(expected_what) + ")");
   std::string line;
@@ -83,7 +89,8 @@ void append_shortest(std::string& line, double value) {
 void write_lines(const std::filesystem::path& file, const std::vector<std::string>& lines) {
   std::ofstream out = open_for_writing(file);
   for (const std::string& line : lines) out << line << '\n';
-  if (!out) throw TrajectoryFileError(file, 0, "write failed");
+  out.flush();  // a full disk shows here, not silently in the destructor
+  if (!out) throw TrajectoryFileError(file, 0, std::string("write failed: ") + std::strerror(errno));
 }
 
 std::string pose_line(const PoseQuat& pose) {

@@ -2,7 +2,7 @@
 # the cow mask, mask post-processing.
 # GLOBAL: the tests (a sibling directory) link the opencv_* targets through dytanvo_input.
 find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs videoio calib3d GLOBAL)
-add_library(dytanvo_input STATIC camera.cpp cow_mask.cpp frame_geometry.cpp frames.cpp mask_postprocess.cpp
+add_library(dytanvo_input STATIC camera.cpp captured_stderr.cpp cow_mask.cpp frame_geometry.cpp frames.cpp mask_postprocess.cpp
             network_inputs.cpp segnet_input.cpp)
 target_include_directories(dytanvo_input PUBLIC ${PROJECT_SOURCE_DIR})
 target_include_directories(dytanvo_input SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})

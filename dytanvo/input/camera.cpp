@@ -2,6 +2,7 @@
 
 #include <cerrno>
 #include <cmath>
+#include <filesystem>
 #include <cstdlib>
 #include <fstream>
 #include <map>
@@ -116,17 +117,26 @@ Intrinsics parse_kitti_calibration(std::string_view contents, const std::string&
     if (it->second.size() != 12)
       throw InputError(source_name + ": KITTI calibration '" + key + "' has " +
                        std::to_string(it->second.size()) + " values, expected 12 (3x4)");
+    // strtod reads "nan" and "inf" as numbers: a calibration holding them is refused here, not
+    // carried into the intrinsics or the baseline.
+    for (size_t i = 0; i < it->second.size(); ++i)
+      if (!std::isfinite(it->second[i]))
+        throw InputError(source_name + ": KITTI calibration '" + key + "' value " + std::to_string(i + 1) +
+                         " of 12 is not finite (" + std::to_string(it->second[i]) + ")");
     return it->second;
   };
   const auto& p2 = projection("P2");  // left colour camera: row-major 3x4
   const auto& p3 = projection("P3");  // right colour camera, only for the baseline
-  Intrinsics k{p2[0], p2[5], p2[2], p2[6], p2[3] / p2[0] - p3[3] / p3[0]};
-  if (!(k.fx > 0) || !(k.fy > 0))
+  if (!(p2[0] > 0) || !(p2[5] > 0))
     throw InputError(source_name + ": KITTI calibration P2 has a non-positive focal length");
-  return k;
+  if (!(p3[0] > 0)) throw InputError(source_name + ": KITTI calibration P3 has a non-positive focal length");
+  return Intrinsics{p2[0], p2[5], p2[2], p2[6], p2[3] / p2[0] - p3[3] / p3[0]};
 }
 
 Intrinsics read_kitti_calibration(const std::string& path) {
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec))
+    throw InputError("KITTI calibration '" + path + "' is a folder; expected its calib.txt file");
   std::ifstream f(path, std::ios::binary);
   if (!f) throw InputError("cannot open KITTI calibration file '" + path + "'");
   std::ostringstream contents;

@@ -12,6 +12,7 @@
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
 
+#include "dytanvo/input/captured_stderr.h"
 #include "dytanvo/input/input_error.h"
 
 namespace fs = std::filesystem;
@@ -72,7 +73,13 @@ std::vector<std::string> list_frame_files(const std::string& dir) { return scan_
 
 namespace {
 
-enum class Sniffed { Colour8, Grayscale, Deep, Unknown };
+enum class Kind { Colour8, Grayscale, Deep, Unknown };
+
+// What a frame file's header says, read before decoding it.
+struct Sniffed {
+  Kind kind = Kind::Unknown;
+  uint64_t width = 0, height = 0;  // 0: not read
+};
 
 std::vector<uint8_t> read_head(const std::string& path, size_t max_bytes) {
   std::ifstream f(path, std::ios::binary);
@@ -82,32 +89,43 @@ std::vector<uint8_t> read_head(const std::string& path, size_t max_bytes) {
   return bytes;
 }
 
-// PNG IHDR: bit depth at byte 24, colour type at 25 (0 grey, 4 grey+alpha).
-Sniffed sniff_png(const std::vector<uint8_t>& b) {
-  if (b.size() < 26) return Sniffed::Unknown;
-  if (b[24] == 16) return Sniffed::Deep;
-  if (b[25] == 0 || b[25] == 4) return Sniffed::Grayscale;
-  return Sniffed::Colour8;
+uint64_t big_endian(const std::vector<uint8_t>& b, size_t at, int bytes) {
+  uint64_t v = 0;
+  for (int i = 0; i < bytes; ++i) v = v << 8 | b[at + i];
+  return v;
 }
 
-// JPEG: walk the marker segments to the first SOFn and read its precision and component count.
+// PNG IHDR: width and height at bytes 16 and 20, bit depth at 24, colour type at 25 (0 grey,
+// 4 grey+alpha).
+Sniffed sniff_png(const std::vector<uint8_t>& b) {
+  if (b.size() < 26) return {};
+  Sniffed s{Kind::Colour8, big_endian(b, 16, 4), big_endian(b, 20, 4)};
+  if (b[24] == 16) s.kind = Kind::Deep;
+  else if (b[25] == 0 || b[25] == 4) s.kind = Kind::Grayscale;
+  return s;
+}
+
+// JPEG: walk the marker segments to the first SOFn and read its precision, size and component
+// count.
 Sniffed sniff_jpeg(const std::string& path) {
   const auto b = read_head(path, 1 << 20);
   size_t at = 2;
   while (at + 4 <= b.size()) {
-    if (b[at] != 0xFF) return Sniffed::Unknown;
+    if (b[at] != 0xFF) return {};
     const uint8_t marker = b[at + 1];
     if (marker == 0xFF) { ++at; continue; }  // fill byte
     const size_t length = size_t(b[at + 2]) << 8 | b[at + 3];
     const bool is_sof = marker >= 0xC0 && marker <= 0xCF && marker != 0xC4 && marker != 0xC8 && marker != 0xCC;
     if (is_sof) {
-      if (at + 10 > b.size()) return Sniffed::Unknown;
-      if (b[at + 4] > 8) return Sniffed::Deep;
-      return b[at + 9] == 1 ? Sniffed::Grayscale : Sniffed::Colour8;
+      if (at + 10 > b.size()) return {};
+      Sniffed s{Kind::Colour8, big_endian(b, at + 7, 2), big_endian(b, at + 5, 2)};
+      if (b[at + 4] > 8) s.kind = Kind::Deep;
+      else if (b[at + 9] == 1) s.kind = Kind::Grayscale;
+      return s;
     }
     at += 2 + length;
   }
-  return Sniffed::Unknown;
+  return {};
 }
 
 Sniffed sniff_image(const std::string& path) {
@@ -115,7 +133,29 @@ Sniffed sniff_image(const std::string& path) {
   static const std::array<uint8_t, 8> png = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1A, '\n'};
   if (head.size() >= 8 && std::equal(png.begin(), png.end(), head.begin())) return sniff_png(head);
   if (head.size() >= 3 && head[0] == 0xFF && head[1] == 0xD8 && head[2] == 0xFF) return sniff_jpeg(path);
-  return Sniffed::Unknown;
+  return {};
+}
+
+// OpenCV's decoders refuse images over 2^30 pixels (CV_IO_MAX_IMAGE_PIXELS) with an assertion.
+constexpr uint64_t kMaxDecodedPixels = uint64_t(1) << 30;
+
+// cv::imread (default flags, as the reference: 8-bit, 3 channels, BGR) with the decoders' noise
+// captured: a file it cannot decode is one InputError naming it, with the decoder's reason.
+cv::Mat decode_frame(const std::string& path) {
+  cv::Mat img;
+  std::string reason;
+  CapturedStderr noise;
+  try {
+    img = cv::imread(path);
+  } catch (const cv::Exception& e) {
+    reason = e.err;
+  }
+  const std::string said = noise.take();
+  if (img.empty()) {
+    if (reason.empty()) reason = said.empty() ? "not a readable image" : said;
+    throw InputError("cannot read frame '" + path + "' (" + reason + ")");
+  }
+  return img;
 }
 
 }  // namespace
@@ -125,15 +165,57 @@ cv::Mat load_frame(const std::string& path) {
   if (!fs::is_regular_file(path, ec)) throw InputError("frame '" + path + "' does not exist");
   // imread's default flags would silently drop a deep frame to 8 bits; refuse it instead.
   // Grayscale frames become BGR with equal channels, as the reference's cv2.imread makes them.
-  if (sniff_image(path) == Sniffed::Deep)
+  const Sniffed header = sniff_image(path);
+  if (header.kind == Kind::Deep)
     throw InputError("frame '" + path + "' has more than 8 bits per channel; 8-bit frames are required");
-  cv::Mat img = cv::imread(path);  // default flags, as the reference: 8-bit, 3 channels, BGR
-  if (img.empty()) throw InputError("cannot read frame '" + path + "' (not a readable image)");
+  if (header.width * header.height > kMaxDecodedPixels)
+    throw InputError("frame '" + path + "': its header claims " + std::to_string(header.width) + "x" +
+                     std::to_string(header.height) + " pixels, more than the 2^30 the decoder accepts (a damaged "
+                     "file?)");
+  cv::Mat img = decode_frame(path);
   if (img.type() != CV_8UC3) throw InputError("frame '" + path + "' did not decode to 8-bit BGR");
   return img;
 }
 
 // ---------------------------------------------------------------- sources and pairs
+
+namespace {
+
+// FFmpeg only (OpenCV would try GStreamer next, which only adds noise for what FFmpeg refuses).
+void open_video(cv::VideoCapture& video, const std::string& path) {
+  CapturedStderr noise;
+  bool opened = false;
+  try {
+    opened = video.open(path, cv::CAP_FFMPEG);
+  } catch (const cv::Exception&) {
+  }
+  const std::string said = noise.take();
+  if (!opened)
+    throw InputError("cannot open video '" + path + "' (" +
+                     (said.empty() ? std::string("not a video FFmpeg can decode") : said) + ")");
+}
+
+// The next frame; false at the end. A video that ends more than a frame before the count its
+// header announces is cut or damaged: an InputError, so the run says so (the pairs before it are
+// kept).
+bool read_video_frame(cv::VideoCapture& video, cv::Mat& img, const std::string& path, size_t frames_read) {
+  CapturedStderr noise;
+  bool read = false;
+  try {
+    read = video.read(img) && !img.empty();
+  } catch (const cv::Exception&) {
+  }
+  const std::string said = noise.take();
+  if (read) return true;
+  const double announced = video.get(cv::CAP_PROP_FRAME_COUNT);
+  if (std::isfinite(announced) && double(frames_read) + 1 < announced)
+    throw InputError("video '" + path + "' ended after " + std::to_string(frames_read) + " of the " +
+                     std::to_string(int64_t(announced)) + " frames its header announces: the file is cut or damaged" +
+                     (said.empty() ? "" : " (" + said + ")"));
+  return false;
+}
+
+}  // namespace
 
 struct FrameSource::State {
   std::string path;
@@ -161,7 +243,7 @@ FrameSource FrameSource::open(const std::string& path) {
     s->case_skipped = std::move(folder.case_skipped);
   } else {
     s->is_video = true;
-    if (!s->video.open(path)) throw InputError("cannot open video '" + path + "'");
+    open_video(s->video, path);
   }
   return FrameSource(std::move(s));
 }
@@ -186,7 +268,7 @@ bool FrameSource::next(Frame& out) {
   cv::Mat img;
   std::string name;
   if (s.is_video) {
-    if (!s.video.read(img) || img.empty()) return false;
+    if (!read_video_frame(s.video, img, s.path, s.next_index)) return false;
     name = s.path + "#" + std::to_string(s.next_index);
     if (img.type() != CV_8UC3) throw InputError("video frame " + name + " is not 8-bit BGR");
   } else {

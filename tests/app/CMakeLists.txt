@@ -45,3 +45,9 @@ set_tests_properties(dytanvo_run_loop_matches_reference PROPERTIES LABELS gpu TI
 add_test(NAME dytanvo_loop_reference_selfcheck
          COMMAND ${DYTANVO_PYTHON} ${PROJECT_SOURCE_DIR}/tests/reference/test_dytanvo_ref.py ${CMAKE_BINARY_DIR}/fixtures/networks)
 set_tests_properties(dytanvo_loop_reference_selfcheck PROPERTIES TIMEOUT 600)
+
+# 500 frame pairs: resident memory flat after warm-up, motions equal to two half runs.
+add_test(NAME dytanvo_run_soak_500_pairs
+         COMMAND ${DYTANVO_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/check_soak.py $<TARGET_FILE:dytanvo>
+                 ${CMAKE_BINARY_DIR}/fixtures/networks/n448 ${CMAKE_CURRENT_BINARY_DIR}/soak_work)
+set_tests_properties(dytanvo_run_soak_500_pairs PROPERTIES LABELS gpu TIMEOUT 1500)

@@ -108,6 +108,9 @@ def main():
           os.path.join(fixture, "posenet.pkl")], "conv1a.0.weight"),
         (["--vo-weights", os.path.join(fixture, "vonet.safetensors"), "--iterations", "2"], "--seg-weights"),
         (["--vo-weights", os.path.join(fixture, "vonet.safetensors"), "--size", "450x640"], "450x640"),
+        (["--vo-weights", fixture], "--vo-weights %s is a folder; expected a checkpoint file" % fixture),
+        (["--vo-weights", os.path.join(fixture, "vonet.safetensors"), "--gt", fixture],
+         "is a folder; expected a text file"),
     ]
     for extra, needle in cases:
         code, log = run(binary, ["--images", frames, "--intrinsics", intr, "--out", bad] + extra)
@@ -116,6 +119,89 @@ def main():
                              os.path.join(fixture, "vonet.safetensors"), "--out", bad])
     check(code != 0 and "no_such_dir" in log, "missing frame folder fails naming it: " + log.strip()[:200])
     check_refusals(binary, fixture, frames, intr, work)
+    check_damaged_inputs(binary, fixture, frames, intr, work)
+    check_full_disk(binary, fixture, frames, intr, work)
+
+
+def noise_lines(log):
+    """Lines that are not the command's own (libpng, FFmpeg, GStreamer or OpenCV talking)."""
+    return [l for l in log.splitlines() if l.strip() and not l.startswith("dytanvo:")]
+
+
+def check_damaged_inputs(binary, fixture, frames, intr, work):
+    """Files that are not what their name says: a PNG cut in half, a PNG header claiming 10^10
+    pixels, a text file given as a video, a cut video. Each is one clear line naming the file
+    (exit 1), no library noise on the terminal, and what was computed before it is kept."""
+    import cv2
+    vo = ["--vo-weights", os.path.join(fixture, "vonet.safetensors"), "--init-mask", "none"]
+    first = cv2.imread(os.path.join(frames, "000000.png"))
+    png = cv2.imencode(".png", first)[1].tobytes()
+    huge = bytearray(png)
+    huge[16:24] = (100000).to_bytes(4, "big") * 2
+    cases = {"cut_png": (png, png[:len(png) // 2], "(libpng error: Read Error)"),
+             "huge_png": (bytes(huge), png, "its header claims 100000x100000 pixels")}
+    for name, (frame0, frame1, needle) in cases.items():
+        folder = os.path.join(work, name)
+        os.makedirs(folder, exist_ok=True)
+        for i, data in enumerate((frame0, frame1)):
+            with open(os.path.join(folder, "%06d.png" % i), "wb") as f:
+                f.write(data)
+        out = os.path.join(work, name + "_out")
+        code, log = run(binary, ["--images", folder, "--intrinsics", intr, "--out", out] + vo)
+        noise = noise_lines(log)
+        check(code == 1 and needle in log and not noise,
+              "%s: one clear error, no library noise (exit %d): %s" % (name, code, log.strip()[:300]))
+    text = os.path.join(work, "notes.mp4")
+    with open(text, "w") as f:
+        f.write("these are my notes, not a video\n")
+    code, log = run(binary, ["--images", text, "--intrinsics", intr, "--out", os.path.join(work, "text_out")] + vo)
+    noise = noise_lines(log)
+    check(code == 1 and "cannot open video '%s' (moov atom not found)" % text in log and not noise
+          and log.count("\n") <= 1,
+          "a text file given as a video: one line, no FFmpeg/GStreamer noise (exit %d): %s" % (code, log.strip()[:300]))
+
+    video = os.path.join(work, "twelve.avi")
+    writer = cv2.VideoWriter(video, cv2.CAP_FFMPEG, cv2.VideoWriter_fourcc(*"MJPG"), 10,
+                             (first.shape[1], first.shape[0]))
+    second = cv2.imread(os.path.join(frames, "000001.png"))
+    for i in range(12):
+        writer.write(first if i % 2 == 0 else second)
+    writer.release()
+    cut = os.path.join(work, "cut.avi")
+    with open(video, "rb") as f, open(cut, "wb") as g:
+        data = f.read()
+        g.write(data[:len(data) // 2])
+    out = os.path.join(work, "cut_video_out")
+    code, log = run(binary, ["--images", cut, "--intrinsics", intr, "--out", out] + vo)
+    m = re.search(r"ended after (\d+) of the 12 frames its header announces", log)
+    kept = open(os.path.join(out, "motions.txt")).read().count("\n") if os.path.exists(os.path.join(out, "motions.txt")) else -1
+    traj = os.path.join(out, "trajectory.txt")
+    noise = noise_lines(log)
+    check(code == 1 and m is not None and kept == int(m.group(1)) - 1 and os.path.exists(traj) and not noise,
+          "a cut video: the run stops naming the frame counts, its %d motions and trajectory kept, no noise "
+          "(exit %d): %s" % (kept, code, log.strip()[:300]))
+
+
+def check_full_disk(binary, fixture, frames, intr, work):
+    """A full disk while writing, simulated by a 64 KiB file-size limit (RLIMIT_FSIZE, SIGXFSZ
+    ignored, so that writes fail with EFBIG as they would with ENOSPC): the 143 KiB flow file
+    cannot be written, so the run stops naming it (exit 1) with motions.txt intact."""
+    import resource
+
+    def small_disk():
+        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+        resource.setrlimit(resource.RLIMIT_FSIZE, (65536, 65536))
+
+    out = os.path.join(work, "full_disk")
+    p = subprocess.run([binary, "run", "--quiet", "--images", frames, "--intrinsics", intr, "--vo-weights",
+                        os.path.join(fixture, "vonet.safetensors"), "--init-mask", "none", "--save-flow",
+                        "--out", out], capture_output=True, text=True, preexec_fn=small_disk)
+    log = p.stdout + p.stderr
+    motions = os.path.join(out, "motions.txt")
+    lines = open(motions).read().splitlines() if os.path.exists(motions) else []
+    check(p.returncode == 1 and "cannot write '%s'" % os.path.join(out, "flow", "000000.npy") in log
+          and len(lines) == 1 and len(lines[0].split()) == 6,
+          "a full disk stops the run naming the file, motions.txt intact (exit %d): %s" % (p.returncode, log.strip()[:300]))
 
 
 def check_refusals(binary, fixture, frames, intr, work):

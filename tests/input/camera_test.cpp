@@ -1,4 +1,5 @@
 // Intrinsics presets, --intrinsics parsing, KITTI calib.txt and the intrinsics layer.
+#include <filesystem>
 #include <fstream>
 
 #include <gtest/gtest.h>
@@ -106,6 +107,36 @@ TEST(KittiCalibration, MissingOrMalformedMatricesAreErrors) {
   }
 }
 
+TEST(KittiCalibration, AFolderIsRefusedAsSuch) {
+  const auto dir = std::filesystem::temp_directory_path();
+  try {
+    read_kitti_calibration(dir.string());
+    ADD_FAILURE() << "a folder accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("is a folder; expected its calib.txt file"), std::string::npos) << e.what();
+  }
+}
+
+TEST(KittiCalibration, NonFiniteValuesAndAZeroP3FocalLengthAreErrors) {
+  const std::string p3 = "P3: 7 0 6 -3 0 7 1 0 0 0 1 0\n";
+  for (const char* bad : {"nan", "inf", "-inf"}) {
+    const std::string p2 = std::string("P2: 7 0 6 ") + bad + " 0 7 1 0 0 0 1 0\n";
+    try {
+      parse_kitti_calibration(p2 + p3, "seq/calib.txt");
+      ADD_FAILURE() << bad << " accepted";
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find("seq/calib.txt: KITTI calibration 'P2' value 4 of 12 is not finite"),
+                std::string::npos) << e.what();
+    }
+  }
+  try {
+    parse_kitti_calibration("P2: 7 0 6 1 0 7 1 0 0 0 1 0\nP3: 0 0 6 -3 0 7 1 0 0 0 1 0\n", "c");
+    ADD_FAILURE() << "P3 focal length 0 accepted (the baseline would divide by it)";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("P3 has a non-positive focal length"), std::string::npos) << e.what();
+  }
+}
+
 TEST(IntrinsicsLayer, SpecWorkedExample) {
   // TartanAir preset, 640x480 raw: intrinsic[0,i,j] = (4j - 318)/320, [1,i,j] = (4i - 222)/320.
   const FrameGeometry g = plan_geometry({640, 480}, {}, false);
@@ -134,7 +165,8 @@ TEST(IntrinsicsLayer, RawLayerMatchesReferenceExactly) {
 
 TEST(IntrinsicsLayer, NetworkLayerMatchesReferenceForEveryGeometry) {
   const auto file = weights::SafetensorsFile::open(test::fixture_path("geometry.safetensors"));
-  for (const auto& c : test::read_json("geometry.json")["cases"]) {
+  const auto fixture = test::read_json("geometry.json");  // outlives the loop over its cases
+  for (const auto& c : fixture["cases"]) {
     const std::string name = c["name"];
     const FrameGeometry g = plan_geometry({c["raw"][0], c["raw"][1]}, {c["size"][0], c["size"][1]}, c["kitti"]);
     const cv::Mat layer = network_intrinsics_layer(dataset_intrinsics(std::string(c["preset"])), g);

@@ -1,5 +1,7 @@
 // --size, crop/resize geometry, network input planes, the frame list and its error paths.
 #include <fstream>
+#include <functional>
+#include <iterator>
 
 #include <gtest/gtest.h>
 #include <opencv2/imgcodecs.hpp>
@@ -41,7 +43,8 @@ TEST(SizeOption, RejectsOtherText) {
 }
 
 TEST(Geometry, PlansMatchTheReferenceAndTheSpecTable) {
-  for (const auto& c : test::read_json("geometry.json")["cases"]) {
+  const auto fixture = test::read_json("geometry.json");  // outlives the loop over its cases
+  for (const auto& c : fixture["cases"]) {
     const std::string name = c["name"];
     const FrameGeometry g = plan_geometry({c["raw"][0], c["raw"][1]}, {c["size"][0], c["size"][1]}, c["kitti"]);
     const cv::Size kr(c["kitti_resize"][0], c["kitti_resize"][1]), cr(c["crop_resize"][0], c["crop_resize"][1]);
@@ -65,7 +68,8 @@ TEST(Geometry, CroppedFramesMatchTheReferenceBitExactly) {
   // Includes the uint8 bilinear resizes (KITTI, AirDOS, small/tall frames), where the model
   // emulates OpenCV's SIMD/scalar split of the vertical pass.
   const auto file = weights::SafetensorsFile::open(test::fixture_path("geometry.safetensors"));
-  for (const auto& c : test::read_json("geometry.json")["cases"]) {
+  const auto fixture = test::read_json("geometry.json");  // outlives the loop over its cases
+  for (const auto& c : fixture["cases"]) {
     const std::string name = c["name"];
     const cv::Mat raw = test::tensor_mat(file, name + ".raw1");
     const FrameGeometry g = plan_geometry(raw.size(), {c["size"][0], c["size"][1]}, c["kitti"]);
@@ -286,6 +290,90 @@ TEST(FramePairs, UnopenableVideoIsAnError) {
         pairs.next(p);
       },
       InputError);
+}
+
+// A damaged file is one InputError naming it, with the decoder's reason; nothing of libpng,
+// FFmpeg or OpenCV reaches the terminal.
+std::string quiet_error_of(const std::function<void()>& f, std::string& printed) {
+  testing::internal::CaptureStderr();
+  const std::string msg = error_of(f);
+  printed = testing::internal::GetCapturedStderr();
+  return msg;
+}
+
+std::vector<uint8_t> png_bytes(const cv::Mat& img) {
+  std::vector<uint8_t> bytes;
+  cv::imencode(".png", img, bytes);
+  return bytes;
+}
+
+void write_bytes(const fs::path& path, const std::vector<uint8_t>& bytes, size_t count) {
+  std::ofstream(path, std::ios::binary).write(reinterpret_cast<const char*>(bytes.data()), std::streamsize(count));
+}
+
+TEST(FrameLoading, ACutPngIsOneClearErrorWithoutLibraryNoise) {
+  const auto dir = test::scratch_dir("cut_png");
+  const auto bytes = png_bytes(test_frame(64, 48, 3));
+  write_bytes(dir / "cut.png", bytes, bytes.size() / 2);
+  std::string printed;
+  const std::string msg = quiet_error_of([&] { load_frame((dir / "cut.png").string()); }, printed);
+  EXPECT_NE(msg.find("cannot read frame '" + (dir / "cut.png").string() + "'"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("libpng error"), std::string::npos) << "the decoder's reason is kept in the message: " << msg;
+  EXPECT_EQ(printed, "") << "nothing printed beside the error";
+}
+
+TEST(FrameLoading, AHeaderClaimingAHugeImageIsRefusedBeforeDecoding) {
+  const auto dir = test::scratch_dir("huge_png");
+  auto bytes = png_bytes(test_frame(64, 48, 4));
+  // IHDR width and height (bytes 16-23) set to 100000 x 100000; the chunk CRC no longer matters
+  // since the header check comes first.
+  for (int at : {16, 20}) {
+    const uint32_t v = 100000;
+    for (int i = 0; i < 4; ++i) bytes[at + i] = uint8_t(v >> (24 - 8 * i));
+  }
+  write_bytes(dir / "huge.png", bytes, bytes.size());
+  std::string printed;
+  const std::string msg = quiet_error_of([&] { load_frame((dir / "huge.png").string()); }, printed);
+  EXPECT_NE(msg.find("its header claims 100000x100000 pixels, more than the 2^30"), std::string::npos) << msg;
+  EXPECT_EQ(printed, "");
+}
+
+TEST(FramePairs, ACutVideoEndsWithAnErrorNamingTheFrameCounts) {
+  const auto dir = test::scratch_dir("cut_video");
+  const std::string path = (dir / "clip.avi").string();
+  cv::VideoWriter writer(path, cv::CAP_FFMPEG, cv::VideoWriter::fourcc('M', 'J', 'P', 'G'), 10, {64, 48});
+  if (!writer.isOpened()) GTEST_SKIP() << "no FFmpeg MJPEG writer in this OpenCV build";
+  for (int i = 0; i < 20; ++i) writer.write(test_frame(64, 48, i));
+  writer.release();
+  std::ifstream in(path, std::ios::binary);
+  const std::vector<uint8_t> bytes{std::istreambuf_iterator<char>(in), {}};
+  const std::string cut = (dir / "cut.avi").string();
+  write_bytes(cut, bytes, bytes.size() / 2);
+  FrameSource source = FrameSource::open(cut);
+  Frame frame;
+  int read = 0;
+  std::string printed;
+  const std::string msg = quiet_error_of([&] { while (source.next(frame)) ++read; }, printed);
+  EXPECT_GT(read, 2);
+  EXPECT_LT(read, 19);
+  EXPECT_NE(msg.find("video '" + cut + "' ended after " + std::to_string(read) + " of the 20 frames"), std::string::npos)
+      << msg;
+  EXPECT_EQ(printed, "");
+  // The whole file reads to its end without complaint.
+  FrameSource whole = FrameSource::open(path);
+  read = 0;
+  while (whole.next(frame)) ++read;
+  EXPECT_EQ(read, 20);
+}
+
+TEST(FramePairs, ATextFileGivenAsAVideoIsOneClearError) {
+  const auto dir = test::scratch_dir("text_video");
+  std::ofstream(dir / "notes.mp4") << "these are my notes, not a video\n";
+  std::string printed;
+  const std::string msg = quiet_error_of([&] { FrameSource::open((dir / "notes.mp4").string()); }, printed);
+  EXPECT_NE(msg.find("cannot open video '" + (dir / "notes.mp4").string() + "' (moov atom not found)"),
+            std::string::npos) << "FFmpeg's reason, without its [component @ address] prefix: " << msg;
+  EXPECT_EQ(printed, "") << "no FFmpeg or GStreamer noise";
 }
 
 }  // namespace

@@ -12,7 +12,8 @@ namespace {
 
 TEST(MaskPostprocess, MatchesTheReferenceChain) {
   const auto file = weights::SafetensorsFile::open(test::fixture_path("postprocess.safetensors"));
-  for (const auto& c : test::read_json("postprocess.json")["cases"]) {
+  const auto fixture = test::read_json("postprocess.json");  // outlives the loop over its cases
+  for (const auto& c : fixture["cases"]) {
     const std::string name = c["name"];
     const cv::Mat logits = test::tensor_mat(file, name + ".logits");
     const cv::Size raw(c["raw"][0], c["raw"][1]);
