@@ -95,39 +95,6 @@ class Odometry {
   dytanvo::Tracker tracker_;
 };
 
-dytanvo::Config make_config(const std::string& vo_weights, const std::string& flow_weights,
-                            const std::string& pose_weights, const std::string& seg_weights,
-                            const std::string& midas_weights, const dytanvo::Intrinsics& intrinsics,
-                            std::pair<int, int> size, int iterations, double stop_eps, float seg_thresh,
-                            const std::string& init_mask, uint32_t seed, bool kitti, const std::string& seg_variant,
-                            bool fp16, const std::string& device, bool validation, bool flow, bool mask, bool depth) {
-  dytanvo::Config c;
-  c.vo_weights = vo_weights;
-  c.flow_weights = flow_weights;
-  c.pose_weights = pose_weights;
-  c.seg_weights = seg_weights;
-  c.midas_weights = midas_weights;
-  c.intrinsics = intrinsics;
-  c.height = size.first;
-  c.width = size.second;
-  c.iterations = iterations;
-  c.stop_eps = stop_eps;
-  c.seg_thresh = seg_thresh;
-  if (init_mask != "cow" && init_mask != "none")
-    throw dytanvo::Error(dytanvo::Error::Kind::Configuration, "init_mask '" + init_mask + "': expected cow or none");
-  c.cow_initial_mask = init_mask == "cow";
-  c.seed = seed;
-  c.kitti_geometry = kitti;
-  c.seg_variant = seg_variant;
-  c.fp16 = fp16;
-  c.device = device;
-  c.validation = validation;
-  c.want_flow = flow;
-  c.want_mask = mask;
-  c.want_depth = depth;
-  return c;
-}
-
 }  // namespace
 
 PYBIND11_MODULE(dytanvo, m) {
@@ -177,10 +144,32 @@ PYBIND11_MODULE(dytanvo, m) {
                        int iterations, double stop_eps, float seg_thresh, const std::string& init_mask, uint32_t seed,
                        bool kitti, const std::string& seg_variant, bool fp16, const std::string& device,
                        bool validation, bool flow, bool mask, bool depth) {
-             return std::make_unique<Odometry>(make_config(vo_weights, flow_weights, pose_weights, seg_weights,
-                                                           midas_weights, intrinsics, size, iterations, stop_eps,
-                                                           seg_thresh, init_mask, seed, kitti, seg_variant, fp16,
-                                                           device, validation, flow, mask, depth));
+             dytanvo::Config c;
+             c.vo_weights = vo_weights;
+             c.flow_weights = flow_weights;
+             c.pose_weights = pose_weights;
+             c.seg_weights = seg_weights;
+             c.midas_weights = midas_weights;
+             c.intrinsics = intrinsics;
+             c.height = size.first;
+             c.width = size.second;
+             c.iterations = iterations;
+             c.stop_eps = stop_eps;
+             c.seg_thresh = seg_thresh;
+             if (init_mask != "cow" && init_mask != "none")
+               throw dytanvo::Error(dytanvo::Error::Kind::Configuration,
+                                    "init_mask '" + init_mask + "': expected cow or none");
+             c.cow_initial_mask = init_mask == "cow";
+             c.seed = seed;
+             c.kitti_geometry = kitti;
+             c.seg_variant = seg_variant;
+             c.fp16 = fp16;
+             c.device = device;
+             c.validation = validation;
+             c.want_flow = flow;
+             c.want_mask = mask;
+             c.want_depth = depth;
+             return std::make_unique<Odometry>(c);
            }),
            py::arg("intrinsics"), py::kw_only(), py::arg("vo_weights") = "", py::arg("flow_weights") = "",
            py::arg("pose_weights") = "", py::arg("seg_weights") = "", py::arg("midas_weights") = "",

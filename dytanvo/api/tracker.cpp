@@ -43,13 +43,6 @@ void check_network_size(const Config& c) {
                               ": expected a height of 320, 384, 448 or 512 and a width of 576, 640, 704 or 768");
 }
 
-manifests::SegnetVariant segnet_variant(const Config& c) {
-  if (c.seg_variant.empty()) return segnet_variant_from_name(c.seg_weights);
-  if (c.seg_variant != "sf" && c.seg_variant != "kitti")
-    throw configuration_error("--seg-variant " + c.seg_variant + ": expected sf or kitti");
-  return c.seg_variant == "kitti" ? manifests::SegnetVariant::Kitti : manifests::SegnetVariant::SceneFlow;
-}
-
 // A checkpoint named by `option`: a folder is refused as such, and every error names the option.
 weights::WeightStore open_checkpoint(const char* option, const std::string& path) {
   std::error_code ec;
@@ -125,6 +118,13 @@ Array array_of(const cv::Mat& m) {
 }
 
 }  // namespace
+
+manifests::SegnetVariant resolve_segnet_variant(const Config& c) {
+  if (c.seg_variant.empty()) return segnet_variant_from_name(c.seg_weights);
+  if (c.seg_variant != "sf" && c.seg_variant != "kitti")
+    throw configuration_error("--seg-variant " + c.seg_variant + ": expected sf or kitti");
+  return c.seg_variant == "kitti" ? manifests::SegnetVariant::Kitti : manifests::SegnetVariant::SceneFlow;
+}
 
 int resolve_iterations(const Config& c) {
   const bool loop_weights = !c.seg_weights.empty() && !c.midas_weights.empty();
@@ -236,7 +236,7 @@ struct Tracker::Impl {
     std::unique_ptr<SegNetStage> stage;
     if (iterations > 1)
       stage = std::make_unique<SegNetStage>(*seg_weights, *midas_weights,
-                                            SegNetStage::Config{geometry, config.intrinsics, segnet_variant(config)});
+                                            SegNetStage::Config{geometry, config.intrinsics, resolve_segnet_variant(config)});
     segmentation = stage.get();
     vo = std::make_unique<Odometry>(*ctx, weights.flow, weights.pose, oc, std::move(stage));
     vo->set_intrinsics(to_planes(network_intrinsics_layer(config.intrinsics, geometry)));
@@ -255,7 +255,7 @@ struct Tracker::Impl {
     }
     r.pose = pose_of(pose);
     trajectory.push_back(r.pose);
-    previous = bgr.clone();
+    if (segmentation || depth) previous = bgr.clone();  // only they read frame t again
     return r;
   }
 

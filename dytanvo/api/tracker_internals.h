@@ -19,6 +19,9 @@ namespace dytanvo {
 // The configuration checks that do not need a frame, in the command's words; returns the pose
 // passes per pair. Throws Error(Configuration).
 int resolve_iterations(const Config& config);
+// The segmentation checkpoint's variant: Config::seg_variant, else from the seg_weights path as
+// the reference decides. Throws Error(Configuration) for another name.
+manifests::SegnetVariant resolve_segnet_variant(const Config& config);
 // The camera must fit the frame in the precision the networks use: focal lengths finite and
 // positive as floats, the principal point inside the raw frame. Throws Error(Configuration).
 void check_intrinsics_fit(const Intrinsics& k, cv::Size raw);

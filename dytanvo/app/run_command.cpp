@@ -149,11 +149,6 @@ int check_option_combinations(const RunOptions& o, const Config& config) {
   return iterations;
 }
 
-manifests::SegnetVariant segnet_variant(const RunOptions& o) {
-  if (o.seg_variant.empty()) return segnet_variant_from_name(o.seg_weights);
-  return o.seg_variant == "kitti" ? manifests::SegnetVariant::Kitti : manifests::SegnetVariant::SceneFlow;
-}
-
 cv::Mat mat_of(const Array& a) {
   return cv::Mat(int(a.shape[0]), int(a.shape[1]), CV_32FC(a.shape.size() > 2 ? int(a.shape[2]) : 1),
                  const_cast<float*>(a.data.data()));
@@ -217,7 +212,8 @@ int run_sequence(const RunOptions& o) {
   Outputs out = open_outputs(o);
 
   std::optional<VcnEstimator> vcn;
-  if (vcn_weights) vcn.emplace(TrackerInternals::context(tracker), *vcn_weights, segnet_variant(o), frame.bgr.size());
+  if (vcn_weights) vcn.emplace(TrackerInternals::context(tracker), *vcn_weights, resolve_segnet_variant(config),
+                                frame.bgr.size());
   if (o.verbose) print_memory_plan(tracker, vcn);
   Odometry& vo = TrackerInternals::odometry(tracker);
   const SegNetStage* seg = TrackerInternals::segmentation(tracker);
