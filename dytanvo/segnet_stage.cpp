@@ -14,8 +14,8 @@ SegNetStage::SegNetStage(const weights::WeightStore& segnet, const weights::Weig
       segnet_(segnet_input_size(config.geometry.raw)),
       midas_width_(midas_input_width(segnet_)),
       camera_(segnet_camera(config.intrinsics, config.geometry.raw, segnet_)),
-      mean_t_(segnet_input_mean(segnet, "mean_L")),
-      mean_t1_(segnet_input_mean(segnet, "mean_R")) {}
+      mean_t_(manifests::segnet_input_mean(segnet, "mean_L")),
+      mean_t1_(manifests::segnet_input_mean(segnet, "mean_R")) {}
 
 void SegNetStage::record_pair(rt::Program& program) {
   if (program.storage() != rt::Element::F32)

@@ -21,10 +21,6 @@ namespace dytanvo {
 // contains "kitti".
 manifests::SegnetVariant segnet_variant_from_name(const std::filesystem::path& checkpoint);
 
-// np.asarray(mean_L).mean(0) (or mean_R) of a SegNet checkpoint: its rows stored as
-// `<name>.0`, `<name>.1`, ... (a list mixing Python and NumPy rows) or as one [rows, 3] tensor.
-std::array<double, 3> segnet_input_mean(const weights::WeightStore& store, const std::string& name);
-
 // Always fp32 storage, whatever --fp16 says for the other networks: rounding the 4-D cost volumes
 // to fp16 moves the soft-argmax windows wherever the two best scores are within fp16 rounding
 // (with random weights: a mean flow error of 0.52 px, 23 % of values within 0.1 px).

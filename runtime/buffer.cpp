@@ -18,7 +18,7 @@ std::string mib(uint64_t bytes) {
 }  // namespace
 
 Buffer::Buffer(const Context& ctx, uint64_t bytes, Kind kind, std::string name)
-    : device_(ctx.device()), bytes_(bytes), name_(std::move(name)) {
+    : ctx_(ctx), device_(ctx.device()), bytes_(bytes), name_(std::move(name)) {
   if (bytes == 0) bytes = 4;  // Vulkan forbids empty buffers; an empty tensor still needs a binding
   const std::string what = " for buffer '" + name_ + "' (" + std::to_string(bytes) + " bytes)";
   if (kind == Kind::Device && bytes > ctx.info().max_storage_buffer_range)
@@ -46,15 +46,19 @@ Buffer::Buffer(const Context& ctx, uint64_t bytes, Kind kind, std::string name)
                                : ctx.memory_type(req.memoryTypeBits, host | VK_MEMORY_PROPERTY_HOST_CACHED_BIT, host);
       const VkResult r = vkAllocateMemory(device_, &ai, nullptr, &memory_);
       if (r == VK_ERROR_OUT_OF_DEVICE_MEMORY || r == VK_ERROR_OUT_OF_HOST_MEMORY)
-        throw VulkanError(r, "allocating " + mib(req.size) + " for buffer '" + name_ + "' (the device's memory heap is " +
+        throw VulkanError(r, "allocating " + mib(req.size) + " for buffer '" + name_ + "' with " +
+                                 mib(ctx.allocated_bytes()) + " already allocated, " +
+                                 mib(ctx.allocated_bytes() + req.size) + " in all (the device's memory heap is " +
                                  mib(ctx.heap_bytes(ai.memoryTypeIndex)) +
                                  "; a smaller network size or frame, or fewer networks, need less)");
       vk_check(r, "vkAllocateMemory" + what);
+      memory_bytes_ = req.size;
     }
   } catch (...) {
     vkDestroyBuffer(device_, buffer_, nullptr);
     throw;
   }
+  ctx.count_allocation(int64_t(memory_bytes_));
   vk_check(vkBindBufferMemory(device_, buffer_, memory_, 0), "vkBindBufferMemory" + what);
   if (kind == Kind::Staging) vk_check(vkMapMemory(device_, memory_, 0, VK_WHOLE_SIZE, 0, &mapped_), "vkMapMemory" + what);
 }
@@ -83,6 +87,7 @@ bool Buffer::import_host_memory(const Context& ctx, const VkMemoryRequirements& 
     return false;
   }
   host_ = std::move(mapping);
+  memory_bytes_ = ai.allocationSize;
   return true;
 }
 
@@ -112,6 +117,7 @@ Buffer::~Buffer() {
   if (mapped_) vkUnmapMemory(device_, memory_);
   if (buffer_) vkDestroyBuffer(device_, buffer_, nullptr);
   if (memory_) vkFreeMemory(device_, memory_, nullptr);
+  ctx_.count_allocation(-int64_t(memory_bytes_));
 }
 
 }  // namespace dytanvo::rt

@@ -42,9 +42,11 @@ class Buffer {
  private:
   bool import_host_memory(const Context& ctx, const VkMemoryRequirements& req);
 
+  const Context& ctx_;
   VkDevice device_;
   VkBuffer buffer_ = VK_NULL_HANDLE;
   VkDeviceMemory memory_ = VK_NULL_HANDLE;
+  uint64_t memory_bytes_ = 0;  // what memory_ takes, counted in ctx_.allocated_bytes()
   uint64_t bytes_;
   void* mapped_ = nullptr;
   std::unique_ptr<HugePageMapping> host_;

@@ -110,6 +110,9 @@ class Context {
   uint32_t memory_type(uint32_t type_bits, VkMemoryPropertyFlags wanted, VkMemoryPropertyFlags fallback) const;
   // The size of the heap memory type `type` is allocated from.
   uint64_t heap_bytes(uint32_t type) const { return memory_.memoryHeaps[memory_.memoryTypes[type].heapIndex].size; }
+  // Device memory the buffers of this context hold now (for out-of-memory messages).
+  uint64_t allocated_bytes() const { return allocated_bytes_.load(); }
+  void count_allocation(int64_t bytes) const { allocated_bytes_ += uint64_t(bytes); }
   // The memory types a host allocation at `pointer` can be imported as (host_pointer_import only).
   uint32_t host_pointer_memory_types(void* pointer) const;
 
@@ -164,6 +167,7 @@ class Context {
   PFN_vkGetMemoryHostPointerPropertiesEXT get_host_pointer_properties_ = nullptr;
   DeviceInfo info_;
   std::atomic<uint64_t> validation_messages_{0};
+  mutable std::atomic<uint64_t> allocated_bytes_{0};
   std::map<std::string, std::unique_ptr<Kernel>> kernels_;
 };
 

@@ -471,6 +471,15 @@ void Program::run(const std::vector<int>& segments) {
   ctx_.submit_and_wait(cbs);
 }
 
+Buffer& Program::transfer_staging(const std::string& name, uint64_t bytes) const {
+  std::unique_ptr<Buffer>& b = transfer_staging_[name];
+  if (!b || b->bytes() < bytes) {
+    b.reset();  // the smaller one goes first: device memory may be tight
+    b = std::make_unique<Buffer>(ctx_, bytes, Buffer::Kind::Staging, name);
+  }
+  return *b;
+}
+
 void Program::write(const Tensor& t, std::span<const float> data) {
   require_finalized("write()");
   if (t.slot()->storage == Storage::Constant) throw RuntimeError("cannot write constant tensor '" + t.name() + "'");
@@ -478,7 +487,7 @@ void Program::write(const Tensor& t, std::span<const float> data) {
     throw RuntimeError("write to '" + t.name() + "' " + t.dims().str() + ": expected " + std::to_string(t.dims().numel()) +
                        " values, got " + std::to_string(data.size()));
   if (data.empty()) return;
-  Buffer staging(ctx_, data.size() * element_bytes(t.element()), Buffer::Kind::Staging, t.name() + ".upload");
+  Buffer& staging = transfer_staging(t.name() + ".upload", data.size() * element_bytes(t.element()));
   encode(data, t.element(), staging.mapped());
   auto regions = view_regions(t, true);
   ctx_.one_shot([&](VkCommandBuffer cb) {
@@ -492,7 +501,7 @@ std::vector<float> Program::read(const Tensor& t) const {
   require_finalized("read()");
   std::vector<float> out(t.dims().numel());
   if (out.empty()) return out;
-  Buffer staging(ctx_, out.size() * element_bytes(t.element()), Buffer::Kind::Staging, t.name() + ".download");
+  Buffer& staging = transfer_staging(t.name() + ".download", out.size() * element_bytes(t.element()));
   auto regions = view_regions(t, false);
   const Buffer& src = buffer_of(t);
   ctx_.one_shot([&](VkCommandBuffer cb) {

@@ -21,6 +21,7 @@
 
 #include <array>
 #include <deque>
+#include <map>
 #include <memory>
 #include <span>
 #include <string>
@@ -111,6 +112,7 @@ class Program {
 
  private:
   struct Recorded;
+  Buffer& transfer_staging(const std::string& name, uint64_t bytes) const;
   TensorSlot* new_slot(Storage storage, uint64_t elements, std::string name);
   Tensor make_tensor(Storage storage, Shape shape, std::string name);
   Tensor make_tensor(Storage storage, const Dims& dims, std::string name);
@@ -150,6 +152,9 @@ class Program {
   std::vector<std::unique_ptr<Buffer>> arenas_;  // indexed by TensorSlot::buffer: blocks of the binding range
   std::vector<std::unique_ptr<Buffer>> constants_;  // indexed by TensorSlot::buffer
   std::vector<std::unique_ptr<Buffer>> dedicated_;  // indexed by TensorSlot::buffer
+  // Host-visible buffers of write() and read(), one per tensor and direction, kept so that a
+  // frame's transfers allocate nothing.
+  mutable std::map<std::string, std::unique_ptr<Buffer>> transfer_staging_;
   uint64_t arena_bytes_ = 0, constant_bytes_ = 0;
   std::unique_ptr<DescriptorPool> descriptor_pool_;
   std::unique_ptr<TimestampQueries> queries_;

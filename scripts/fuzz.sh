@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Fuzzes the weight-file readers (PyTorch zip/legacy checkpoints, the restricted unpickler and
-# safetensors) with libFuzzer + ASan + UBSan for SECONDS in total (default 60).
+# safetensors) and the manifest checks with libFuzzer + ASan + UBSan for SECONDS in total
+# (default 60), from the test checkpoints and skeletons of every released checkpoint's format.
 #
 #   scripts/fuzz.sh [SECONDS]
 #
@@ -27,14 +28,21 @@ CORPUS="$BUILD/corpus"
 rm -rf "$SEEDS"
 mkdir -p "$SEEDS" "$CORPUS" "$BUILD/artifacts"
 "$PYTHON" "$ROOT/tests/weights/make_checkpoints.py" "$SEEDS/fixtures"
+"$PYTHON" "$ROOT/tests/fuzz/make_release_seeds.py" "$SEEDS/release" >/dev/null
 "$PYTHON" - "$SEEDS" <<'PY'
 import os, shutil, sys, zipfile
 seeds = sys.argv[1]
 fixtures = os.path.join(seeds, "fixtures")
-for name in sorted(os.listdir(fixtures)):
-    src = os.path.join(fixtures, name)
-    if name.endswith(".txt") or os.path.getsize(src) > 65536:
+release = os.path.join(seeds, "release")
+candidates = [(fixtures, n) for n in sorted(os.listdir(fixtures))] + [(release, n) for n in sorted(os.listdir(release))]
+for folder, name in candidates:
+    src = os.path.join(folder, name)
+    # The fixtures' large checkpoints add nothing their small ones do not; the release skeletons
+    # (up to ~700 KiB: SegNet's thousands of keys) are all kept.
+    if name.endswith(".txt") or (folder == fixtures and os.path.getsize(src) > 65536):
         continue
+    if folder == release:
+        name = "release_" + name
     shutil.copy(src, os.path.join(seeds, name))
     if zipfile.is_zipfile(src):
         try:
@@ -45,6 +53,7 @@ for name in sorted(os.listdir(fixtures)):
         except (zipfile.BadZipFile, NotImplementedError, OSError):
             pass
 shutil.rmtree(fixtures)
+shutil.rmtree(release)
 PY
 
 echo "fuzzing for ${FUZZ_SECONDS}s with $(ls "$SEEDS" | wc -l) seeds"
@@ -53,7 +62,7 @@ echo "fuzzing for ${FUZZ_SECONDS}s with $(ls "$SEEDS" | wc -l) seeds"
 log="$BUILD/fuzz.log"
 status=0
 "$BUILD/bin/weights_fuzzer" \
-  -max_total_time="$FUZZ_SECONDS" -max_len=65536 -timeout=10 -rss_limit_mb=2048 \
+  -max_total_time="$FUZZ_SECONDS" -max_len=1048576 -timeout=10 -rss_limit_mb=2048 \
   -print_final_stats=1 -artifact_prefix="$BUILD/artifacts/" \
   "$CORPUS" "$SEEDS" >"$log" 2>&1 || status=$?
 tail -n 40 "$log"

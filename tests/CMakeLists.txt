@@ -54,6 +54,17 @@ foreach(set 1 2)
                        ENVIRONMENT "DYTANVO_WINOGRAD_INTERLEAVE=${set}" LABELS gpu TIMEOUT 600)
 endforeach()
 
+# A Vulkan layer that gives lavapipe a small memory heap or loses the device on cue, so that the
+# command's handling of faults real devices have is tested (tests/app/check_faults.py).
+add_library(dytanvo_fault_layer MODULE support/fault_layer.cpp)
+set_target_properties(dytanvo_fault_layer PROPERTIES OUTPUT_NAME VkLayer_dytanvo_fault CXX_VISIBILITY_PRESET hidden)
+set(DYTANVO_FAULT_LAYER_DIR ${CMAKE_BINARY_DIR}/fault_layer)
+file(GENERATE OUTPUT ${DYTANVO_FAULT_LAYER_DIR}/VkLayer_dytanvo_fault.json CONTENT
+"{\"file_format_version\": \"1.1.2\", \"layer\": {\"name\": \"VK_LAYER_DYTANVO_fault_injection\", \"type\": \"GLOBAL\",
+ \"library_path\": \"$<TARGET_FILE:dytanvo_fault_layer>\", \"api_version\": \"1.3.239\", \"implementation_version\": \"1\",
+ \"description\": \"DytanVO tests: a small memory heap, a lost device\"}}
+")
+
 add_subdirectory(weights)
 add_subdirectory(networks)
 add_subdirectory(app)

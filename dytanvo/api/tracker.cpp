@@ -43,19 +43,6 @@ void check_network_size(const Config& c) {
                               ": expected a height of 320, 384, 448 or 512 and a width of 576, 640, 704 or 768");
 }
 
-// A checkpoint named by `option`: a folder is refused as such, and every error names the option.
-weights::WeightStore open_checkpoint(const char* option, const std::string& path) {
-  std::error_code ec;
-  if (std::filesystem::is_directory(path, ec))
-    throw configuration_error(std::string(option) + " " + path +
-                              " is a folder; expected a checkpoint file (.pkl, .pth, .pt or .safetensors)");
-  try {
-    return weights::WeightStore::open(path);
-  } catch (const std::exception& e) {
-    throw Error(Error::Kind::Runtime, std::string(option) + ": " + e.what());
-  }
-}
-
 struct NetworkWeights {
   weights::WeightStore flow, pose;
 };
@@ -118,6 +105,18 @@ Array array_of(const cv::Mat& m) {
 }
 
 }  // namespace
+
+weights::WeightStore open_checkpoint(const char* option, const std::string& path) {
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec))
+    throw configuration_error(std::string(option) + " " + path +
+                              " is a folder; expected a checkpoint file (.pkl, .pth, .pt or .safetensors)");
+  try {
+    return weights::WeightStore::open(path);
+  } catch (const std::exception& e) {
+    throw Error(Error::Kind::Runtime, std::string(option) + ": " + e.what());
+  }
+}
 
 manifests::SegnetVariant resolve_segnet_variant(const Config& c) {
   if (c.seg_variant.empty()) return segnet_variant_from_name(c.seg_weights);

@@ -26,6 +26,10 @@ manifests::SegnetVariant resolve_segnet_variant(const Config& config);
 // positive as floats, the principal point inside the raw frame. Throws Error(Configuration).
 void check_intrinsics_fit(const Intrinsics& k, cv::Size raw);
 
+// A checkpoint named by `option`: a folder is refused as such (Configuration), and every error
+// names the option.
+weights::WeightStore open_checkpoint(const char* option, const std::string& path);
+
 struct TrackerInternals {
   // The programs are planned for frames of `raw` size (a no-op when they already are).
   static void plan(Tracker& t, cv::Size raw);

@@ -115,8 +115,8 @@ std::optional<GroundTruth> read_gt_up_front(const RunOptions& o, std::optional<s
 // Against the ground truth's first motions.size() + 1 poses when the run was `interrupted` or
 // stopped by --max-frames.
 void evaluate(const RunOptions& o, GroundTruth gt, const fs::path& dir, const std::vector<Motion>& motions,
-              bool interrupted = false) {
-  if ((interrupted || o.max_frames > 0) && gt.poses.size() > motions.size() + 1) {
+              bool stopped_early = false) {
+  if ((stopped_early || o.max_frames > 0) && gt.poses.size() > motions.size() + 1) {
     gt.poses.resize(motions.size() + 1);
     if (gt.timestamps.size() > gt.poses.size()) gt.timestamps.resize(gt.poses.size());
   }
@@ -136,8 +136,18 @@ void evaluate(const RunOptions& o, GroundTruth gt, const fs::path& dir, const st
 
 // The options' combinations, checked before anything is opened (the library checks the rest);
 // returns the pose passes per pair.
+// A folder given to an option that takes a file is a mistake in the command line (exit 2).
+void refuse_folder(const char* option, const std::string& path, const char* expected) {
+  std::error_code ec;
+  if (!path.empty() && fs::is_directory(path, ec))
+    throw UsageError(std::string(option) + " " + path + " is a folder; expected " + expected);
+}
+
 int check_option_combinations(const RunOptions& o, const Config& config) {
   const int iterations = resolve_iterations(config);
+  refuse_folder("--gt", o.gt, "a text file of poses (tx ty tz qx qy qz qw per line, or --gt-format)");
+  refuse_folder("--kitti-calib", o.kitti_calib, "a KITTI calib.txt file");
+  refuse_folder("--timestamps", o.timestamps, "a text file of one time per frame");
   if (o.intrinsics_given && o.intrinsics.empty()) throw UsageError("--intrinsics is empty; expected fx,fy,cx,cy");
   if (o.gt_format_given && o.gt.empty()) throw UsageError("--gt-format " + o.gt_format + " is given without --gt FILE");
   if (o.save_vcn && o.seg_weights.empty()) throw UsageError("--save-vcn needs --seg-weights FILE");
@@ -204,7 +214,7 @@ int run_sequence(const RunOptions& o) {
   const FrameTimes times = FrameTimes::choose(o, frames);
   // --save-vcn at one pass runs the VCN on its own: its checkpoint is read up front too.
   std::optional<weights::WeightStore> vcn_weights;
-  if (o.save_vcn && !loop) vcn_weights = weights::WeightStore::open(o.seg_weights);
+  if (o.save_vcn && !loop) vcn_weights = open_checkpoint("--seg-weights", o.seg_weights);
   config.frame_width = frame.bgr.cols;
   config.frame_height = frame.bgr.rows;
   config.profile = o.profile;
@@ -227,9 +237,11 @@ int run_sequence(const RunOptions& o) {
   profile.add("first frame (host + device)", ms_since(t0));
   int status = 0;
   const StopSignals stop_signals;
+  bool frame_read = false;  // false while the next frame is being read, true while its pair is computed
   try {
     while ((o.max_frames == 0 || motions.size() + 1 < size_t(o.max_frames)) && !StopSignals::received() &&
            frames.next(frame)) {
+      frame_read = true;
       t0 = Clock::now();
       const TrackResult r = tracker.track(view_of(frame.bgr));
       profile.add("pair (wall: host + device)", ms_since(t0));
@@ -253,10 +265,15 @@ int run_sequence(const RunOptions& o) {
       }
       frame_t = frame.bgr;
       progress.update(motions.size());
+      frame_read = false;
     }
   } catch (const std::exception& e) {
     progress.finish();
-    std::fprintf(stderr, "dytanvo: stopped after frame %zu (%s): %s\n", frame.index, frame.name.c_str(), e.what());
+    if (frame_read)
+      std::fprintf(stderr, "dytanvo: stopped at the pair of frames %zu and %zu (%s): %s\n", frame.index - 1, frame.index,
+                   frame.name.c_str(), e.what());
+    else
+      std::fprintf(stderr, "dytanvo: stopped after frame %zu (%s): %s\n", frame.index, frame.name.c_str(), e.what());
     std::fprintf(stderr, "dytanvo: the %zu motions computed before it are in %s\n", motions.size(),
                  (out.dir / "motions.txt").c_str());
     status = 1;
@@ -274,7 +291,8 @@ int run_sequence(const RunOptions& o) {
     status = 128 + stopped_by;
   }
   write_trajectories(out.dir, motions, times, o.camera_frame);
-  if ((status == 0 || stopped_by) && gt && !motions.empty()) evaluate(o, *gt, out.dir, motions, stopped_by != 0);
+  // A run stopped part-way (a signal, a damaged frame, a lost device) is evaluated on the pairs it did.
+  if (gt && !motions.empty()) evaluate(o, *gt, out.dir, motions, status != 0);
   if (o.profile) {
     profile.print();
     profile.print_top_dispatches(25);

@@ -460,4 +460,28 @@ void check_network(const weights::WeightStore& store, const std::vector<Expected
   }
 }
 
+std::array<double, 3> segnet_input_mean(const weights::WeightStore& store, const std::string& name) {
+  std::vector<std::span<const float>> rows;
+  if (const auto* whole = store.find(name)) {
+    if (whole->data.size() % 3 != 0 || whole->data.empty())
+      throw weights::WeightError(store.source_name() + ": '" + name + "' " + weights::shape_to_string(whole->shape) +
+                                 " is not a list of RGB rows");
+    for (size_t i = 0; i < whole->data.size(); i += 3) rows.push_back(whole->data.subspan(i, 3));
+  }
+  for (size_t i = 0; const auto* row = store.find(name + "." + std::to_string(i)); ++i) {
+    if (row->data.size() != 3)
+      throw weights::WeightError(store.source_name() + ": '" + row->name + "' " + weights::shape_to_string(row->shape) +
+                                 " is not an RGB row");
+    rows.push_back(row->data);
+  }
+  if (rows.empty())
+    throw weights::WeightError(store.source_name() + ": no '" + name +
+                               "' (the segmentation network's input means); is this a SegNet checkpoint?");
+  std::array<double, 3> mean{};
+  for (const auto& r : rows)
+    for (int c = 0; c < 3; ++c) mean[c] += double(r[c]);
+  for (double& m : mean) m /= double(rows.size());
+  return mean;
+}
+
 }  // namespace dytanvo::manifests

@@ -4,6 +4,7 @@
 // by the network (dead or unused modules, BatchNorm batch counters).
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <optional>
 #include <string>
@@ -41,6 +42,10 @@ std::string describe_model(std::string_view model);
 // first line saying so ("this is a pose-network file (posenet.pkl), not ...").
 void check_network(const weights::WeightStore& store, const std::vector<ExpectedTensor>& manifest,
                    std::string_view network_name);
+
+// np.asarray(mean_L).mean(0) (or mean_R) of a SegNet checkpoint: its rows stored as
+// `<name>.0`, `<name>.1`, ... (a list mixing Python and NumPy rows) or as one [rows, 3] tensor.
+std::array<double, 3> segnet_input_mean(const weights::WeightStore& store, const std::string& name);
 
 // Learnable parameters: every element except BatchNorm running statistics and counters.
 int64_t parameter_count(const std::vector<ExpectedTensor>& manifest, bool required_only = false);

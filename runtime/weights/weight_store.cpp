@@ -34,8 +34,8 @@ struct WeightStore::Contents {
 
 namespace {
 
-void load_safetensors(const std::filesystem::path& path, WeightStore::Contents& c) {
-  c.safetensors = std::make_shared<SafetensorsFile>(SafetensorsFile::open(path));
+void load_safetensors(SafetensorsFile file, WeightStore::Contents& c) {
+  c.safetensors = std::make_shared<SafetensorsFile>(std::move(file));
   c.metadata = c.safetensors->metadata();
   for (const TensorInfo& t : c.safetensors->tensors()) {
     const auto numel = static_cast<size_t>(t.numel());
@@ -50,8 +50,7 @@ void load_safetensors(const std::filesystem::path& path, WeightStore::Contents& 
   }
 }
 
-void load_checkpoint(const std::filesystem::path& path, WeightStore::Contents& c) {
-  const Checkpoint ck = Checkpoint::open(path);
+void load_checkpoint(const Checkpoint& ck, WeightStore::Contents& c) {
   c.metadata = ck.metadata();
   for (const CheckpointTensor& t : ck.tensors()) c.add(t.name, t.shape, t.dtype, c.keep(ck.to_float32(t)));
 }
@@ -66,7 +65,10 @@ size_t count_non_finite(std::span<const float> data) {
 
 std::string shape_to_string(const std::vector<int64_t>& shape) {
   std::string s = "[";
-  for (size_t i = 0; i < shape.size(); ++i) s += (i ? "," : "") + std::to_string(shape[i]);
+  for (size_t i = 0; i < shape.size(); ++i) {
+    if (i) s += ',';
+    s += std::to_string(shape[i]);
+  }
   return s + "]";
 }
 
@@ -79,8 +81,22 @@ int64_t WeightEntry::numel() const {
 WeightStore WeightStore::open(const std::filesystem::path& path) {
   auto c = std::make_shared<Contents>();
   c->source_name = path.string();
-  if (detect_file_format(path) == FileFormat::Safetensors) load_safetensors(path, *c);
-  else load_checkpoint(path, *c);
+  if (detect_file_format(path) == FileFormat::Safetensors) load_safetensors(SafetensorsFile::open(path), *c);
+  else load_checkpoint(Checkpoint::open(path), *c);
+  return WeightStore(std::move(c), "");
+}
+
+WeightStore WeightStore::parse(std::span<const std::byte> bytes, std::string source_name, bool verify_crc) {
+  auto c = std::make_shared<Contents>();
+  c->source_name = source_name;
+  switch (detect_format(bytes)) {
+    case FileFormat::Safetensors: load_safetensors(SafetensorsFile::parse(bytes, std::move(source_name)), *c); break;
+    case FileFormat::PyTorchZip:
+    case FileFormat::PyTorchLegacy:
+      load_checkpoint(Checkpoint::parse(bytes, std::move(source_name), {.verify_crc = verify_crc}), *c);
+      break;
+    case FileFormat::Unknown: throw WeightError(c->source_name + ": not a PyTorch checkpoint or safetensors file");
+  }
   return WeightStore(std::move(c), "");
 }
 

@@ -50,6 +50,9 @@ class WeightStore {
  public:
   // Throws WeightError naming the file when it cannot be read.
   static WeightStore open(const std::filesystem::path& path);
+  // The same for a file's bytes held in memory, which must outlive the store (safetensors tensors
+  // are read in place). `verify_crc` false skips zip entries' CRC-32 (the fuzzer's setting).
+  static WeightStore parse(std::span<const std::byte> bytes, std::string source_name, bool verify_crc = true);
 
   const std::string& source_name() const;
   const std::string& prefix() const { return prefix_; }

@@ -46,8 +46,15 @@ add_test(NAME dytanvo_loop_reference_selfcheck
          COMMAND ${DYTANVO_PYTHON} ${PROJECT_SOURCE_DIR}/tests/reference/test_dytanvo_ref.py ${CMAKE_BINARY_DIR}/fixtures/networks)
 set_tests_properties(dytanvo_loop_reference_selfcheck PROPERTIES TIMEOUT 600)
 
-# 500 frame pairs: resident memory flat after warm-up, motions equal to two half runs.
+# 500 frame pairs: resident and device memory flat after warm-up, motions equal to two half runs.
 add_test(NAME dytanvo_run_soak_500_pairs
          COMMAND ${DYTANVO_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/check_soak.py $<TARGET_FILE:dytanvo>
-                 ${CMAKE_BINARY_DIR}/fixtures/networks/n448 ${CMAKE_CURRENT_BINARY_DIR}/soak_work)
+                 ${CMAKE_BINARY_DIR}/fixtures/networks/n448 ${DYTANVO_FAULT_LAYER_DIR} ${CMAKE_CURRENT_BINARY_DIR}/soak_work)
 set_tests_properties(dytanvo_run_soak_500_pairs PROPERTIES LABELS gpu TIMEOUT 1500)
+
+# A device out of memory and a lost device (the test layer of tests/support/fault_layer.cpp):
+# clear messages, exit 1, the pairs done kept; a healthy run allocates nothing after its first pair.
+add_test(NAME dytanvo_run_device_faults
+         COMMAND ${DYTANVO_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/check_faults.py $<TARGET_FILE:dytanvo>
+                 ${CMAKE_BINARY_DIR}/fixtures/networks/n448 ${DYTANVO_FAULT_LAYER_DIR} ${CMAKE_CURRENT_BINARY_DIR}/faults_work)
+set_tests_properties(dytanvo_run_device_faults PROPERTIES LABELS gpu TIMEOUT 600)

@@ -108,13 +108,22 @@ def main():
           os.path.join(fixture, "posenet.pkl")], "conv1a.0.weight"),
         (["--vo-weights", os.path.join(fixture, "vonet.safetensors"), "--iterations", "2"], "--seg-weights"),
         (["--vo-weights", os.path.join(fixture, "vonet.safetensors"), "--size", "450x640"], "450x640"),
-        (["--vo-weights", fixture], "--vo-weights %s is a folder; expected a checkpoint file" % fixture),
-        (["--vo-weights", os.path.join(fixture, "vonet.safetensors"), "--gt", fixture],
-         "is a folder; expected a text file"),
     ]
     for extra, needle in cases:
         code, log = run(binary, ["--images", frames, "--intrinsics", intr, "--out", bad] + extra)
         check(code != 0 and needle in log, "fails clearly (exit %d) naming %r: %s" % (code, needle, log.strip()[:300]))
+    # A folder where an option takes a file is a command-line mistake: exit 2, before anything runs.
+    vo = ["--vo-weights", os.path.join(fixture, "vonet.safetensors")]
+    folders = [(["--vo-weights", fixture], "--vo-weights %s is a folder; expected a checkpoint file" % fixture),
+               (vo + ["--gt", fixture], "--gt %s is a folder; expected a text file of poses" % fixture),
+               (vo + ["--timestamps", fixture], "--timestamps %s is a folder; expected a text file" % fixture)]
+    for extra, needle in folders:
+        code, log = run(binary, ["--images", frames, "--intrinsics", intr, "--out", bad] + extra)
+        check(code == 2 and needle in log and log.count("\n") == 1,
+              "a folder for a file option: one line, exit 2 (exit %d): %s" % (code, log.strip()[:300]))
+    code, log = run(binary, ["--images", frames, "--kitti-calib", fixture, "--out", bad] + vo)
+    check(code == 2 and "--kitti-calib %s is a folder; expected a KITTI calib.txt file" % fixture in log,
+          "--kitti-calib FOLDER: exit 2 (exit %d): %s" % (code, log.strip()[:300]))
     code, log = run(binary, ["--images", os.path.join(work, "no_such_dir"), "--intrinsics", intr, "--vo-weights",
                              os.path.join(fixture, "vonet.safetensors"), "--out", bad])
     check(code != 0 and "no_such_dir" in log, "missing frame folder fails naming it: " + log.strip()[:200])

@@ -5,8 +5,10 @@ On lavapipe device memory is host memory, so the process's RSS holds both; it is
 /proc while the run goes, against the pairs written to motions.txt so far. After WARMUP pairs
 the RSS may not rise by more than GROWTH_BOUND_MIB in all, nor trend upwards by more than
 SLOPE_BOUND_KIB per pair (least squares): a leak of one small staging buffer per pair breaks it.
+The whole run goes through the logging test layer (tests/support/fault_layer.cpp), which sees
+every device allocation: after warm-up there must be none, and none freed, until the end.
 
-Usage: check_soak.py DYTANVO_BINARY FIXTURE_DIR WORK_DIR"""
+Usage: check_soak.py DYTANVO_BINARY FIXTURE_DIR FAULT_LAYER_DIR WORK_DIR"""
 import json
 import os
 import shutil
@@ -61,9 +63,9 @@ def lines(path):
         return 0
 
 
-def run(binary, args, out, sample=False):
+def run(binary, args, out, sample=False, env=None):
     cmd = [binary, "run", "--quiet", "--size", "%dx%d" % (HEIGHT, WIDTH), "--init-mask", "none", "--out", out] + args
-    p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env)
     samples = []
     while p.poll() is None:
         if sample:
@@ -77,8 +79,20 @@ def run(binary, args, out, sample=False):
     return samples
 
 
+def check_device_memory(log):
+    """The layer's log has a line per allocation, free and fence wait, each with the device bytes
+    held and the waits so far; the pairs all take the same number of waits."""
+    events = [(l.split()[0], int(l.split()[3]), int(l.split()[5])) for l in open(log)]
+    total_waits = max(w for _, _, w in events)
+    warm = total_waits * WARMUP // PAIRS
+    changes = [e for e in events if e[0] in ("alloc", "free") and warm <= e[2] < total_waits]
+    held = [live for event, live, w in events if w == warm]
+    check(not changes, "no device memory allocated or freed from pair %d to the end (%d changes)" % (WARMUP, len(changes)))
+    check(bool(held), "device memory held after warm-up: %.1f MiB" % (held[-1] / 2**20 if held else -1))
+
+
 def main():
-    binary, fixture, work = sys.argv[1:4]
+    binary, fixture, layer_dir, work = sys.argv[1:5]
     shutil.rmtree(work, ignore_errors=True)
     frames = os.path.join(work, "frames")
     write_frames(frames)
@@ -92,9 +106,13 @@ def main():
         halves.append(folder)
     weights = ["--vo-weights", os.path.join(fixture, "vonet.safetensors"), "--intrinsics", "288,288,288,160"]
 
+    device_log = os.path.join(work, "device_memory.log")
+    env = dict(os.environ, VK_LAYER_PATH=os.pathsep.join([layer_dir, "/usr/share/vulkan/explicit_layer.d"]),
+               VK_INSTANCE_LAYERS="VK_LAYER_DYTANVO_fault_injection", DYTANVO_FAULT_LOG=device_log)
     t0 = time.time()
-    samples = run(binary, ["--images", frames] + weights, os.path.join(work, "full"), sample=True)
+    samples = run(binary, ["--images", frames] + weights, os.path.join(work, "full"), sample=True, env=env)
     seconds = time.time() - t0
+    check_device_memory(device_log)
     full = open(os.path.join(work, "full", "motions.txt")).read().splitlines()
     check(len(full) == PAIRS, "%d pairs in %.0f s" % (len(full), seconds))
     steady = [(p, r) for p, r in samples if WARMUP <= p < PAIRS]

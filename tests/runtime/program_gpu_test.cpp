@@ -64,6 +64,9 @@ TEST_F(GpuTest, SharedScratchIsOneBufferPerNameSizedForTheLargest) {
   const uint64_t slot_bytes = ((small.numel() * 4 + 63) / 64) * 64, large_bytes = ((large.numel() * 4 + 63) / 64) * 64;
   EXPECT_EQ(p.dedicated_bytes(), large_bytes + slot_bytes);
   EXPECT_EQ(p.barrier_count(), 1u);
+  // b's last two channels are never written; from_scratch reads them through zero weights, and
+  // 0 x NaN would be NaN, so they must not hold whatever the memory had before.
+  p.fill_slot(b, 0.0f);
   const auto in = iota(small.numel());
   p.write(x, in);
   p.run();
