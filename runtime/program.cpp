@@ -91,6 +91,15 @@ Tensor Program::constant_nd(const Dims& dims, std::string name, std::vector<floa
   return flat.reshaped_nd(dims);
 }
 
+Tensor Program::flat_constant(std::string name, std::vector<float> data) {
+  return flat_constant(std::move(name), std::move(data), storage_);
+}
+
+Tensor Program::flat_constant(std::string name, std::vector<float> data, Element element) {
+  const int n = static_cast<int>(data.size());  // read before `data` is moved from
+  return constant(Shape{1, 1, 1, n}, std::move(name), std::move(data), element);
+}
+
 Tensor Program::intermediate(Shape shape, std::string name) { return make_tensor(Storage::Arena, shape, std::move(name)); }
 Tensor Program::persistent(Shape shape, std::string name) { return make_tensor(Storage::Persistent, shape, std::move(name)); }
 Tensor Program::dedicated(Shape shape, std::string name) { return make_tensor(Storage::Dedicated, shape, std::move(name)); }

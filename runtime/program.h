@@ -69,6 +69,9 @@ class Program {
   Tensor constant(Shape shape, std::string name, std::vector<float> data);
   Tensor constant(Shape shape, std::string name, std::vector<float> data, Element element);
   Tensor constant_nd(const Dims& dims, std::string name, std::vector<float> data);
+  // All of `data` as one row [1, 1, 1, data.size()]: packed weights, lookup tables.
+  Tensor flat_constant(std::string name, std::vector<float> data);
+  Tensor flat_constant(std::string name, std::vector<float> data, Element element);
 
   // Later dispatches go to a new segment; returns its index. Segment 0 ("main") always exists.
   int begin_segment(std::string name);

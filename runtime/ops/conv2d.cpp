@@ -177,7 +177,7 @@ Conv2dWeights conv2d_weights(Program& program, const std::string& name, std::spa
         for (size_t t = 0; t < kernel_taps; ++t) dst[(t * cin_g + ci) * kBlock] = src[ci * kernel_taps + t];
     }
   Conv2dWeights w;
-  w.packed = program.constant({1, 1, 1, int(packed.size())}, name + ".weight", std::move(packed));
+  w.packed = program.flat_constant(name + ".weight", std::move(packed));
   w.bias = bias_constant(program, name, bias);
   w.cout = cout;
   w.cin = cin;

@@ -45,7 +45,7 @@ ConvTranspose2dWeights conv_transpose2d_weights(Program& program, const std::str
       for (size_t k = 0; k < taps; ++k)
         packed[((size_t(co / ob) * taps + k) * cin + ci) * slots + co % ob] = weight[(size_t(ci) * cout + co) * taps + k];
   ConvTranspose2dWeights w;
-  w.packed = program.constant({1, 1, 1, int(packed.size())}, name + ".weight", std::move(packed));
+  w.packed = program.flat_constant(name + ".weight", std::move(packed));
   w.bias = bias_constant(program, name, bias);
   w.cout = cout;
   w.cin = cin;

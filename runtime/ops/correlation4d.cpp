@@ -27,7 +27,7 @@ Correlation4dWeights correlation4d_weights(Program& program, const std::string& 
     for (int c = 0; c < cin; ++c) packed[size_t(c) * cout + o] = weight[size_t(o) * cin + c];
     if (!bias.empty()) packed[size_t(cin) * cout + o] = bias[o];
   }
-  return {program.constant({1, 1, 1, int(packed.size())}, name + ".weight", std::move(packed)), cout, cin};
+  return {program.flat_constant(name + ".weight", std::move(packed)), cout, cin};
 }
 
 Dims correlation4d_output_dims(const Shape& f1, int cout, int d) {

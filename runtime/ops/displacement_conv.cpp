@@ -32,7 +32,7 @@ DisplacementConvWeights displacement_conv_weights(Program& program, const std::s
     if (!bias.empty()) packed[taps * cin * cout + o] = bias[o];
   }
   DisplacementConvWeights w;
-  w.packed = program.constant({1, 1, 1, int(packed.size())}, name + ".weight", std::move(packed));
+  w.packed = program.flat_constant(name + ".weight", std::move(packed));
   w.cout = cout;
   w.cin = cin;
   w.kernel = k;

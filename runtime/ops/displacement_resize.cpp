@@ -41,7 +41,7 @@ void displacement_resize(Program& program, const std::string& name, const Tensor
   std::vector<float> table;
   resize_axis_table(table, ResizeMode::Bilinear, false, int(in[1]), int(od[1]));
   resize_axis_table(table, ResizeMode::Bilinear, false, int(in[2]), int(od[2]));
-  const Tensor t = program.constant({1, 1, 1, int(table.size())}, name + ".table", std::move(table), Element::F32);
+  const Tensor t = program.flat_constant(name + ".table", std::move(table), Element::F32);
   const Tensor& addend = add ? *add : x;
   d.bindings = {{out, true}, {x, false, true, quads ? 4 : 1}, {addend, false, true, quads ? 4 : 1},
                 {.tensor = t, .always_f32 = true}};

@@ -111,7 +111,7 @@ void resize(Program& program, const std::string& name, const Tensor& x, const Te
   shift_table_indices(table, 0, size_t(want.w) * 4, o.window_x);
   shift_table_indices(table, size_t(want.w) * 4, table.size(), o.window_y);
   // fp32 in every program: it holds source indices, exact only in fp32.
-  const Tensor t = program.constant({1, 1, 1, int(table.size())}, name + ".table", std::move(table), Element::F32);
+  const Tensor t = program.flat_constant(name + ".table", std::move(table), Element::F32);
 
   const uint64_t plane = uint64_t(want.h) * want.w;
   const uint64_t pixel_groups = (plane + kLocalSize - 1) / kLocalSize;

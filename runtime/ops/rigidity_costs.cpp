@@ -61,7 +61,7 @@ void rigidity_costs(Program& program, const std::string& name, const RigidityInp
   std::vector<float> table;
   for (int r : rows) table.push_back(float(r));
   for (int c : cols) table.push_back(float(c));
-  const Tensor t = program.constant({1, 1, 1, int(table.size())}, name + ".grid", std::move(table), Element::F32);
+  const Tensor t = program.flat_constant(name + ".grid", std::move(table), Element::F32);
 
   Dispatch d;
   d.name = name;

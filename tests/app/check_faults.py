@@ -1,7 +1,9 @@
 """`dytanvo run` on a device that fails: the test layer of tests/support/fault_layer.cpp gives
 lavapipe a small memory heap, or loses the device at a chosen fence wait, as real GPUs do and
-lavapipe never does. With the validation layer on throughout:
+lavapipe never does, or hides every device. With the validation layer on throughout:
 
+- no Vulkan driver, or a driver with no device: exit 1, one line saying so and what to install;
+  no output folder is made;
 - out of device memory: exit 1 before any frame pair, one message naming the buffer, the memory
   it needed, the memory already held and the heap's size; no output folder is made;
 - a lost device at the fourth frame pair of six frames: exit 1, the message names
@@ -69,12 +71,29 @@ def main():
     common = ["--intrinsics", "%g,%g,%g,%g" % (k["fx"], k["fy"], k["cx"], k["cy"]), "--vo-weights",
               os.path.join(fixture, "vonet.safetensors"), "--init-mask", "none"]
     frames = os.path.join(fixture, "frames")
+    check_no_device(binary, frames, common, layer_dir, work)
     check_out_of_memory(binary, frames, common, layer_dir, work)
     check_lost_device(binary, frames, common, layer_dir, work)
     if failures:
         print("%d check(s) failed" % len(failures))
         sys.exit(1)
     print("all fault checks passed")
+
+
+def check_no_device(binary, frames, common, layer_dir, work):
+    out = os.path.join(work, "no_device_out")
+    no_driver = dict(layer_env(layer_dir), VK_ICD_FILENAMES=os.path.join(work, "no_such_driver.json"))
+    # Mesa 22.3's implicit device-select layer crashes on an empty device list (it sits above the
+    # test layer), so it is turned off where the test layer hides the devices.
+    no_devices = dict(layer_env(layer_dir, NO_DEVICES=1), NODEVICE_SELECT="1")
+    cases = (("no Vulkan driver", no_driver, "no Vulkan 1.1 implementation found"),
+             ("a driver without devices", no_devices, "no Vulkan device found"))
+    for name, env, needle in cases:
+        code, log = run(binary, ["--images", frames, "--out", out] + common, env)
+        check(code == 1 and log.startswith("dytanvo: " + needle) and "mesa-vulkan-drivers" in log
+              and log.count("\n") == 1, "%s: one line saying so and what to install (exit %d): %s"
+              % (name, code, log.strip()[:300]))
+        check(not os.path.exists(out), "%s: no output folder" % name)
 
 
 def check_out_of_memory(binary, frames, common, layer_dir, work):

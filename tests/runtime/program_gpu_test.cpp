@@ -218,8 +218,11 @@ TEST_F(GpuTest, ConstantsSplitAcrossBuffersWhenTheyExceedOneBuffer) {
 TEST_F(GpuTest, FourComponentTexelBindingMustStartOnAWholeTexel) {
   rt::Program p(context(), "texel4");
   auto w = scaling(p, "w", 2, 1.0f);
-  // The same weights seen one float later: the kernel reads them as RGBA32F texels.
-  w.packed = rt::Tensor(w.packed.slot(), 1, w.packed.shape(), w.packed.batch_stride());
+  // The same weights seen one float later (one float shorter, so the view stays inside its
+  // storage): the kernel reads them as RGBA32F texels.
+  rt::Shape shorter = w.packed.shape();
+  shorter.w -= 1;
+  w.packed = rt::Tensor(w.packed.slot(), 1, shorter, w.packed.batch_stride());
   rt::Tensor x = p.persistent({1, 2, 4, 4}, "x"), y = p.persistent({1, 2, 4, 4}, "y");
   rt::ops::conv2d(p, "misaligned", x, w, y);
   try {

@@ -6,6 +6,7 @@
 //                                 the device past N MiB in all fail with VK_ERROR_OUT_OF_DEVICE_MEMORY
 //   DYTANVO_FAULT_LOSE_AT_WAIT=K  the K-th vkWaitForFences (counted from 1) waits for the work and
 //                                 then reports VK_ERROR_DEVICE_LOST, as does every submit after it
+//   DYTANVO_FAULT_NO_DEVICES=1    the instance lists no physical device
 //   DYTANVO_FAULT_LOG=FILE        one line per allocation, free, refusal and fence wait
 // Everything else passes straight through to the next layer or the driver.
 #include <vulkan/vk_layer.h>
@@ -22,11 +23,13 @@ namespace {
 struct Settings {
   VkDeviceSize heap_bytes = 0;  // 0: heaps as the driver reports them
   long lose_at_wait = 0;        // 0: the device is never lost
+  bool no_devices = false;
   FILE* log = nullptr;
 
   Settings() {
     if (const char* v = std::getenv("DYTANVO_FAULT_HEAP_MIB")) heap_bytes = VkDeviceSize(std::strtoull(v, nullptr, 10)) << 20;
     if (const char* v = std::getenv("DYTANVO_FAULT_LOSE_AT_WAIT")) lose_at_wait = std::strtol(v, nullptr, 10);
+    if (const char* v = std::getenv("DYTANVO_FAULT_NO_DEVICES")) no_devices = std::strcmp(v, "1") == 0;
     if (const char* v = std::getenv("DYTANVO_FAULT_LOG")) log = std::fopen(v, "a");
   }
 };
@@ -39,6 +42,7 @@ const Settings& settings() {
 struct InstanceTable {
   PFN_vkGetInstanceProcAddr next_gipa = nullptr;
   PFN_vkDestroyInstance destroy = nullptr;
+  PFN_vkEnumeratePhysicalDevices enumerate = nullptr;
   PFN_vkGetPhysicalDeviceMemoryProperties memory_properties = nullptr;
   PFN_vkGetPhysicalDeviceMemoryProperties2 memory_properties2 = nullptr;
 };
@@ -108,6 +112,7 @@ VKAPI_ATTR VkResult VKAPI_CALL CreateInstance(const VkInstanceCreateInfo* info, 
   InstanceTable t;
   t.next_gipa = next;
   t.destroy = reinterpret_cast<PFN_vkDestroyInstance>(next(*instance, "vkDestroyInstance"));
+  t.enumerate = reinterpret_cast<PFN_vkEnumeratePhysicalDevices>(next(*instance, "vkEnumeratePhysicalDevices"));
   t.memory_properties = reinterpret_cast<PFN_vkGetPhysicalDeviceMemoryProperties>(next(*instance, "vkGetPhysicalDeviceMemoryProperties"));
   t.memory_properties2 = reinterpret_cast<PFN_vkGetPhysicalDeviceMemoryProperties2>(next(*instance, "vkGetPhysicalDeviceMemoryProperties2"));
   if (!t.memory_properties2)  // a Vulkan 1.0 instance may have only the KHR spelling
@@ -122,6 +127,12 @@ VKAPI_ATTR void VKAPI_CALL DestroyInstance(VkInstance instance, const VkAllocati
   t.destroy(instance, allocator);
   std::lock_guard lock(state().mutex);
   state().instances.erase(key_of(instance));
+}
+
+VKAPI_ATTR VkResult VKAPI_CALL EnumeratePhysicalDevices(VkInstance instance, uint32_t* count, VkPhysicalDevice* devices) {
+  if (!settings().no_devices) return instance_table(instance).enumerate(instance, count, devices);
+  *count = 0;
+  return VK_SUCCESS;
 }
 
 void shrink_heaps(VkPhysicalDeviceMemoryProperties& p) {
@@ -264,6 +275,7 @@ VKAPI_ATTR PFN_vkVoidFunction VKAPI_CALL GetInstanceProcAddr(VkInstance instance
       {"vkGetInstanceProcAddr", reinterpret_cast<PFN_vkVoidFunction>(GetInstanceProcAddr)},
       {"vkCreateInstance", reinterpret_cast<PFN_vkVoidFunction>(CreateInstance)},
       {"vkDestroyInstance", reinterpret_cast<PFN_vkVoidFunction>(DestroyInstance)},
+      {"vkEnumeratePhysicalDevices", reinterpret_cast<PFN_vkVoidFunction>(EnumeratePhysicalDevices)},
       {"vkCreateDevice", reinterpret_cast<PFN_vkVoidFunction>(CreateDevice)},
       {"vkGetPhysicalDeviceMemoryProperties", reinterpret_cast<PFN_vkVoidFunction>(GetPhysicalDeviceMemoryProperties)},
       {"vkGetPhysicalDeviceMemoryProperties2", reinterpret_cast<PFN_vkVoidFunction>(GetPhysicalDeviceMemoryProperties2)},
