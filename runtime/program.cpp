@@ -480,7 +480,15 @@ void Program::run(const std::vector<int>& segments) {
   ctx_.submit_and_wait(cbs);
 }
 
-Buffer& Program::transfer_staging(const std::string& name, uint64_t bytes) const {
+// Frames' inputs and outputs are well under this; larger transfers (tests and debugging reading
+// whole cost volumes) take a buffer for the call rather than hold one for the program's life.
+constexpr uint64_t kKeptStagingBytes = uint64_t(32) << 20;
+
+Buffer& Program::transfer_staging(const std::string& name, uint64_t bytes, std::unique_ptr<Buffer>& temporary) const {
+  if (bytes > kKeptStagingBytes) {
+    temporary = std::make_unique<Buffer>(ctx_, bytes, Buffer::Kind::Staging, name);
+    return *temporary;
+  }
   std::unique_ptr<Buffer>& b = transfer_staging_[name];
   if (!b || b->bytes() < bytes) {
     b.reset();  // the smaller one goes first: device memory may be tight
@@ -496,7 +504,8 @@ void Program::write(const Tensor& t, std::span<const float> data) {
     throw RuntimeError("write to '" + t.name() + "' " + t.dims().str() + ": expected " + std::to_string(t.dims().numel()) +
                        " values, got " + std::to_string(data.size()));
   if (data.empty()) return;
-  Buffer& staging = transfer_staging(t.name() + ".upload", data.size() * element_bytes(t.element()));
+  std::unique_ptr<Buffer> temporary;
+  Buffer& staging = transfer_staging(t.name() + ".upload", data.size() * element_bytes(t.element()), temporary);
   encode(data, t.element(), staging.mapped());
   auto regions = view_regions(t, true);
   ctx_.one_shot([&](VkCommandBuffer cb) {
@@ -510,7 +519,8 @@ std::vector<float> Program::read(const Tensor& t) const {
   require_finalized("read()");
   std::vector<float> out(t.dims().numel());
   if (out.empty()) return out;
-  Buffer& staging = transfer_staging(t.name() + ".download", out.size() * element_bytes(t.element()));
+  std::unique_ptr<Buffer> temporary;
+  Buffer& staging = transfer_staging(t.name() + ".download", out.size() * element_bytes(t.element()), temporary);
   auto regions = view_regions(t, false);
   const Buffer& src = buffer_of(t);
   ctx_.one_shot([&](VkCommandBuffer cb) {

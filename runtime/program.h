@@ -115,7 +115,8 @@ class Program {
 
  private:
   struct Recorded;
-  Buffer& transfer_staging(const std::string& name, uint64_t bytes) const;
+  // The staging buffer of a transfer: the kept one, or for a larger one a new `temporary`.
+  Buffer& transfer_staging(const std::string& name, uint64_t bytes, std::unique_ptr<Buffer>& temporary) const;
   TensorSlot* new_slot(Storage storage, uint64_t elements, std::string name);
   Tensor make_tensor(Storage storage, Shape shape, std::string name);
   Tensor make_tensor(Storage storage, const Dims& dims, std::string name);
@@ -156,7 +157,7 @@ class Program {
   std::vector<std::unique_ptr<Buffer>> constants_;  // indexed by TensorSlot::buffer
   std::vector<std::unique_ptr<Buffer>> dedicated_;  // indexed by TensorSlot::buffer
   // Host-visible buffers of write() and read(), one per tensor and direction, kept so that a
-  // frame's transfers allocate nothing.
+  // frame's transfers allocate nothing (those up to 32 MiB).
   mutable std::map<std::string, std::unique_ptr<Buffer>> transfer_staging_;
   uint64_t arena_bytes_ = 0, constant_bytes_ = 0;
   std::unique_ptr<DescriptorPool> descriptor_pool_;
