@@ -18,6 +18,21 @@ bool f6_pays(const rt::Context& ctx, int out_h, int out_w, int dilation) {
   auto lane_products = [&](int tile) { return double(rt::ops::winograd_lane_products(ctx, out_h, out_w, dilation, tile)); };
   return lane_products(6) <= ctx.tuning().f6_max_lane_work * lane_products(4);
 }
+
+// F(6x6,3x3) stores 64 transformed values per weight where F(4x4,3x3) stores 36. On a small map
+// with many outputs those 28 extra per weight outweigh the layer's whole transformed input (64 per
+// channel and tile), and the GEMM saves little there: MiDaS's 28x36 layers at 448x576, where
+// layer3_rn would hold 28 MiB more weights for 7.5 MiB of input. Such layers keep F(4x4) where the
+// extra is 6 MiB or more; smaller layers keep F(6x6), as measured, since moving them saves little
+// and changes their rounding (the SegNet loop's parity is that sensitive; docs/perf-log.md, s23).
+bool f6_weights_dominate(const rt::Context& ctx, int out_h, int out_w, int dilation, int cin, int cout,
+                         rt::Element storage) {
+  constexpr double kMinExtraBytes = 6 << 20;
+  const double extra_per_input = 28.0 * cout;
+  const double extra_bytes = extra_per_input * cin * rt::element_bytes(storage);
+  return extra_bytes >= kMinExtraBytes &&
+         extra_per_input > double(rt::ops::winograd_lane_products(ctx, out_h, out_w, dilation, 6));
+}
 }  // namespace
 
 ConvPlanner::ConvPlanner(rt::Program& program)
@@ -54,7 +69,11 @@ ConvLayer ConvPlanner::load_choosing(const HostConv& conv, int out_h, int out_w,
                  ? program_.context().tuning().winograd_tile(conv.cin_per_group, conv.cout, out_h * out_w,
                                                              program_.storage() == rt::Element::F16)
                  : 0;
-  if ((shared_input || position_group_ > 1) && tile == 4 && f6_pays(program_.context(), out_h, out_w, dilation)) tile = 6;
+  const rt::Context& ctx = program_.context();
+  if ((shared_input || position_group_ > 1) && tile == 4 && f6_pays(ctx, out_h, out_w, dilation) &&
+      (shared_input ||
+       !f6_weights_dominate(ctx, out_h, out_w, dilation, conv.cin_per_group, conv.cout, program_.storage())))
+    tile = 6;
   if (tile && forced_tile_) tile = forced_tile_;
   return load_with_tile(conv, out_h, out_w, g, tile);
 }

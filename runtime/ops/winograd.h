@@ -40,9 +40,11 @@ struct WinogradWeights {
 // lanes of the last workgroup included. Comparable across tile sizes, for choosing one.
 uint64_t winograd_lane_products(const Context& ctx, int h, int w, int dilation, int tile);
 
-// Default cap on one chunk's transformed input, in bytes: one dedicated buffer well under
-// lavapipe's 128 MiB storage-buffer range.
-constexpr uint64_t kWinogradMaxChunkBytes = 96u << 20;
+// Default cap on one chunk's transformed input, in bytes, well under lavapipe's 128 MiB
+// storage-buffer range. The largest chunk sizes a program's shared scratch; 72 MiB still holds
+// PWC-Net's level-2 dense block at 448x640 in one transform (71.1 MiB, shared by its layers;
+// losing that made the matcher 1.3-1.7x slower at 24 MiB) and takes 20 MiB off the DytanVO loop.
+constexpr uint64_t kWinogradMaxChunkBytes = 72u << 20;
 
 // The most input channels per chunk whose transformed input fits `max_chunk_elements` (at least
 // 1, at most cin, a multiple of 4 when less than cin and at least 4) for an h x w output.

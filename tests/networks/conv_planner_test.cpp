@@ -161,5 +161,30 @@ INSTANTIATE_TEST_SUITE_P(MapSizes, ConvPlannerSharing,
                          ::testing::Values(MapCase{16, 0}, MapCase{16, 2}, MapCase{32, 0}, MapCase{132, 0}),
                          [](const auto& info) { return case_name(info.param); });
 
+// A 3x3 layer with its own input transform, zero weights (the choice depends on shapes only).
+int chosen_tile(rt::Context& ctx, int cin, int cout, int h, int w) {
+  rt::Program program(ctx, "tile_choice");
+  ConvPlanner convs(program);
+  HostConv conv{"layer", cout, cin, 3, 3, std::vector<float>(size_t(cout) * cin * 9), std::vector<float>(size_t(cout))};
+  const ConvLayer layer = convs.load(conv, h, w, 1, 1, 1);
+  return layer.winograd ? layer.winograd->tile : 0;
+}
+
+// Where the positions are interleaved F(4x4,3x3) layers take F(6x6,3x3) when its lane work is
+// lower, except those whose F(6x6) weights would outgrow F(4x4)'s by more than their transformed
+// input and by 6 MiB or more (conv_planner.cpp, f6_weights_dominate).
+TEST_F(GpuTest, PlannerKeepsF4WhereF6WeightsWouldDominate) {
+  if (rt::ops::winograd_position_group(context()) == 1 || !context().tuning().winograd)
+    GTEST_SKIP() << "F(6x6,3x3) is chosen for own-input layers only with interleaved positions";
+  // MiDaS's layer3_rn at 448x576: 28 MiB more weights for 7.5 MiB of transformed input.
+  EXPECT_EQ(chosen_tile(context(), 1024, 256, 28, 36), 4);
+  // refinenet3's convolutions there: 7 MiB more for 1.9 MiB.
+  EXPECT_EQ(chosen_tile(context(), 256, 256, 28, 36), 4);
+  // The same layer on refinenet1's 112x144 map: 28.5 MiB of input outweighs the 7 MiB.
+  EXPECT_EQ(chosen_tile(context(), 256, 256, 112, 144), 6);
+  // A VCN layer at 18x24: its weights outgrow its input, but by 1.75 MiB only.
+  EXPECT_EQ(chosen_tile(context(), 128, 128, 18, 24), 6);
+}
+
 }  // namespace
 }  // namespace dytanvo::test
