@@ -478,6 +478,7 @@ void Context::submit_and_wait(const std::vector<VkCommandBuffer>& cbs) const {
   VkSubmitInfo si{VK_STRUCTURE_TYPE_SUBMIT_INFO};
   si.commandBufferCount = static_cast<uint32_t>(cbs.size());
   si.pCommandBuffers = cbs.data();
+  ++submissions_;
   VkResult r = vkQueueSubmit(queue_, 1, &si, fence);
   if (r == VK_SUCCESS) r = vkWaitForFences(device_, 1, &fence, VK_TRUE, UINT64_MAX);
   vkDestroyFence(device_, fence, nullptr);

@@ -113,6 +113,9 @@ class Context {
   // Device memory the buffers of this context hold now (for out-of-memory messages).
   uint64_t allocated_bytes() const { return allocated_bytes_.load(); }
   void count_allocation(int64_t bytes) const { allocated_bytes_ += uint64_t(bytes); }
+  // Queue submissions made so far (each waits on its own fence): what a frame's latency pays for
+  // on a GPU, counted for the tests.
+  uint64_t submissions() const { return submissions_.load(); }
   // The memory types a host allocation at `pointer` can be imported as (host_pointer_import only).
   uint32_t host_pointer_memory_types(void* pointer) const;
 
@@ -168,6 +171,7 @@ class Context {
   DeviceInfo info_;
   std::atomic<uint64_t> validation_messages_{0};
   mutable std::atomic<uint64_t> allocated_bytes_{0};
+  mutable std::atomic<uint64_t> submissions_{0};
   std::map<std::string, std::unique_ptr<Kernel>> kernels_;
 };
 

@@ -49,6 +49,7 @@ Program::~Program() {
   VkDevice dev = ctx_.device();
   for (Segment& s : segments_)
     if (s.commands) vkFreeCommandBuffers(dev, ctx_.command_pool(), 1, &s.commands);
+  for (auto& [name, upload] : uploads_) vkFreeCommandBuffers(dev, ctx_.command_pool(), 1, &upload.commands);
 }
 
 TensorSlot* Program::new_slot(Storage storage, uint64_t elements, std::string name) {
@@ -463,7 +464,7 @@ void Program::require_finalized(const char* what) const {
 
 void Program::run() {
   require_finalized("run()");
-  std::vector<VkCommandBuffer> all;
+  std::vector<VkCommandBuffer> all = take_pending_uploads();
   for (const Segment& s : segments_) all.push_back(s.commands);
   ctx_.submit_and_wait(all);
 }
@@ -472,12 +473,52 @@ void Program::run(int segment) { run(std::vector<int>{segment}); }
 
 void Program::run(const std::vector<int>& segments) {
   require_finalized("run()");
-  std::vector<VkCommandBuffer> cbs;
-  for (int s : segments) {
+  for (int s : segments)
     if (s < 0 || s >= segment_count()) throw RuntimeError("program '" + name_ + "': no segment " + std::to_string(s));
-    cbs.push_back(segments_[s].commands);
-  }
+  std::vector<VkCommandBuffer> cbs = take_pending_uploads();
+  for (int s : segments) cbs.push_back(segments_[s].commands);
   ctx_.submit_and_wait(cbs);
+}
+
+std::vector<VkCommandBuffer> Program::take_pending_uploads() const {
+  std::vector<VkCommandBuffer> cbs;
+  for (const Upload* u : pending_uploads_) cbs.push_back(u->commands);
+  pending_uploads_.clear();  // submitted next, or lost with the device: never twice
+  return cbs;
+}
+
+void Program::submit_pending_uploads() const {
+  if (!pending_uploads_.empty()) ctx_.submit_and_wait(take_pending_uploads());
+}
+
+const Program::Upload& Program::recorded_upload(const std::string& name, const Buffer& staging, const Tensor& t,
+                                                std::vector<VkBufferCopy> regions) {
+  auto same = [](const std::vector<VkBufferCopy>& a, const std::vector<VkBufferCopy>& b) {
+    return std::equal(a.begin(), a.end(), b.begin(), b.end(), [](const VkBufferCopy& x, const VkBufferCopy& y) {
+      return x.srcOffset == y.srcOffset && x.dstOffset == y.dstOffset && x.size == y.size;
+    });
+  };
+  Upload& u = uploads_[name];
+  if (u.commands && u.staging == staging.handle() && same(u.regions, regions)) return u;
+  if (u.commands) vkFreeCommandBuffers(ctx_.device(), ctx_.command_pool(), 1, &u.commands);
+  u = Upload{staging.handle(), std::move(regions), VK_NULL_HANDLE};
+  VkCommandBufferAllocateInfo ai{VK_STRUCTURE_TYPE_COMMAND_BUFFER_ALLOCATE_INFO};
+  ai.commandPool = ctx_.command_pool();
+  ai.level = VK_COMMAND_BUFFER_LEVEL_PRIMARY;
+  ai.commandBufferCount = 1;
+  vk_check(vkAllocateCommandBuffers(ctx_.device(), &ai, &u.commands), "vkAllocateCommandBuffers");
+  VkCommandBufferBeginInfo bi{VK_STRUCTURE_TYPE_COMMAND_BUFFER_BEGIN_INFO};
+  vk_check(vkBeginCommandBuffer(u.commands, &bi), "vkBeginCommandBuffer");
+  global_barrier(u.commands, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, kShaderRW, VK_PIPELINE_STAGE_TRANSFER_BIT,
+                 VK_ACCESS_TRANSFER_WRITE_BIT);
+  vkCmdCopyBuffer(u.commands, staging.handle(), buffer_of(t).handle(), static_cast<uint32_t>(u.regions.size()),
+                  u.regions.data());
+  // The copy before whatever follows it in the submission (the run's dispatches, or a read).
+  global_barrier(u.commands, VK_PIPELINE_STAGE_TRANSFER_BIT, VK_ACCESS_TRANSFER_WRITE_BIT,
+                 VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT | VK_PIPELINE_STAGE_TRANSFER_BIT,
+                 kShaderRW | VK_ACCESS_TRANSFER_READ_BIT | VK_ACCESS_TRANSFER_WRITE_BIT);
+  vk_check(vkEndCommandBuffer(u.commands), "vkEndCommandBuffer");
+  return u;
 }
 
 // Frames' inputs and outputs are well under this; larger transfers (tests and debugging reading
@@ -504,10 +545,25 @@ void Program::write(const Tensor& t, std::span<const float> data) {
     throw RuntimeError("write to '" + t.name() + "' " + t.dims().str() + ": expected " + std::to_string(t.dims().numel()) +
                        " values, got " + std::to_string(data.size()));
   if (data.empty()) return;
-  std::unique_ptr<Buffer> temporary;
-  Buffer& staging = transfer_staging(t.name() + ".upload", data.size() * element_bytes(t.element()), temporary);
-  encode(data, t.element(), staging.mapped());
+  const std::string name = t.name() + ".upload";
+  const uint64_t bytes = data.size() * element_bytes(t.element());
   auto regions = view_regions(t, true);
+  if (bytes <= kKeptStagingBytes) {
+    auto it = uploads_.find(name);
+    // The staging buffer still holds a pending copy's data: that copy goes first.
+    if (it != uploads_.end() &&
+        std::find(pending_uploads_.begin(), pending_uploads_.end(), &it->second) != pending_uploads_.end())
+      submit_pending_uploads();
+    std::unique_ptr<Buffer> unused;
+    Buffer& staging = transfer_staging(name, bytes, unused);
+    encode(data, t.element(), staging.mapped());
+    pending_uploads_.push_back(&recorded_upload(name, staging, t, std::move(regions)));
+    return;
+  }
+  submit_pending_uploads();
+  std::unique_ptr<Buffer> temporary;
+  Buffer& staging = transfer_staging(name, bytes, temporary);
+  encode(data, t.element(), staging.mapped());
   ctx_.one_shot([&](VkCommandBuffer cb) {
     global_barrier(cb, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, kShaderRW, VK_PIPELINE_STAGE_TRANSFER_BIT,
                    VK_ACCESS_TRANSFER_WRITE_BIT);
@@ -519,6 +575,7 @@ std::vector<float> Program::read(const Tensor& t) const {
   require_finalized("read()");
   std::vector<float> out(t.dims().numel());
   if (out.empty()) return out;
+  submit_pending_uploads();
   std::unique_ptr<Buffer> temporary;
   Buffer& staging = transfer_staging(t.name() + ".download", out.size() * element_bytes(t.element()), temporary);
   auto regions = view_regions(t, false);
@@ -534,6 +591,7 @@ std::vector<float> Program::read(const Tensor& t) const {
 
 Program::DeviceRegion Program::device_region(const Tensor& t) const {
   require_finalized("device_region()");
+  submit_pending_uploads();  // the application may read the region as soon as it has it
   if (!t.contiguous() || t.layout() != ChannelLayout::Planar)
     throw RuntimeError("device_region(" + t.name() + "): the tensor is not one dense planar block");
   const uint64_t eb = element_bytes(t.element());
@@ -544,6 +602,7 @@ void Program::fill_slot(const Tensor& t, float value) {
   require_finalized("fill_slot()");
   const TensorSlot& s = *t.slot();
   if (s.storage == Storage::Constant) throw RuntimeError("cannot fill constant tensor '" + t.name() + "'");
+  submit_pending_uploads();
   ctx_.one_shot([&](VkCommandBuffer cb) {
     global_barrier(cb, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, kShaderRW, VK_PIPELINE_STAGE_TRANSFER_BIT,
                    VK_ACCESS_TRANSFER_WRITE_BIT);

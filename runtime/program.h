@@ -87,6 +87,11 @@ class Program {
   void run(const std::vector<int>& segments);  // these segments, in this order, in one submission
 
   // Host transfers of persistent (or, between runs, any) tensors; views may be strided.
+  // write() copies `data` into the tensor's staging buffer at once; the device copy goes in
+  // front of the next run's command buffers, in the same submission (so a frame's input costs no
+  // submission and fence wait of its own). read(), fill_slot(), device_region() and a transfer
+  // too large to keep its staging buffer submit the pending copies first, so every call sees the
+  // writes before it; an error of the device in such a copy surfaces there or in run().
   void write(const Tensor& t, std::span<const float> data);
   std::vector<float> read(const Tensor& t) const;
   // Where a contiguous tensor lives on the device, for an application reading it without a copy
@@ -159,6 +164,20 @@ class Program {
   // Host-visible buffers of write() and read(), one per tensor and direction, kept so that a
   // frame's transfers allocate nothing (those up to 32 MiB).
   mutable std::map<std::string, std::unique_ptr<Buffer>> transfer_staging_;
+  // write()'s device copies, recorded once per tensor name (again if its staging buffer or
+  // regions change), and the names written since the last submission, in write order.
+  struct Upload {
+    VkBuffer staging = VK_NULL_HANDLE;
+    std::vector<VkBufferCopy> regions;
+    VkCommandBuffer commands = VK_NULL_HANDLE;
+  };
+  std::map<std::string, Upload> uploads_;
+  mutable std::vector<const Upload*> pending_uploads_;
+  const Upload& recorded_upload(const std::string& name, const Buffer& staging, const Tensor& t,
+                                std::vector<VkBufferCopy> regions);
+  // The pending uploads' command buffers, cleared from the list (they are submitted next).
+  std::vector<VkCommandBuffer> take_pending_uploads() const;
+  void submit_pending_uploads() const;
   uint64_t arena_bytes_ = 0, constant_bytes_ = 0;
   std::unique_ptr<DescriptorPool> descriptor_pool_;
   std::unique_ptr<TimestampQueries> queries_;

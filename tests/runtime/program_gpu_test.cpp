@@ -94,6 +94,41 @@ TEST_F(GpuTest, IndependentDispatchesShareNoBarrier) {
   }
 }
 
+// write() submits nothing: its copy goes in front of the next run, in the same submission. A
+// read, a second write of the same tensor or a fill in between submits the pending copies first,
+// so every call still sees the writes made before it.
+TEST_F(GpuTest, WritesGoWithTheNextRunAndStayOrdered) {
+  rt::Program p(context(), "deferred_writes");
+  const rt::Shape s{1, 2, 5, 6};
+  rt::Tensor x = p.persistent(s, "x"), y = p.persistent(s, "y"), z = p.persistent(s, "z");
+  auto w2 = scaling(p, "x2", 2, 2.0f);
+  rt::ops::conv2d(p, "y", x, w2, y);
+  p.finalize();
+  const auto in = iota(s.numel());
+  std::vector<float> other(in.size());
+  for (size_t i = 0; i < in.size(); ++i) other[i] = 3.0f * in[i] + 1.0f;
+  const uint64_t before = context().submissions();
+  p.write(x, in);
+  p.write(z, other);
+  EXPECT_EQ(context().submissions(), before) << "write() submitted on its own";
+  p.run();
+  EXPECT_EQ(context().submissions(), before + 1) << "the writes and the run in one submission";
+  auto out = p.read(y);
+  for (size_t i = 0; i < in.size(); ++i) ASSERT_EQ(out[i], 2 * in[i]) << i;
+  EXPECT_EQ(p.read(z), other);
+
+  p.write(x, other);  // read before any run: the copy is submitted first
+  EXPECT_EQ(p.read(x), other);
+  p.write(x, in);     // written twice before a run: the run sees the last
+  p.write(x, other);
+  p.run();
+  out = p.read(y);
+  for (size_t i = 0; i < in.size(); ++i) ASSERT_EQ(out[i], 2 * other[i]) << i;
+  p.write(z, in);     // a fill after a write overwrites it
+  p.fill_slot(z, 5.0f);
+  for (float v : p.read(z)) ASSERT_EQ(v, 5.0f);
+}
+
 TEST_F(GpuTest, SegmentsRunSeparately) {
   rt::Program p(context(), "segments");
   const rt::Shape s{1, 2, 5, 6};
