@@ -134,6 +134,8 @@ class Context {
     end_one_shot(cb);
   }
   void submit_and_wait(const std::vector<VkCommandBuffer>& cbs) const;
+  // A primary command buffer from the context's pool (the caller frees it there).
+  VkCommandBuffer allocate_command_buffer() const;
 
   void save_pipeline_cache() const;
 

@@ -416,11 +416,7 @@ void Program::record_dispatch(VkCommandBuffer cb, size_t index, HazardTracker& h
 }
 
 void Program::record_segment(Segment& seg) {
-  VkCommandBufferAllocateInfo ai{VK_STRUCTURE_TYPE_COMMAND_BUFFER_ALLOCATE_INFO};
-  ai.commandPool = ctx_.command_pool();
-  ai.level = VK_COMMAND_BUFFER_LEVEL_PRIMARY;
-  ai.commandBufferCount = 1;
-  vk_check(vkAllocateCommandBuffers(ctx_.device(), &ai, &seg.commands), "vkAllocateCommandBuffers");
+  seg.commands = ctx_.allocate_command_buffer();
   VkCommandBuffer cb = seg.commands;
   VkCommandBufferBeginInfo bi{VK_STRUCTURE_TYPE_COMMAND_BUFFER_BEGIN_INFO};
   vk_check(vkBeginCommandBuffer(cb, &bi), "vkBeginCommandBuffer (" + name_ + "/" + seg.name + ")");
@@ -501,24 +497,23 @@ const Program::Upload& Program::recorded_upload(const std::string& name, const B
   Upload& u = uploads_[name];
   if (u.commands && u.staging == staging.handle() && same(u.regions, regions)) return u;
   if (u.commands) vkFreeCommandBuffers(ctx_.device(), ctx_.command_pool(), 1, &u.commands);
-  u = Upload{staging.handle(), std::move(regions), VK_NULL_HANDLE};
-  VkCommandBufferAllocateInfo ai{VK_STRUCTURE_TYPE_COMMAND_BUFFER_ALLOCATE_INFO};
-  ai.commandPool = ctx_.command_pool();
-  ai.level = VK_COMMAND_BUFFER_LEVEL_PRIMARY;
-  ai.commandBufferCount = 1;
-  vk_check(vkAllocateCommandBuffers(ctx_.device(), &ai, &u.commands), "vkAllocateCommandBuffers");
+  u = Upload{staging.handle(), std::move(regions), ctx_.allocate_command_buffer()};
   VkCommandBufferBeginInfo bi{VK_STRUCTURE_TYPE_COMMAND_BUFFER_BEGIN_INFO};
   vk_check(vkBeginCommandBuffer(u.commands, &bi), "vkBeginCommandBuffer");
-  global_barrier(u.commands, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, kShaderRW, VK_PIPELINE_STAGE_TRANSFER_BIT,
-                 VK_ACCESS_TRANSFER_WRITE_BIT);
-  vkCmdCopyBuffer(u.commands, staging.handle(), buffer_of(t).handle(), static_cast<uint32_t>(u.regions.size()),
-                  u.regions.data());
-  // The copy before whatever follows it in the submission (the run's dispatches, or a read).
-  global_barrier(u.commands, VK_PIPELINE_STAGE_TRANSFER_BIT, VK_ACCESS_TRANSFER_WRITE_BIT,
-                 VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT | VK_PIPELINE_STAGE_TRANSFER_BIT,
-                 kShaderRW | VK_ACCESS_TRANSFER_READ_BIT | VK_ACCESS_TRANSFER_WRITE_BIT);
+  record_upload_copy(u.commands, staging, t, u.regions);
   vk_check(vkEndCommandBuffer(u.commands), "vkEndCommandBuffer");
   return u;
+}
+
+void Program::record_upload_copy(VkCommandBuffer cb, const Buffer& staging, const Tensor& t,
+                                 const std::vector<VkBufferCopy>& regions) const {
+  global_barrier(cb, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, kShaderRW, VK_PIPELINE_STAGE_TRANSFER_BIT,
+                 VK_ACCESS_TRANSFER_WRITE_BIT);
+  vkCmdCopyBuffer(cb, staging.handle(), buffer_of(t).handle(), static_cast<uint32_t>(regions.size()), regions.data());
+  // The copy before whatever follows it in the submission (the run's dispatches, or a read).
+  global_barrier(cb, VK_PIPELINE_STAGE_TRANSFER_BIT, VK_ACCESS_TRANSFER_WRITE_BIT,
+                 VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT | VK_PIPELINE_STAGE_TRANSFER_BIT,
+                 kShaderRW | VK_ACCESS_TRANSFER_READ_BIT | VK_ACCESS_TRANSFER_WRITE_BIT);
 }
 
 // Frames' inputs and outputs are well under this; larger transfers (tests and debugging reading
@@ -564,11 +559,7 @@ void Program::write(const Tensor& t, std::span<const float> data) {
   std::unique_ptr<Buffer> temporary;
   Buffer& staging = transfer_staging(name, bytes, temporary);
   encode(data, t.element(), staging.mapped());
-  ctx_.one_shot([&](VkCommandBuffer cb) {
-    global_barrier(cb, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, kShaderRW, VK_PIPELINE_STAGE_TRANSFER_BIT,
-                   VK_ACCESS_TRANSFER_WRITE_BIT);
-    vkCmdCopyBuffer(cb, staging.handle(), buffer_of(t).handle(), static_cast<uint32_t>(regions.size()), regions.data());
-  });
+  ctx_.one_shot([&](VkCommandBuffer cb) { record_upload_copy(cb, staging, t, regions); });
 }
 
 std::vector<float> Program::read(const Tensor& t) const {
@@ -591,9 +582,9 @@ std::vector<float> Program::read(const Tensor& t) const {
 
 Program::DeviceRegion Program::device_region(const Tensor& t) const {
   require_finalized("device_region()");
-  submit_pending_uploads();  // the application may read the region as soon as it has it
   if (!t.contiguous() || t.layout() != ChannelLayout::Planar)
     throw RuntimeError("device_region(" + t.name() + "): the tensor is not one dense planar block");
+  submit_pending_uploads();  // the application may read the region as soon as it has it
   const uint64_t eb = element_bytes(t.element());
   return {buffer_of(t).handle(), t.element_offset() * eb, t.dims().numel() * eb};
 }

@@ -165,7 +165,7 @@ class Program {
   // frame's transfers allocate nothing (those up to 32 MiB).
   mutable std::map<std::string, std::unique_ptr<Buffer>> transfer_staging_;
   // write()'s device copies, recorded once per tensor name (again if its staging buffer or
-  // regions change), and the names written since the last submission, in write order.
+  // regions change), and those written since the last submission, in write order.
   struct Upload {
     VkBuffer staging = VK_NULL_HANDLE;
     std::vector<VkBufferCopy> regions;
@@ -175,6 +175,10 @@ class Program {
   mutable std::vector<const Upload*> pending_uploads_;
   const Upload& recorded_upload(const std::string& name, const Buffer& staging, const Tensor& t,
                                 std::vector<VkBufferCopy> regions);
+  // Staging -> tensor, between barriers: the shaders' earlier accesses before it, it before what
+  // follows (dispatches or transfers).
+  void record_upload_copy(VkCommandBuffer cb, const Buffer& staging, const Tensor& t,
+                          const std::vector<VkBufferCopy>& regions) const;
   // The pending uploads' command buffers, cleared from the list (they are submitted next).
   std::vector<VkCommandBuffer> take_pending_uploads() const;
   void submit_pending_uploads() const;

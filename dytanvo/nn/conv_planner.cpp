@@ -65,11 +65,11 @@ ConvLayer ConvPlanner::load_shared(const weights::WeightStore& store, const std:
 ConvLayer ConvPlanner::load_choosing(const HostConv& conv, int out_h, int out_w, int stride, int pad, int dilation,
                                      bool shared_input) {
   const rt::ops::Conv2dGeometry g{conv.kh, conv.kw, stride, stride, pad, pad, dilation, dilation, conv.groups};
-  int tile = winograd_enabled_ && rt::ops::winograd_applies(g)
-                 ? program_.context().tuning().winograd_tile(conv.cin_per_group, conv.cout, out_h * out_w,
-                                                             program_.storage() == rt::Element::F16)
-                 : 0;
   const rt::Context& ctx = program_.context();
+  int tile = winograd_enabled_ && rt::ops::winograd_applies(g)
+                 ? ctx.tuning().winograd_tile(conv.cin_per_group, conv.cout, out_h * out_w,
+                                              program_.storage() == rt::Element::F16)
+                 : 0;
   if ((shared_input || position_group_ > 1) && tile == 4 && f6_pays(ctx, out_h, out_w, dilation) &&
       (shared_input ||
        !f6_weights_dominate(ctx, out_h, out_w, dilation, conv.cin_per_group, conv.cout, program_.storage())))
