@@ -7,21 +7,26 @@
 #
 # Usage: bench/compare_builds.sh BASE_BIN_DIR NEW_BIN_DIR ROUNDS BENCH [ARGS...]
 #   BENCH: dytanvo-conv-bench (compares its "total" line) or dytanvo-bench (its "matching" and
-#   "pose1" medians); ARGS go to both (not --threads: each run gets one thread).
+#   "pose1" medians, and "vcn" and "midas" where ARGS ask for them); ARGS go to both (not
+#   --threads: each run gets one thread).
 # A base build of an older commit:
 #   git worktree add /tmp/base COMMIT
 #   cmake -S /tmp/base -B /tmp/base/build -DCMAKE_BUILD_TYPE=Release -DBUILD_TESTING=OFF
 #   cmake --build /tmp/base/build -j2 --target dytanvo-bench dytanvo-conv-bench
 set -euo pipefail
 if [ $# -lt 4 ]; then
-  sed -n '2,14p' "$0" >&2
+  sed -n '2,15p' "$0" >&2
   exit 2
 fi
 base=$1 new=$2 rounds=$3 bench=$4
 shift 4
 case "$bench" in
   dytanvo-conv-bench) stages="total" ;;
-  dytanvo-bench) stages="matching pose1" ;;
+  dytanvo-bench)
+    stages="matching pose1"
+    for a in "$@"; do
+      case "$a" in --vcn) stages+=" vcn" ;; --midas) stages+=" midas" ;; esac
+    done ;;
   *) echo "compare_builds.sh: BENCH must be dytanvo-conv-bench or dytanvo-bench, not '$bench'" >&2; exit 2 ;;
 esac
 for dir in "$base" "$new"; do
@@ -32,9 +37,9 @@ out=$(mktemp -d)
 trap 'rm -rf "$out"' EXIT
 
 # The median column of a stage: conv-bench's total is "total GMAC ms GFLOP/s", dytanvo-bench's
-# rows are "name median min max ...".
+# rows are "name median min max ...", its vcn and midas rows "name HxW median min max ...".
 stage_ms() {
-  awk -v s="$2" '$1 == s { print (s == "total" ? $3 : $2); exit }' "$1"
+  awk -v s="$2" '$1 == s { print (s == "total" || s == "vcn" || s == "midas" ? $3 : $2); exit }' "$1"
 }
 
 for i in $(seq "$rounds"); do

@@ -30,6 +30,7 @@ struct ConvShape {
   const char* name;
   int cin, cout, h, w, stride, dilation;
   bool leaky;
+  int batch = 1;  // images per dispatch (the VCN's spatial convolutions run over U*V of them)
 };
 
 // Input sizes are those of the layer's input at the default 448x640 network input.
@@ -68,6 +69,13 @@ std::vector<ConvShape> pwc_shapes() {
   return s;
 }
 
+// The VCN's spatial convolutions at the 576x768 segmentation input: levels 4, 3 and 2, cb
+// channels over the 9x9 = 81 displacement images of the level's pixel grid.
+std::vector<ConvShape> vcn_shapes() {
+  return {{"vcn4.hw", 12, 12, 144, 192, 1, 1, false, 81}, {"vcn3.hw", 16, 16, 72, 96, 1, 1, false, 81},
+          {"vcn2.hw", 16, 16, 36, 48, 1, 1, false, 81}};
+}
+
 struct Result {
   double macs = 0;
   bench::Stats device_ms;
@@ -90,7 +98,7 @@ LayerProgram record_conv(rt::Context& ctx, const ConvShape& s, int winograd_tile
   for (float& v : weight) v = normal(rng) * 0.05f;
   for (float& v : bias) v = normal(rng) * 0.1f;
   auto w = rt::ops::conv2d_weights(program, s.name, weight, bias, s.cout, s.cin, geometry);
-  rt::Tensor x = program.persistent({1, s.cin, s.h, s.w}, "x");
+  rt::Tensor x = program.persistent({s.batch, s.cin, s.h, s.w}, "x");
   rt::Tensor y = program.persistent(rt::ops::conv2d_output_shape(x.shape(), w), "y");
   const rt::ops::Epilogue epilogue{s.leaky ? rt::ops::Activation::LeakyReLU : rt::ops::Activation::None, 0.1f};
   if (winograd_tile && rt::ops::winograd_applies(geometry)) {
@@ -279,6 +287,12 @@ int main(int argc, char** argv) {
                    : "expected DYTANVO_NAME=VALUE, not '" + v + "'";
       })
       ->excludes("--peers");
+  std::string shape_set = "pwc";
+  app.add_option("--shapes", shape_set,
+                 "pwc: the matching network's layers at 448x640; vcn: the VCN's batched spatial convolutions at "
+                 "576x768")
+      ->check(CLI::IsMember({"pwc", "vcn"}))
+      ->capture_default_str();
   app.add_option("--only", only, "run only shapes whose name contains this");
   app.add_option("--json", json_path, "write the results as JSON");
   app.add_option("--python", python, "Python interpreter with torch, for --peers");
@@ -307,7 +321,7 @@ int main(int argc, char** argv) {
     }
 
     std::vector<ConvShape> shapes;
-    for (const auto& s : pwc_shapes())
+    for (const auto& s : shape_set == "vcn" ? vcn_shapes() : pwc_shapes())
       if (only.empty() || std::string(s.name).find(only) != std::string::npos) shapes.push_back(s);
 
     nlohmann::json peer_ms = nlohmann::json::object();
@@ -315,7 +329,7 @@ int main(int argc, char** argv) {
       nlohmann::json request = {{"threads", threads}, {"iterations", iterations}, {"shapes", nlohmann::json::array()}};
       for (const auto& s : shapes)
         request["shapes"].push_back({{"name", s.name}, {"cin", s.cin}, {"cout", s.cout}, {"h", s.h}, {"w", s.w},
-                                     {"stride", s.stride}, {"dilation", s.dilation}, {"leaky", s.leaky}});
+                                     {"stride", s.stride}, {"dilation", s.dilation}, {"leaky", s.leaky}, {"batch", s.batch}});
       peer_ms = bench::run_json_command(python + " " + peer_script, request.dump());
     }
 

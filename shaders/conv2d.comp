@@ -51,11 +51,13 @@ layout(constant_id = 9) const bool HAS_RESIDUAL = false;
 // True when a group has at most 4 output channels (the 2-output flow predictors): only the low
 // half of each block of 8 is multiplied (the high half's weights and products are dead code).
 layout(constant_id = 10) const bool LOW_HALF = false;
-// True when a group has fewer than kUnroll input channels (the first layers of the pyramid and of
-// the pose network, depthwise convolutions): taps and channels run as one index
-// k = (ky * kw + kx) * cin_g + ci, the packed weights' order, kUnroll of them per step. Walking
-// taps outside and channels inside, only the one-channel remainder loop would run, writing every
-// accumulator back after each product (pyramid_1.conv_a, 3 input channels, ran at ~3 GMAC/s).
+// True when a group has fewer than 2 * kUnroll input channels, kUnroll excepted (the first layers
+// of the pyramid and of the pose network, depthwise convolutions, the VCN's 12-channel spatial
+// convolutions): taps and channels run as one index k = (ky * kw + kx) * cin_g + ci, the packed
+// weights' order, kUnroll of them per step. Walking taps outside and channels inside, the
+// one-channel remainder loop would run for all or much of each tap, writing every accumulator
+// back after each product (pyramid_1.conv_a, 3 input channels, ran at ~3 GMAC/s; the VCN's level-4
+// spatial convolutions, 12 channels, took 1.5x the time).
 layout(constant_id = 11) const bool FLAT_K = false;
 // True for 1x1 convolutions with stride 1 and no padding (the Winograd GEMMs): an output pixel's
 // index is its input pixel's, so no invocation divides by the width (on CPU drivers a vector

@@ -16,7 +16,7 @@ def main():
     out = {}
     with torch.no_grad():
         for s in req["shapes"]:
-            x = torch.randn(1, s["cin"], s["h"], s["w"])
+            x = torch.randn(s.get("batch", 1), s["cin"], s["h"], s["w"])
             w = torch.randn(s["cout"], s["cin"], 3, 3) * 0.05
             b = torch.randn(s["cout"]) * 0.1
 

@@ -236,7 +236,9 @@ void conv2d(Program& program, const std::string& name, const Tensor& x, const Co
                               uint32_t(interleave), uint32_t(x.n() * g.groups / interleave)};
   const Split split =
       balance_small_dispatch(program.context(), {output_blocks(program.context(), cout_g), shape.pixels}, extent);
-  const bool flat_k = !quads && cin_g < kUnroll;  // taps and channels as one index (see conv2d.comp)
+  // Taps and channels as one index (see conv2d.comp) where a tap's channels are fewer than a step
+  // or leave a remainder of a step or more than half of one.
+  const bool flat_k = !quads && cin_g < 2 * kUnroll && cin_g != kUnroll;
   const bool pointwise = g.kh == 1 && g.kw == 1 && g.stride_h == 1 && g.stride_w == 1 && !padded;
   if (interleave != 1 && (!quads || !pointwise))
     throw RuntimeError(name + ": interleaved groups need a pointwise convolution (1x1, stride 1, no padding) "
