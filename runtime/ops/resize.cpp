@@ -6,6 +6,7 @@
 
 #include "runtime/error.h"
 #include "runtime/ops/checks.h"
+#include "runtime/ops/variants.h"
 
 namespace dytanvo::rt::ops {
 namespace {
@@ -114,16 +115,19 @@ void resize(Program& program, const std::string& name, const Tensor& x, const Te
   const Tensor t = program.flat_constant(name + ".table", std::move(table), Element::F32);
 
   const uint64_t plane = uint64_t(want.h) * want.w;
-  const uint64_t pixel_groups = (plane + kLocalSize - 1) / kLocalSize;
+  // 4 pixels of a row per invocation, stored as one (see resize.comp's ROWS).
+  const bool rows = want.w % 4 == 0 && out.offset_in_slot() % 4 == 0 && out.batch_stride() % 4 == 0;
+  const uint64_t per_group = uint64_t(kLocalSize) * (rows ? 4 : 1);
+  const uint64_t pixel_groups = (plane + per_group - 1) / per_group;
   if (pixel_groups > 65535 || uint64_t(want.c) * plane >= (uint64_t(1) << 32))
     throw RuntimeError(name + ": output '" + out.name() + "' " + want.str() + " is too large");
 
   Dispatch d;
   d.name = name;
-  d.shader = "resize";
+  d.shader = rows ? with_wide_stores(program, "resize") : "resize";
   d.local_size = {kLocalSize, 1, 1};
-  d.constants = {uint32_t(o.mode), add ? 1u : 0u};
-  d.bindings = {{out, true}, {x, false}, {.tensor = t, .always_f32 = true}, {add ? *add : x, false}};
+  d.constants = {uint32_t(o.mode), add ? 1u : 0u, rows ? 1u : 0u};
+  d.bindings = {{out, true}, {x, false, true}, {.tensor = t, .always_f32 = true}, {add ? *add : x, false, true}};
   d.push = {uint32_t(want.c), kChannelsPerInvocation, uint32_t(x.h()), uint32_t(x.w()), uint32_t(want.h), uint32_t(want.w),
             uint32_t(x.batch_stride()), uint32_t(out.batch_stride()), uint32_t(add ? add->batch_stride() : 0),
             f32_bits(o.multiply)};

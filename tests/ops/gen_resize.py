@@ -56,6 +56,11 @@ CASES = [
     ("blac_nan_inf", 1, 3, 6, 7, "bilinear", True, None, (2.0, 2.0), {"poison": True}),
     ("bl_nan_inf_identity_axis", 1, 2, 6, 7, "bilinear", False, (6, 15), None, {"poison": True}),
     ("nn_nan_inf", 1, 3, 6, 7, "nearest", False, (11, 5), None, {"poison": True}),
+    # 4-pixel rows (output widths that are multiples of 4, resize.comp's ROWS) with every epilogue
+    ("bl_rows_nan_inf_slices_add", 2, 3, 6, 7, "bilinear", False, (10, 12), None,
+     {"poison": True, "in_before": 1, "out_before": 1, "out_after": 2, "add": True, "multiply": 0.5}),
+    ("nn_rows_nan_inf", 1, 3, 6, 7, "nearest", False, (9, 16), None, {"poison": True}),
+    ("blac_rows_batch2", 2, 5, 9, 10, "bilinear", True, None, (2.0, 2.0), {}),
 ]
 
 
