@@ -4,9 +4,12 @@
 #include "activation.glsl"
 // The rigidmask 4-D cost volume fused with its 1x1x1 projection (runtime/ops/correlation4d.h):
 //   y[n, u, v, o, row, x] = act(sum_c w[o, c] * LReLU(a[n,c,row,x] * b[n,c,row+v-D,x+u-D]) + bias[o])
-// with the product taken as 0 where the b pixel is outside the map. Workgroup y = the
-// displacement u * K + v (u the x offset); each invocation computes the CO outputs of PX = 4
-// adjacent pixels of one row, so one weight texel serves 4 output channels of 4 pixels.
+// with the product taken as 0 where the b pixel is outside the map. Workgroup x = the
+// displacement u * K + v (u the x offset), workgroup y the block of pixel quads; each invocation
+// computes the CO outputs of PX = 4 adjacent pixels of one row, so one weight texel serves 4
+// output channels of 4 pixels. The displacements vary fastest, so the workgroups a CPU thread
+// runs back to back read the same pixels of a and b while they are in cache (with the pixels
+// fastest, every displacement read all of both from memory again).
 layout(local_size_x_id = 0, local_size_y_id = 1, local_size_z_id = 2) in;
 layout(constant_id = 3) const int D = 4;
 layout(constant_id = 4) const int CO = 16;  // output channels, a multiple of 4
@@ -42,10 +45,10 @@ void main() {
   vec4 bias[CQ];
   for (int q = 0; q < CQ; ++q) bias[q] = texelFetch(w4, int(p.off_w / 4u + p.C * uint(CQ)) + q);
   const float cost_slope = p.cost_slope, slope = p.slope;
-  const uint t = gl_GlobalInvocationID.x;
+  const uint t = gl_WorkGroupID.y * gl_WorkGroupSize.x + gl_LocalInvocationID.x;
   if (t >= p.H * p.tiles) return;
   const uint n = gl_WorkGroupID.z;
-  const int disp = int(gl_WorkGroupID.y);
+  const int disp = int(gl_WorkGroupID.x);
   const int du = disp / K - D, dv = disp % K - D;
   const int row = int(t / p.tiles);
   const int x0 = int(t % p.tiles) * PX;

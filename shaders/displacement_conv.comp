@@ -5,15 +5,21 @@
 // A k x k convolution over the displacement plane of a cost volume, per pixel
 // (runtime/ops/displacement_conv.h):
 //   y[n, u', v', o, p] = act(sum_{a, b, c} w[o, c, a, b] * x[n, s*u'+a-P, s*v'+b-P, c, p] + bias[o])
-// with p the flattened pixel. Workgroup y = the output displacement u' * V' + v' (so which taps
-// fall inside the plane is the same for the whole workgroup); each invocation computes the CO
-// outputs of PX = 4 consecutive pixels.
+// with p the flattened pixel. Workgroup x = the output displacement u' * V' + v' (so which taps
+// fall inside the plane is the same for the whole workgroup), workgroup y the block of pixels;
+// each invocation computes the CO outputs of PX = 4 consecutive pixels. The displacements vary
+// fastest, so the workgroups a CPU thread runs back to back read the same pixels of the input
+// (all of its displacements, a few hundred KiB) while they are in cache. With the pixel blocks
+// fastest, each output displacement streamed its 9 input displacements from memory again
+// (level 4's 107 MB volume took 1.5x the time).
 layout(local_size_x_id = 0, local_size_y_id = 1, local_size_z_id = 2) in;
 layout(constant_id = 3) const int KS = 3;   // kernel size
 layout(constant_id = 4) const int CO = 16;  // output channels, a multiple of 4
 // True (the plane and x's offsets multiples of 4): x's 4 pixels as one RGBA texel, y's as one store.
 layout(constant_id = 5) const bool ROWS = false;
 layout(constant_id = 6) const uint ACT = 0;  // see activation.glsl
+// The input channels (p.C), as a constant: the channel loop's bound is then known (0.95-0.97x).
+layout(constant_id = 7) const uint CIN = 16;
 const int PX = 4;
 const int CQ = CO / 4;
 
@@ -38,10 +44,11 @@ void main() {
   vec4 bias[CQ];
   for (int q = 0; q < CQ; ++q) bias[q] = texelFetch(w4, int(p.off_w / 4u + uint(KS * KS) * p.C * uint(CQ)) + q);
   const float slope = p.slope;
-  const uint p0 = gl_GlobalInvocationID.x * uint(PX);
+  const uint disp = gl_WorkGroupID.x;
+  const uint p0 = (gl_WorkGroupID.y * gl_WorkGroupSize.x + gl_LocalInvocationID.x) * uint(PX);
   if (p0 >= p.plane) return;
   const uint n = gl_WorkGroupID.z;
-  const int ou = int(gl_WorkGroupID.y / p.OV), ov = int(gl_WorkGroupID.y % p.OV);
+  const int ou = int(disp / p.OV), ov = int(disp % p.OV);
   uint op[PX];
   for (int j = 0; j < PX; ++j) op[j] = min(p0 + uint(j), p.plane - 1u);
 
@@ -57,7 +64,7 @@ void main() {
       if (v < 0 || v >= int(p.V)) continue;
       uint ix = p.off_x + n * p.bstride_x + uint(u * int(p.V) + v) * block;
       uint iw = wt + uint(a * KS + b) * p.C * uint(CQ);
-      for (uint c = 0; c < p.C; ++c, ix += p.plane, iw += uint(CQ)) {
+      for (uint c = 0; c < CIN; ++c, ix += p.plane, iw += uint(CQ)) {
         vec4 xv;
         if (ROWS) {
           xv = texelFetch(x, int((ix + p0) / 4u));
@@ -72,7 +79,7 @@ void main() {
     }
   }
 
-  const uint yb = p.off_y + n * p.bstride_y + gl_WorkGroupID.y * uint(CO) * p.plane + p0;
+  const uint yb = p.off_y + n * p.bstride_y + disp * uint(CO) * p.plane + p0;
   for (int o = 0; o < CO; ++o) {
     const vec4 v = activate(acc[o] + bias[o / 4][o % 4], ACT, slope);
     if (ROWS) {

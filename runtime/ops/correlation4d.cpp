@@ -58,7 +58,10 @@ void correlation4d(Program& program, const std::string& name, const Tensor& f1, 
   disp.push = {uint32_t(f1.c()), uint32_t(f1.h()), uint32_t(W), tiles, uint32_t(out.stride(0)),
                uint32_t(f1.batch_stride()), uint32_t(f2.batch_stride()), f32_bits(o.cost_slope), f32_bits(o.epilogue.slope)};
   const uint64_t invocations = uint64_t(f1.h()) * tiles;
-  disp.groups = {uint32_t((invocations + kLocalSize - 1) / kLocalSize), uint32_t((2 * d + 1) * (2 * d + 1)), uint32_t(f1.n())};
+  // Displacements in x, the fastest (see correlation4d.comp).
+  const uint64_t pixel_groups = (invocations + kLocalSize - 1) / kLocalSize;
+  if (pixel_groups > 65535) throw RuntimeError(name + ": f1 '" + f1.name() + "' has too many pixels");
+  disp.groups = {uint32_t((2 * d + 1) * (2 * d + 1)), uint32_t(pixel_groups), uint32_t(f1.n())};
   program.add(std::move(disp));
 }
 
