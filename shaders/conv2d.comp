@@ -74,10 +74,17 @@ layout(constant_id = 13) const uint INTERLEAVE = 1;
 // like the epilogue inputs: as a push constant every output value ran all three under lane masks
 // (2484 blends in a Winograd GEMM's epilogue, where it is always none).
 layout(constant_id = 14) const uint ACT = 0;
+// True when an invocation covers every block of a group and the last holds at most 4 outputs
+// (cout_g % 8 in 1..4: the VCN's 12-output spatial convolutions): that block's high half is
+// dead code, as with LOW_HALF.
+layout(constant_id = 15) const bool TAIL_LOW_HALF = false;
 const uint kMaxOB = 4;
 
+// Whether block b of an invocation computes its high 4 outputs.
+bool high_half(uint b) { return !LOW_HALF && !(TAIL_LOW_HALF && b == OB - 1u); }
+
 #ifdef DYTANVO_SUBGROUP_SHUFFLE  // the workgroups claimed at run time (claimed_work.glsl)
-#define CLAIMED_CONSTANT_ID 15
+#define CLAIMED_CONSTANT_ID 16
 #define CLAIMED_BINDING 5
 #endif
 
@@ -136,8 +143,9 @@ void step_weights(uint base, out vec4 lo[kUnroll], out vec4 hi[kUnroll]) {
 
 // acc += the kUnroll products of one step for one pixel and block. They are summed on their own
 // first: that halves the rounding error of long sums (565 channels for dc_conv1), which Winograd
-// F(4x4,3x3) needs to stay within 1e-5. With LOW_HALF the high half is dead code.
-void add_step(const float v[kUnroll], const vec4 wlo[kUnroll], const vec4 whi[kUnroll], inout vec4 acc_lo,
+// F(4x4,3x3) needs to stay within 1e-5. Without `high` (a constant once unrolled) the high half
+// is dead code.
+void add_step(const float v[kUnroll], const vec4 wlo[kUnroll], const vec4 whi[kUnroll], bool high, inout vec4 acc_lo,
               inout vec4 acc_hi) {
   vec4 lo = vec4(v[0]) * wlo[0], hi = vec4(v[0]) * whi[0];
   for (uint u = 1; u < kUnroll; ++u) {
@@ -145,13 +153,13 @@ void add_step(const float v[kUnroll], const vec4 wlo[kUnroll], const vec4 whi[kU
     hi = fma(vec4(v[u]), whi[u], hi);
   }
   acc_lo += lo;
-  if (!LOW_HALF) acc_hi += hi;
+  if (high) acc_hi += hi;
 }
 
 // acc += one product (the remainder loops).
-void add_product(float v, vec4 wlo, vec4 whi, inout vec4 acc_lo, inout vec4 acc_hi) {
+void add_product(float v, vec4 wlo, vec4 whi, bool high, inout vec4 acc_lo, inout vec4 acc_hi) {
   acc_lo = fma(vec4(v), wlo, acc_lo);
-  if (!LOW_HALF) acc_hi = fma(vec4(v), whi, acc_hi);
+  if (high) acc_hi = fma(vec4(v), whi, acc_hi);
 }
 
 // Input at a clamped address, zero outside the image: loading first and then selecting keeps a
@@ -242,7 +250,7 @@ void run_workgroup(const uvec3 workgroup) {
       for (uint j = 0; j < PIX; ++j) {
         float v[kUnroll];
         for (uint u = 0; u < kUnroll; ++u) v[u] = input_at(channel[u], iy0[j] + dy[u], ix0[j] + dx[u]);
-        for (uint b = 0; b < OB; ++b) add_step(v, wlo[b], whi[b], acc_lo[b][j], acc_hi[b][j]);
+        for (uint b = 0; b < OB; ++b) add_step(v, wlo[b], whi[b], high_half(b), acc_lo[b][j], acc_hi[b][j]);
       }
     }
     for (; k < K; ++k) {
@@ -250,7 +258,7 @@ void run_workgroup(const uvec3 workgroup) {
       for (uint b = 0; b < OB; ++b) wlo[b] = texelFetch(w4, int(wq[b] + k * 2u)), whi[b] = texelFetch(w4, int(wq[b] + k * 2u + 1u));
       for (uint j = 0; j < PIX; ++j) {
         const float v = input_at(xg + ci * plane, iy0[j] + ky * dh, ix0[j] + kx * dw);
-        for (uint b = 0; b < OB; ++b) add_product(v, wlo[b], whi[b], acc_lo[b][j], acc_hi[b][j]);
+        for (uint b = 0; b < OB; ++b) add_product(v, wlo[b], whi[b], high_half(b), acc_lo[b][j], acc_hi[b][j]);
       }
       next_element(ky, kx, ci);
     }
@@ -280,7 +288,7 @@ void run_workgroup(const uvec3 workgroup) {
           } else {
             for (uint u = 0; u < kUnroll; ++u) v[u] = padded_input(addr[j] + (ci + u) * plane, inside[j]);
           }
-          for (uint b = 0; b < OB; ++b) add_step(v, wlo[b], whi[b], acc_lo[b][j], acc_hi[b][j]);
+          for (uint b = 0; b < OB; ++b) add_step(v, wlo[b], whi[b], high_half(b), acc_lo[b][j], acc_hi[b][j]);
         }
       }
       for (; INPUT_QUADS && ci < p.cin_g; ci += 4u) {  // the last 4 channels
@@ -291,7 +299,7 @@ void run_workgroup(const uvec3 workgroup) {
         for (uint j = 0; j < PIX; ++j) {
           const vec4 q = texelFetch(x, int(addr[j] + (ci / 4u) * quad_plane));
           for (uint b = 0; b < OB; ++b)
-            for (uint u = 0; u < 4u; ++u) add_product(q[u], wlo[b][u], whi[b][u], acc_lo[b][j], acc_hi[b][j]);
+            for (uint u = 0; u < 4u; ++u) add_product(q[u], wlo[b][u], whi[b][u], high_half(b), acc_lo[b][j], acc_hi[b][j]);
         }
       }
       for (; !INPUT_QUADS && ci < p.cin_g; ++ci) {
@@ -299,7 +307,7 @@ void run_workgroup(const uvec3 workgroup) {
         for (uint b = 0; b < OB; ++b) wlo[b] = texelFetch(w4, int(wq[b] + ci * 2u)), whi[b] = texelFetch(w4, int(wq[b] + ci * 2u + 1u));
         for (uint j = 0; j < PIX; ++j) {
           const float v = padded_input(addr[j] + ci * plane, inside[j]);
-          for (uint b = 0; b < OB; ++b) add_product(v, wlo[b], whi[b], acc_lo[b][j], acc_hi[b][j]);
+          for (uint b = 0; b < OB; ++b) add_product(v, wlo[b], whi[b], high_half(b), acc_lo[b][j], acc_hi[b][j]);
         }
       }
       for (uint b = 0; b < OB; ++b) wq[b] += p.cin_g * 2u;

@@ -240,12 +240,13 @@ void conv2d(Program& program, const std::string& name, const Tensor& x, const Co
   // or leave a remainder of a step or more than half of one.
   const bool flat_k = !quads && cin_g < 2 * kUnroll && cin_g != kUnroll;
   const bool pointwise = g.kh == 1 && g.kw == 1 && g.stride_h == 1 && g.stride_w == 1 && !padded;
+  const bool tail_low_half = split.ob == extent.nblocks && cout_g % kBlock != 0 && cout_g % kBlock <= kBlock / 2;
   if (interleave != 1 && (!quads || !pointwise))
     throw RuntimeError(name + ": interleaved groups need a pointwise convolution (1x1, stride 1, no padding) "
                        "with channel-quad input");
   d.constants = {split.pixels, padded ? 1u : 0u, quads ? 1u : 0u, split.ob, out_quads ? 1u : 0u, w.bias ? 1u : 0u,
                  residual ? 1u : 0u, cout_g <= kBlock / 2 ? 1u : 0u, flat_k ? 1u : 0u, pointwise ? 1u : 0u,
-                 uint32_t(interleave), uint32_t(epilogue.act)};
+                 uint32_t(interleave), uint32_t(epilogue.act), tail_low_half ? 1u : 0u};
   d.bindings = {{out, true}, {x, false, true, quads ? 4 : 1}, {w.packed, false, true, 4}, {w.bias ? *w.bias : w.packed, false},
                 {residual ? *residual : x, false}};
   d.push = {uint32_t(cin_g), uint32_t(x.h()), uint32_t(x.w()),
