@@ -18,7 +18,7 @@ layout(constant_id = 4) const int CO = 16;  // output channels, a multiple of 4
 // True (the plane and x's offsets multiples of 4): x's 4 pixels as one RGBA texel, y's as one store.
 layout(constant_id = 5) const bool ROWS = false;
 layout(constant_id = 6) const uint ACT = 0;  // see activation.glsl
-// The input channels (p.C), as a constant: the channel loop's bound is then known (0.95-0.97x).
+// The input channels, a constant: the channel loop's bound is then known (0.95-0.97x).
 layout(constant_id = 7) const uint CIN = 16;
 const int PX = 4;
 const int CQ = CO / 4;
@@ -33,7 +33,7 @@ layout(binding = 2) uniform samplerBuffer w4;  // RGBA: w[o, c, a, b] at texel (
 
 layout(push_constant) uniform Params {
   uint off_y, off_x, off_w;
-  uint C, U, V, OU, OV;  // input channels, input and output displacement extents
+  uint U, V, OU, OV;  // input and output displacement extents
   uint plane;            // pixels per displacement and channel
   uint stride, pad;
   uint bstride_y, bstride_x;
@@ -42,7 +42,7 @@ layout(push_constant) uniform Params {
 
 void main() {
   vec4 bias[CQ];
-  for (int q = 0; q < CQ; ++q) bias[q] = texelFetch(w4, int(p.off_w / 4u + uint(KS * KS) * p.C * uint(CQ)) + q);
+  for (int q = 0; q < CQ; ++q) bias[q] = texelFetch(w4, int(p.off_w / 4u + uint(KS * KS) * CIN * uint(CQ)) + q);
   const float slope = p.slope;
   const uint disp = gl_WorkGroupID.x;
   const uint p0 = (gl_WorkGroupID.y * gl_WorkGroupSize.x + gl_LocalInvocationID.x) * uint(PX);
@@ -54,7 +54,7 @@ void main() {
 
   vec4 acc[CO];
   for (int o = 0; o < CO; ++o) acc[o] = vec4(0.0);
-  const uint block = p.C * p.plane;  // one displacement's [C, plane]
+  const uint block = CIN * p.plane;  // one displacement's [C, plane]
   const uint wt = p.off_w / 4u;
   for (int a = 0; a < KS; ++a) {
     const int u = ou * int(p.stride) + a - int(p.pad);
@@ -63,7 +63,7 @@ void main() {
       const int v = ov * int(p.stride) + b - int(p.pad);
       if (v < 0 || v >= int(p.V)) continue;
       uint ix = p.off_x + n * p.bstride_x + uint(u * int(p.V) + v) * block;
-      uint iw = wt + uint(a * KS + b) * p.C * uint(CQ);
+      uint iw = wt + uint(a * KS + b) * CIN * uint(CQ);
       for (uint c = 0; c < CIN; ++c, ix += p.plane, iw += uint(CQ)) {
         vec4 xv;
         if (ROWS) {

@@ -2,6 +2,7 @@
 // and the optional per-output-channel bias constant the convolution ops share.
 #pragma once
 
+#include <cstdint>
 #include <optional>
 #include <span>
 #include <string>
@@ -33,6 +34,14 @@ inline void expect_cost_volume(const std::string& op, const char* role, const Te
 inline void expect_size(const std::string& what, size_t got, size_t want) {
   if (got != want)
     throw RuntimeError(what + ": " + std::to_string(got) + " values, expected " + std::to_string(want));
+}
+
+// Workgroups of `per_group` items each for `items` items, as one grid dimension (at most 65535,
+// the count every Vulkan device takes); `what` says what is too large otherwise.
+inline uint32_t grid_groups(uint64_t items, uint32_t per_group, const std::string& what) {
+  const uint64_t groups = (items + per_group - 1) / per_group;
+  if (groups > 65535) throw RuntimeError(what);
+  return uint32_t(groups);
 }
 
 // `<name>.bias` as a [1, n, 1, 1] constant, or nothing when the layer has no bias.

@@ -59,9 +59,9 @@ void correlation4d(Program& program, const std::string& name, const Tensor& f1, 
                uint32_t(f1.batch_stride()), uint32_t(f2.batch_stride()), f32_bits(o.cost_slope), f32_bits(o.epilogue.slope)};
   const uint64_t invocations = uint64_t(f1.h()) * tiles;
   // Displacements in x, the fastest (see correlation4d.comp).
-  const uint64_t pixel_groups = (invocations + kLocalSize - 1) / kLocalSize;
-  if (pixel_groups > 65535) throw RuntimeError(name + ": f1 '" + f1.name() + "' has too many pixels");
-  disp.groups = {uint32_t((2 * d + 1) * (2 * d + 1)), uint32_t(pixel_groups), uint32_t(f1.n())};
+  disp.groups = {uint32_t((2 * d + 1) * (2 * d + 1)),
+                 grid_groups(invocations, kLocalSize, name + ": f1 '" + f1.name() + "' has too many pixels"),
+                 uint32_t(f1.n())};
   program.add(std::move(disp));
 }
 

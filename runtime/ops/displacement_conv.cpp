@@ -68,14 +68,14 @@ void displacement_conv(Program& program, const std::string& name, const Tensor& 
   d.local_size = {kLocalSize, 1, 1};
   d.constants = {uint32_t(w.kernel), uint32_t(w.cout), rows ? 1u : 0u, uint32_t(epilogue.act), uint32_t(w.cin)};
   d.bindings = {{out, true}, {x, false, true, rows ? 4 : 1}, {w.packed, false, true, 4}};
-  d.push = {uint32_t(w.cin), uint32_t(in[1]), uint32_t(in[2]), uint32_t(od[1]), uint32_t(od[2]), uint32_t(plane),
+  d.push = {uint32_t(in[1]), uint32_t(in[2]), uint32_t(od[1]), uint32_t(od[2]), uint32_t(plane),
             uint32_t(w.stride), uint32_t(w.kernel / 2), uint32_t(out.stride(0)), uint32_t(x.stride(0)),
             f32_bits(epilogue.slope)};
   const uint64_t invocations = (plane + kPixelsPerInvocation - 1) / kPixelsPerInvocation;
   // Displacements in x, the fastest (see displacement_conv.comp).
-  const uint64_t pixel_groups = (invocations + kLocalSize - 1) / kLocalSize;
-  if (pixel_groups > 65535) throw RuntimeError(name + ": cost volume '" + x.name() + "' has too many pixels per displacement");
-  d.groups = {uint32_t(od[1] * od[2]), uint32_t(pixel_groups), uint32_t(in[0])};
+  d.groups = {uint32_t(od[1] * od[2]),
+              grid_groups(invocations, kLocalSize, name + ": cost volume '" + x.name() + "' has too many pixels per displacement"),
+              uint32_t(in[0])};
   program.add(std::move(d));
 }
 

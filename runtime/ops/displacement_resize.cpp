@@ -49,9 +49,9 @@ void displacement_resize(Program& program, const std::string& name, const Tensor
             uint32_t(x.stride(0)), uint32_t(add ? add->stride(0) : 0)};
   const uint64_t invocations = (block + 3) / 4;
   // Displacements in x, the fastest (see displacement_resize.comp).
-  const uint64_t chunks = (invocations + kLocalSize - 1) / kLocalSize;
-  if (chunks > 65535) throw RuntimeError(name + ": cost volume '" + x.name() + "' has too many elements per displacement");
-  d.groups = {uint32_t(od[1] * od[2]), uint32_t(chunks), uint32_t(in[0])};
+  d.groups = {uint32_t(od[1] * od[2]),
+              grid_groups(invocations, kLocalSize, name + ": cost volume '" + x.name() + "' has too many elements per displacement"),
+              uint32_t(in[0])};
   program.add(std::move(d));
 }
 
